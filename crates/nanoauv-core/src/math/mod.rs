@@ -156,7 +156,7 @@ mod tests {
     #[test]
     fn rotation_matches_fossen_zyx() {
         // R_zyx = Rz(psi) Ry(theta) Rx(phi), Fossen 2011 eq. 2.18
-        let (phi, theta, psi) = (0.3, -0.4, 1.2);
+        let (phi, theta, psi): (f64, f64, f64) = (0.3, -0.4, 1.2);
         let rx = Mat3::new(1.0, 0.0, 0.0, 0.0, phi.cos(), -phi.sin(), 0.0, phi.sin(), phi.cos());
         let ry = Mat3::new(theta.cos(), 0.0, theta.sin(), 0.0, 1.0, 0.0, -theta.sin(), 0.0, theta.cos());
         let rz = Mat3::new(psi.cos(), -psi.sin(), 0.0, psi.sin(), psi.cos(), 0.0, 0.0, 0.0, 1.0);
