@@ -1,1 +1,11 @@
-//! (module under construction)
+//! The closed GNC loop: truth, sensors, navigation, planning, guidance, control, metrics.
+
+pub mod config;
+pub mod log;
+pub mod metrics;
+pub mod run;
+
+pub use config::{SimConfig, SimParams};
+pub use log::{RunLog, Table};
+pub use metrics::{CrashReason, RunSummary};
+pub use run::{run, LoopMode, Mission, Navigation, Prepared, RunOptions};
