@@ -1,0 +1,43 @@
+"""nanoauv: GNC simulation of a miniature AUV with automatically tuned unscented Kalman filters.
+
+>>> import nanoauv
+>>> run = nanoauv.simulate("lawnmower", seed=0)
+>>> run.summary["goal_reached"]
+True
+"""
+
+from ._core import ConfigError, DubinsPath, NanoauvValueError, __version__
+from ._api import (
+    DEFAULT_OUTAGES,
+    FILTERS,
+    LOOPS,
+    TRAJECTORIES,
+    Run,
+    aggregate_objective,
+    dubins_path,
+    evaluate,
+    objective,
+    simulate,
+    trajectories,
+)
+from .config import Config, default_config
+
+__all__ = [
+    "Config",
+    "ConfigError",
+    "DEFAULT_OUTAGES",
+    "DubinsPath",
+    "FILTERS",
+    "LOOPS",
+    "NanoauvValueError",
+    "Run",
+    "TRAJECTORIES",
+    "__version__",
+    "aggregate_objective",
+    "default_config",
+    "dubins_path",
+    "evaluate",
+    "objective",
+    "simulate",
+    "trajectories",
+]

@@ -1,0 +1,370 @@
+"""The Python facade over the native core: simulate, evaluate, objective, planning helpers."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from . import _core
+from .config import ConfigLike, as_config_json
+
+__all__ = [
+    "Run",
+    "simulate",
+    "evaluate",
+    "objective",
+    "dubins_path",
+    "trajectories",
+    "TRAJECTORIES",
+    "FILTERS",
+    "LOOPS",
+    "DEFAULT_OUTAGES",
+]
+
+TRAJECTORIES = ("spiral", "zigzag", "lawnmower")
+NAVIGATIONS = ("truth", "sins", "hmm")
+FILTERS = ("sins", "hmm")
+LOOPS = ("closed", "open")
+#: The paper's optimisation setup: one 30 s USBL outage (we place it at t = 120 s).
+DEFAULT_OUTAGES: tuple[tuple[float, float], ...] = ((120.0, 30.0),)
+
+
+def _choice(name: str, value: Any, allowed: Sequence[str]) -> str:
+    if not isinstance(value, str) or value not in allowed:
+        raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}; got {value!r}")
+    return value
+
+
+def _outages(outages: Iterable[Any] | None, name: str = "outages") -> list[tuple[float, float]]:
+    if outages is None:
+        return []
+    out = []
+    try:
+        items = list(outages)
+    except TypeError:
+        raise ValueError(f"{name} must be a sequence of (start_s, duration_s) pairs") from None
+    for i, o in enumerate(items):
+        try:
+            s, d = (float(x) for x in o)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name}[{i}] must be a (start_s, duration_s) pair, got {o!r}") from None
+        if not (math.isfinite(s) and math.isfinite(d)) or s < 0 or d < 0:
+            raise ValueError(f"{name}[{i}] must be finite with start_s >= 0 and duration_s >= 0, got {o!r}")
+        out.append((s, d))
+    return out
+
+
+def _params_matrix(params: Any, name: str = "params") -> np.ndarray:
+    try:
+        a = np.asarray(params, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be numeric, of shape (5,) or (m, 5)") from None
+    if a.ndim == 1:
+        a = a[None, :]
+    if a.ndim != 2 or a.shape[1] != 5 or a.shape[0] == 0:
+        raise ValueError(f"{name} must have shape (5,) or (m, 5) with m >= 1, got {np.shape(params)}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite (no NaN or infinity)")
+    if np.any(np.abs(a) > 10):
+        raise ValueError(f"{name}: every entry must satisfy |a_i| <= 10 (log10 covariance multipliers)")
+    return np.ascontiguousarray(a)
+
+
+def _frame(table: tuple[np.ndarray, list[str]]) -> pd.DataFrame:
+    arr, cols = table
+    return pd.DataFrame(np.asarray(arr), columns=list(cols))
+
+
+@dataclass(frozen=True)
+class Run:
+    """The result of :func:`simulate`: time series as DataFrames and a summary dict."""
+
+    truth: pd.DataFrame
+    reference: pd.DataFrame
+    imu: pd.DataFrame
+    mag: pd.DataFrame
+    depth: pd.DataFrame
+    usbl: pd.DataFrame
+    control: pd.DataFrame
+    estimate: pd.DataFrame
+    covariance: pd.DataFrame
+    summary: dict[str, Any]
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        s = self.summary
+        return (
+            f"Run({self.settings.get('trajectory')!r}, navigation={self.settings.get('navigation')!r}, "
+            f"goal_reached={s['goal_reached']}, max_tracking_error_m={s['max_tracking_error_m']:.3f}, "
+            f"crashed={s['crashed']}, sim_time_s={s['sim_time_s']:.1f})"
+        )
+
+
+def simulate(
+    trajectory: Any = "lawnmower",
+    *,
+    navigation: str = "truth",
+    loop: str = "closed",
+    seed: int = 0,
+    outages: Iterable[Any] | None = DEFAULT_OUTAGES,
+    noise: bool = True,
+    current: bool = True,
+    mismatch: bool = True,
+    duration_s: float | None = None,
+    config: ConfigLike = None,
+    params: Any = None,
+) -> Run:
+    """Simulate one mission of the nanoAUV.
+
+    Parameters
+    ----------
+    trajectory:
+        A built-in name (``"spiral"``, ``"zigzag"``, ``"lawnmower"``), a ``(k, 3)`` array of NED
+        waypoints (m), or ``"static"`` (vehicle held still at [0, 0, 10] m; needs ``duration_s``).
+    navigation:
+        ``"truth"``, ``"sins"`` or ``"hmm"``.
+    loop:
+        ``"closed"`` (controller on the estimate) or ``"open"`` (controller on the truth).
+    seed:
+        Run seed (noise, current, model mismatch); the same seed gives bit-identical results.
+    outages:
+        ``(start_s, duration_s)`` windows without USBL fixes.
+    params:
+        Tuning vector a (5 log10 covariance multipliers; None = nominal).
+    """
+    nav = _choice("navigation", navigation, NAVIGATIONS)
+    lp = _choice("loop", loop, LOOPS)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0 or seed >= 2**64:
+        raise ValueError(f"seed must be an integer in [0, 2**64), got {seed!r}")
+    if duration_s is not None:
+        duration_s = float(duration_s)
+        if not math.isfinite(duration_s) or duration_s <= 0:
+            raise ValueError(f"duration_s must be finite and > 0 s, got {duration_s}")
+    p = None if params is None else [float(x) for x in _params_matrix(params)[0]]
+    if params is not None and np.asarray(params, dtype=float).ndim != 1:
+        raise ValueError("params must have shape (5,) for simulate()")
+    kwargs: dict[str, Any] = dict(
+        navigation=nav,
+        loop_mode=lp,
+        seed=int(seed),
+        outages=_outages(outages),
+        noise=bool(noise),
+        current=bool(current),
+        mismatch=bool(mismatch),
+        duration_s=duration_s,
+        config_json=as_config_json(config),
+        params=p,
+    )
+    if isinstance(trajectory, str):
+        if trajectory == "static":
+            if duration_s is None:
+                raise ValueError("duration_s is required for trajectory='static'")
+            out = _core.simulate(static_position=(0.0, 0.0, 10.0), **kwargs)
+        else:
+            _choice("trajectory", trajectory, TRAJECTORIES + ("static",))
+            out = _core.simulate(trajectory=trajectory, **kwargs)
+        tname = trajectory
+    else:
+        try:
+            w = np.asarray(trajectory, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError("trajectory must be a name or a (k, 3) array of NED waypoints") from None
+        if w.ndim != 2 or w.shape[1] != 3 or w.shape[0] < 1:
+            raise ValueError(f"trajectory waypoints must have shape (k, 3) with k >= 1, got {w.shape}")
+        if not np.all(np.isfinite(w)):
+            raise ValueError("trajectory waypoints must be finite (no NaN or infinity)")
+        out = _core.simulate(waypoints=np.ascontiguousarray(w), **kwargs)
+        tname = "custom"
+    tables = {k: _frame(out[k]) for k in ("truth", "reference", "imu", "mag", "depth", "usbl", "control", "estimate", "covariance")}
+    return Run(
+        **tables,
+        summary=dict(out["summary"]),
+        settings=dict(trajectory=tname, navigation=nav, loop=lp, seed=int(seed), params=p, outages=kwargs["outages"]),
+    )
+
+
+def _seed_list(seeds: Any) -> list[int]:
+    if seeds is None:
+        return [0]
+    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
+        seeds = [seeds]
+    try:
+        out = [int(s) for s in seeds]
+    except (TypeError, ValueError):
+        raise ValueError("seeds must be an integer or a sequence of integers >= 0") from None
+    if not out or any(s < 0 for s in out):
+        raise ValueError("seeds must be a non-empty sequence of integers >= 0")
+    return out
+
+
+def _trajectory_list(trajectories: Any) -> list[str]:
+    if isinstance(trajectories, str):
+        trajectories = [trajectories]
+    out = list(trajectories)
+    if not out:
+        raise ValueError("trajectories must not be empty")
+    for t in out:
+        _choice("trajectories", t, TRAJECTORIES)
+    return out
+
+
+def evaluate(
+    params: Any,
+    *,
+    filter: str,
+    loop: str,
+    trajectories: Iterable[str] = TRAJECTORIES,
+    seeds: Any = None,
+    outages: Iterable[Any] | None = DEFAULT_OUTAGES,
+    threads: int | None = None,
+    config: ConfigLike = None,
+    noise: bool = True,
+    current: bool = True,
+    mismatch: bool = True,
+    progress: bool = False,
+) -> pd.DataFrame:
+    """Evaluate tuning vectors on trajectories and seeds; one row per (param_index, trajectory, seed).
+
+    Every (trajectory, seed) pair has its own independent random streams (noise, current,
+    model mismatch), so the default ``seeds=None`` (seed 0) already gives each trajectory its own
+    realisation: the paper's optimisation setup. Runs go in parallel over ``threads`` (default:
+    all cores); the result does not depend on the thread count.
+    """
+    a = _params_matrix(params)
+    flt = _choice("filter", filter, FILTERS)
+    lp = _choice("loop", loop, LOOPS)
+    trajs = _trajectory_list(trajectories)
+    seed_list = _seed_list(seeds)
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1):
+        raise ValueError(f"threads must be None or an integer >= 1, got {threads!r}")
+    job_p, job_t, job_s = [], [], []
+    for i in range(a.shape[0]):
+        for t in trajs:
+            for s in seed_list:
+                job_p.append(i)
+                job_t.append(t)
+                job_s.append(s)
+    out = _run_jobs(a, job_p, job_t, job_s, navigation=flt, loop_mode=lp, outages=_outages(outages),
+                    config_json=as_config_json(config), threads=threads, noise=bool(noise),
+                    current=bool(current), mismatch=bool(mismatch), progress=progress)
+    df = pd.DataFrame({"param_index": job_p, "trajectory": job_t, "seed": job_s})
+    for k in range(5):
+        df[f"a{k + 1}"] = a[job_p, k]
+    for col in ("rms_position_error_m", "rms_euler_error_deg", "max_tracking_error_m", "rms_tracking_error_m",
+                "final_distance_m", "goal_reached", "crashed", "crash_reason", "sim_time_s", "nominal_duration_s",
+                "samples", "sum_sq_position_error", "sum_sq_euler_error"):
+        df[col] = out[col]
+    return df
+
+
+def _run_jobs(a, job_p, job_t, job_s, *, progress: bool, **kw) -> dict[str, Any]:
+    """Call the core in chunks (so a progress bar can move); results are chunking-independent."""
+    n = len(job_p)
+    if not progress:
+        return _core.evaluate(a, job_p, job_t, job_s, **kw)
+    from tqdm.auto import tqdm
+
+    chunk = max(4, 2 * (kw.get("threads") or 2))
+    parts: list[dict[str, Any]] = []
+    with tqdm(total=n, desc="evaluate", unit="run") as bar:
+        for lo in range(0, n, chunk):
+            hi = min(n, lo + chunk)
+            parts.append(_core.evaluate(a, job_p[lo:hi], job_t[lo:hi], job_s[lo:hi], **kw))
+            bar.update(hi - lo)
+    merged: dict[str, Any] = {}
+    for k in parts[0]:
+        if k == "crash_reason":
+            merged[k] = [x for p in parts for x in p[k]]
+        else:
+            merged[k] = np.concatenate([p[k] for p in parts])
+    return merged
+
+
+def aggregate_objective(runs: pd.DataFrame, *, loop: str) -> pd.DataFrame:
+    """Aggregate per-run metrics into J, g and crashed per parameter vector (MODELS.md section 5).
+
+    * open loop: J = RMS of the position error over all samples of all runs of the vector
+      (sqrt of the summed squared errors over the summed sample counts), g = the same RMS of the
+      Euler-angle error norm in degrees;
+    * closed loop: J = mean over runs of the maximum tracking error; g as in open loop (reported,
+      the paper constrains it only in open loop);
+    * a run that crashed or did not reach its goal crashes the whole vector: J and g are NaN and
+      ``crash_reason`` names the first failing run's reason (``goal_not_reached`` if it only missed).
+    """
+    rows = []
+    for pi, g in runs.groupby("param_index", sort=True):
+        failed = g["crashed"].to_numpy(bool) | ~g["goal_reached"].to_numpy(bool)
+        row: dict[str, Any] = {"param_index": int(pi)}
+        for k in range(5):
+            row[f"a{k + 1}"] = float(g[f"a{k + 1}"].iloc[0])
+        n = g["samples"].sum()
+        g_val = math.sqrt(g["sum_sq_euler_error"].sum() / n) if n > 0 else math.nan
+        if loop == "open":
+            j_val = math.sqrt(g["sum_sq_position_error"].sum() / n) if n > 0 else math.nan
+        else:
+            j_val = float(g["max_tracking_error_m"].mean())
+        crashed = bool(failed.any())
+        reason = None
+        if crashed:
+            first = g[failed].iloc[0]
+            reason = first["crash_reason"] if first["crashed"] else "goal_not_reached"
+            reason = f"{first['trajectory']}:{reason}"
+        row.update(J=math.nan if crashed else j_val, g=math.nan if crashed else g_val, crashed=crashed,
+                   crash_reason=reason, goals_reached=int(g["goal_reached"].sum()), runs=len(g),
+                   J_uncensored=j_val, g_uncensored=g_val)
+        for _, r in g.iterrows():
+            key = f"{r['trajectory']}" + (f"_s{int(r['seed'])}" if g["seed"].nunique() > 1 else "")
+            row[f"{key}_rms_position_error_m"] = r["rms_position_error_m"]
+            row[f"{key}_max_tracking_error_m"] = r["max_tracking_error_m"]
+            row[f"{key}_rms_euler_error_deg"] = r["rms_euler_error_deg"]
+            row[f"{key}_goal_reached"] = bool(r["goal_reached"])
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def objective(
+    params: Any,
+    *,
+    filter: str,
+    loop: str,
+    trajectories: Iterable[str] = TRAJECTORIES,
+    seeds: Any = None,
+    outages: Iterable[Any] | None = DEFAULT_OUTAGES,
+    threads: int | None = None,
+    config: ConfigLike = None,
+    progress: bool = False,
+) -> pd.DataFrame:
+    """The tuning objective (paper eq. 11): one row per parameter vector with J, g and crashed.
+
+    See :func:`aggregate_objective` for how the runs over the trajectories are combined.
+    """
+    runs = evaluate(params, filter=filter, loop=loop, trajectories=trajectories, seeds=seeds, outages=outages,
+                    threads=threads, config=config, progress=progress)
+    return aggregate_objective(runs, loop=loop)
+
+
+def dubins_path(start: Sequence[float], goal: Sequence[float], radius: float) -> _core.DubinsPath:
+    """Shortest Dubins path between poses ``(n, e, psi)`` (m, m, rad) with turning ``radius`` (m)."""
+    def pose(name: str, p: Any) -> tuple[float, float, float]:
+        try:
+            v = tuple(float(x) for x in p)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be a sequence (n, e, psi)") from None
+        if len(v) != 3 or not all(math.isfinite(x) for x in v):
+            raise ValueError(f"{name} must be three finite numbers (n, e, psi), got {p!r}")
+        return v  # type: ignore[return-value]
+
+    r = float(radius)
+    if not math.isfinite(r) or r <= 0:
+        raise ValueError(f"radius must be finite and > 0 m, got {radius!r}")
+    return _core.dubins_path(pose("start", start), pose("goal", goal), r)
+
+
+def trajectories() -> dict[str, np.ndarray]:
+    """The built-in trajectories' NED waypoints (m), each a (k, 3) array; all start at [0, 0, 10]."""
+    return dict(_core.trajectories())

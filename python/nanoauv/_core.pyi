@@ -1,0 +1,54 @@
+"""Stubs of the native module ``nanoauv._core`` (checked by ``mypy.stubtest``)."""
+
+from typing import Any, Optional
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+class NanoauvValueError(ValueError): ...
+class ConfigError(NanoauvValueError): ...
+
+class DubinsPath:
+    @property
+    def length(self) -> float: ...
+    @property
+    def word(self) -> str: ...
+    def sample(self, step: float) -> npt.NDArray[np.float64]: ...
+
+def default_config_json() -> str: ...
+def validate_config_json(config_json: str) -> str: ...
+def trajectories() -> dict[str, npt.NDArray[np.float64]]: ...
+def simulate(
+    *,
+    trajectory: Optional[str] = None,
+    waypoints: Optional[npt.NDArray[np.float64]] = None,
+    navigation: str = "truth",
+    loop_mode: str = "closed",
+    seed: int = 0,
+    outages: list[tuple[float, float]] = ...,
+    noise: bool = True,
+    current: bool = True,
+    mismatch: bool = True,
+    duration_s: Optional[float] = None,
+    config_json: Optional[str] = None,
+    params: Optional[list[float]] = None,
+    static_position: Optional[tuple[float, float, float]] = None,
+) -> dict[str, Any]: ...
+def evaluate(
+    params: npt.NDArray[np.float64],
+    job_param: list[int],
+    job_trajectory: list[str],
+    job_seed: list[int],
+    *,
+    navigation: str,
+    loop_mode: str,
+    outages: list[tuple[float, float]],
+    config_json: Optional[str] = None,
+    threads: Optional[int] = None,
+    noise: bool = True,
+    current: bool = True,
+    mismatch: bool = True,
+) -> dict[str, Any]: ...
+def dubins_path(start: tuple[float, float, float], goal: tuple[float, float, float], radius: float) -> DubinsPath: ...
