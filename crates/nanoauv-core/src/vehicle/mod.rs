@@ -1,1 +1,13 @@
-//! (module under construction)
+//! nanoAUV vehicle: parameters (prolate-spheroid geometry, Lamb's added mass, linear damping),
+//! Fossen 6-DOF dynamics with current (paper eq. 1), RK4 integration, actuators and truth-model
+//! mismatch. See MODELS.md section 1.
+
+pub mod actuators;
+pub mod dynamics;
+pub mod mismatch;
+pub mod params;
+
+pub use actuators::{thrust_to_tau, Actuators, ThrusterCommand};
+pub use dynamics::{step_rk4, Hydrodynamics, RigidBodyState, Trim};
+pub use mismatch::Mismatch;
+pub use params::{BuoyancyEngineParams, LambFactors, MovableMassParams, ThrusterParams, VehicleParams};
