@@ -12,17 +12,17 @@ use rand_distr::StandardNormal;
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DepthParams {
-    /// Output rate [Hz] (2).
+    /// Output rate (Hz), default 2.
     pub rate_hz: f64,
-    /// Hydrostatic gain k_p [Pa/m] (9806.38).
+    /// Hydrostatic gain k_p (Pa/m), default 9806.38.
     pub k_p: f64,
-    /// Atmospheric pressure p0 [Pa] (101325).
+    /// Atmospheric pressure p0 (Pa), default 101325.
     pub p0: f64,
-    /// Full-scale pressure [Pa] (5e6); the output saturates at `[0, full_scale]`.
+    /// Full-scale pressure (Pa), default 5e6; the output saturates at `[0, full_scale]`.
     pub full_scale: f64,
-    /// White-noise standard deviation [Pa] (2500).
+    /// White-noise standard deviation (Pa), default 2500.
     pub noise_std: f64,
-    /// Quantisation step [Pa] (250); 0 disables quantisation.
+    /// Quantisation step (Pa), default 250; 0 disables quantisation.
     pub resolution: f64,
 }
 
@@ -76,7 +76,7 @@ impl DepthSensor {
         &self.params
     }
 
-    /// Absolute pressure [Pa] at depth `depth_m` (m, positive down).
+    /// Absolute pressure (Pa) at depth `depth_m` (m, positive down).
     pub fn measure(&mut self, depth_m: f64) -> f64 {
         let p = &self.params;
         let mut x = p.k_p * depth_m + p.p0;
@@ -89,12 +89,12 @@ impl DepthSensor {
         saturate_quantise(x, 0.0, p.full_scale, true, res)
     }
 
-    /// Inverse of the noise-free model: depth [m] from pressure [Pa], `(p - p0) / k_p`.
+    /// Inverse of the noise-free model: depth (m) from pressure (Pa), `(p - p0) / k_p`.
     pub fn depth_from_pressure(&self, pressure_pa: f64) -> f64 {
         (pressure_pa - self.params.p0) / self.params.k_p
     }
 
-    /// Standard deviation of the depth implied by the pressure noise and quantisation [m]:
+    /// Standard deviation of the depth implied by the pressure noise and quantisation (m):
     /// `sqrt(noise_std^2 + resolution^2 / 12) / k_p`.
     pub fn depth_std(&self) -> f64 {
         let p = &self.params;

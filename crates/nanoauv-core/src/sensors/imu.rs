@@ -19,12 +19,12 @@ use rand_chacha::ChaCha8Rng;
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ImuParams {
-    /// Output rate [Hz] (100).
+    /// Output rate (Hz), default 100.
     pub rate_hz: f64,
-    /// Accelerometer error model [m/s^2].
+    /// Accelerometer error model (m/s^2).
     pub accel: StochasticErrorParams,
-    /// Gyroscope error model [rad/s]. Its `resolution` is the datasheet's angle increment per
-    /// sample [rad]; the rate quantum used is `resolution * rate_hz`.
+    /// Gyroscope error model (rad/s). Its `resolution` is the datasheet's angle increment per
+    /// sample (rad); the rate quantum used is `resolution * rate_hz`.
     pub gyro: StochasticErrorParams,
 }
 
@@ -88,9 +88,9 @@ impl Imu {
         &self.params
     }
 
-    /// One IMU sample over the interval `dt` [s] (normally `1 / rate_hz`): returns
-    /// `(f_meas, w_meas)` from the true specific force `f_true_b` [m/s^2] and body rate
-    /// `w_true_b` [rad/s] (saturated and quantised).
+    /// One IMU sample over the interval `dt` (s) (normally `1 / rate_hz`): returns
+    /// `(f_meas, w_meas)` from the true specific force `f_true_b` (m/s^2) and body rate
+    /// `w_true_b` (rad/s) (saturated and quantised).
     pub fn measure(&mut self, f_true_b: &Vec3, w_true_b: &Vec3, dt: f64) -> (Vec3, Vec3) {
         (
             self.accel.apply(f_true_b, dt),
@@ -98,12 +98,12 @@ impl Imu {
         )
     }
 
-    /// Current accelerometer bias `b_on + z_B + z_K` [m/s^2] (for evaluating bias estimates).
+    /// Current accelerometer bias `b_on + z_B + z_K` (m/s^2) (for evaluating bias estimates).
     pub fn accel_bias(&self) -> Vec3 {
         self.accel.bias()
     }
 
-    /// Current gyroscope bias `b_on + z_B + z_K` [rad/s].
+    /// Current gyroscope bias `b_on + z_B + z_K` (rad/s).
     pub fn gyro_bias(&self) -> Vec3 {
         self.gyro.bias()
     }

@@ -12,9 +12,9 @@ use rand_chacha::ChaCha8Rng;
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MagnetometerParams {
-    /// Output rate [Hz] (100).
+    /// Output rate (Hz), default 100.
     pub rate_hz: f64,
-    /// Error model [T].
+    /// Error model (T).
     pub error: StochasticErrorParams,
 }
 
@@ -59,17 +59,17 @@ impl Magnetometer {
         &self.params
     }
 
-    /// The NED field vector [T].
+    /// The NED field vector (T).
     pub fn field_n(&self) -> Vec3 {
         self.field_n
     }
 
-    /// Current bias `b_on + z_B + z_K` [T].
+    /// Current bias `b_on + z_B + z_K` (T).
     pub fn bias(&self) -> Vec3 {
         self.error.bias()
     }
 
-    /// One sample over `dt` [s] at attitude `q` (q_b^n): `C_n^b m_n + errors` [T], with
+    /// One sample over `dt` (s) at attitude `q` (q_b^n): `C_n^b m_n + errors` (T), with
     /// `C_n^b = c_b_n(q)^T`.
     pub fn measure(&mut self, q: &Quat, dt: f64) -> Vec3 {
         let m_b = c_b_n(q).transpose() * self.field_n;

@@ -11,11 +11,11 @@
 //!   driving-noise PSD `q_B = 2 B^2 ln 2 / (pi 0.4365^2 T_c)` (Farrell 2022: with this PSD the
 //!   Allan-deviation peak of the process, about `0.62 sigma_stationary = 0.67 B`, matches the
 //!   flicker floor `sqrt(2 ln 2 / pi) B = 0.664 B` of a bias instability `B`), discretised **exactly**:
-//!   `z_B[k+1] = exp(-dt/T_c) z_B[k] + w`, `var(w) = q_B T_c / 2 (1 - exp(-2 dt / T_c))`.
+//!   `z_B[k+1] = exp(-dt/T_c) z_B(k) + w`, `var(w) = q_B T_c / 2 (1 - exp(-2 dt / T_c))`.
 //!   Its stationary variance is `q_B T_c / 2 = B^2 ln 2 / (pi 0.4365^2)`; the state is initialised
 //!   from this stationary distribution so the process is stationary from the first sample;
 //! * `z_K`: rate random walk, `z_K' = w_K` with PSD `K^2`, discretised exactly
-//!   `z_K[k+1] = z_K[k] + K sqrt(dt) n`, starting at zero (the turn-on bias covers the initial offset).
+//!   `z_K[k+1] = z_K(k) + K sqrt(dt) n`, starting at zero (the turn-on bias covers the initial offset).
 //!
 //! The measurement `truth + z` is then saturated at `+-range` and quantised to multiples of
 //! `resolution`.
@@ -40,19 +40,19 @@ pub const BIAS_INSTABILITY_FACTOR: f64 = 0.4365;
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct StochasticErrorParams {
-    /// White-noise density N per axis [u * s^0.5] (discrete std N / sqrt(dt)).
+    /// White-noise density N per axis (u * s^0.5) (discrete std N / sqrt(dt)).
     pub n: [f64; 3],
-    /// Bias-instability floor B per axis [u].
+    /// Bias-instability floor B per axis (u).
     pub b: [f64; 3],
-    /// Rate-random-walk density K per axis [u / s^0.5] (PSD K^2 of the bias derivative).
+    /// Rate-random-walk density K per axis (u / s^0.5) (PSD K^2 of the bias derivative).
     pub k: [f64; 3],
-    /// Correlation time T_c of the bias-instability Gauss-Markov process per axis [s].
+    /// Correlation time T_c of the bias-instability Gauss-Markov process per axis (s).
     pub t_c: [f64; 3],
-    /// One-sigma of the constant turn-on bias, same for all axes [u].
+    /// One-sigma of the constant turn-on bias, same for all axes (u).
     pub turn_on_bias_std: f64,
-    /// Saturation limit: the output is clamped to `[-range, range]` [u]; 0 disables saturation.
+    /// Saturation limit: the output is clamped to `[-range, range]` (u); 0 disables saturation.
     pub range: f64,
-    /// Quantisation step [u]; 0 disables quantisation.
+    /// Quantisation step (u); 0 disables quantisation.
     pub resolution: f64,
 }
 
@@ -258,7 +258,7 @@ impl StochasticError {
     /// Advance the bias states by `dt` and return the total error sample
     /// `b_on + z_N + z_B + z_K` (zero when noise is off; nothing is drawn then).
     pub fn sample_error(&mut self, dt: f64) -> Vec3 {
-        if !self.noise || !(dt > 0.0) || !dt.is_finite() {
+        if !self.noise || !dt.is_finite() || dt <= 0.0 {
             return if self.noise {
                 self.bias()
             } else {

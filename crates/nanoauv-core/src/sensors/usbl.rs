@@ -39,7 +39,7 @@ pub const N_HYDROPHONES: usize = 5;
 /// Number of hydrophone pairs (TDOA measurements).
 pub const N_PAIRS: usize = N_HYDROPHONES * (N_HYDROPHONES - 1) / 2;
 
-/// Distances below this [m] count as co-located with the transponder (no direction, no fix).
+/// Distances below this (m) count as co-located with the transponder (no direction, no fix).
 const MIN_RANGE: f64 = 1e-9;
 
 type SMat = SMatrix<f64, N_PAIRS, 3>;
@@ -50,21 +50,21 @@ type TdoaVec = SVector<f64, N_PAIRS>;
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct UsblParams {
-    /// Fix rate [Hz] (1).
+    /// Fix rate (Hz), default 1.
     pub rate_hz: f64,
-    /// Speed of sound [m/s] (1500).
+    /// Speed of sound (m/s), default 1500.
     pub c: f64,
-    /// Round-trip-time noise std [s] (6.67e-6).
+    /// Round-trip-time noise std (s), default 6.67e-6.
     pub rtt_std: f64,
-    /// Round-trip-time quantisation [s] (1e-6); 0 disables.
+    /// Round-trip-time quantisation (s), default 1e-6; 0 disables.
     pub rtt_resolution: f64,
-    /// TDOA noise std per hydrophone pair [s] (0.3e-6, paper; 0.26e-6 vendor-derived).
+    /// TDOA noise std per hydrophone pair (s) (0.3e-6, paper; 0.26e-6 vendor-derived).
     pub tdoa_std: f64,
-    /// Hydrophone positions in the array (= body) frame [m].
+    /// Hydrophone positions in the array (= body) frame (m).
     pub hydrophones: [[f64; 3]; N_HYDROPHONES],
-    /// Std of the USBL's internal AHRS roll, pitch, yaw error [rad] (0.2, 0.2, 1.0 deg).
+    /// Std of the USBL's internal AHRS roll, pitch, yaw error (rad) (0.2, 0.2, 1.0 deg).
     pub ahrs_std: [f64; 3],
-    /// Maximum range [m] (300); no fix beyond.
+    /// Maximum range (m), default 300; no fix beyond.
     pub max_range: f64,
 }
 
@@ -165,7 +165,7 @@ impl UsblModel {
                 ),
             )
         };
-        if !(hi > 0.0) || !(lo > 1e-10 * hi) {
+        if hi.is_nan() || lo.is_nan() || hi <= 0.0 || lo <= 1e-10 * hi {
             return Err(degenerate());
         }
         let sts_inv = sts.try_inverse().ok_or_else(degenerate)?;
@@ -229,7 +229,7 @@ impl UsblModel {
         // Least-squares direction (eq. 10) and body-frame fix (vehicle -> transponder).
         let d_hat = self.s_pinv * delta * (-p.c);
         let dn = d_hat.norm();
-        if !(dn > 0.0) || !dn.is_finite() {
+        if !dn.is_finite() || dn <= 0.0 {
             return None;
         }
         let fix_b = d_hat * (0.5 * p.c * rtt / dn);
@@ -252,7 +252,7 @@ impl UsblModel {
         let k_r = 0.25 * p.c * p.c * var_rtt;
         let to_home_n = -pos_n;
         let r = to_home_n.norm();
-        if !(r >= MIN_RANGE) || !r.is_finite() {
+        if !r.is_finite() || r < MIN_RANGE {
             return Mat3::identity() * k_r;
         }
         let c_bn = c_b_n(q);
