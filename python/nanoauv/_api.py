@@ -227,6 +227,7 @@ def evaluate(
     current: bool = True,
     mismatch: bool = True,
     progress: bool = False,
+    executor: Any = None,
 ) -> pd.DataFrame:
     """Evaluate tuning vectors on trajectories and seeds; one row per (param_index, trajectory, seed).
 
@@ -251,7 +252,7 @@ def evaluate(
                 job_s.append(s)
     out = _run_jobs(a, job_p, job_t, job_s, navigation=flt, loop_mode=lp, outages=_outages(outages),
                     config_json=as_config_json(config), threads=threads, noise=bool(noise),
-                    current=bool(current), mismatch=bool(mismatch), progress=progress)
+                    current=bool(current), mismatch=bool(mismatch), progress=progress, executor=executor)
     df = pd.DataFrame({"param_index": job_p, "trajectory": job_t, "seed": job_s})
     for k in range(5):
         df[f"a{k + 1}"] = a[job_p, k]
@@ -262,9 +263,16 @@ def evaluate(
     return df
 
 
-def _run_jobs(a, job_p, job_t, job_s, *, progress: bool, **kw) -> dict[str, Any]:
-    """Call the core in chunks (so a progress bar can move); results are chunking-independent."""
+def _run_jobs(a, job_p, job_t, job_s, *, progress: bool, executor: Any = None, **kw) -> dict[str, Any]:
+    """Call the core in chunks (so a progress bar can move); results are chunking-independent.
+
+    ``executor``, when given, is an object with ``run_jobs(a, job_p, job_t, job_s, progress=..., **kw)``
+    returning the same merged column dict (see :mod:`nanoauv.executors`); workers receive only
+    plain data (arrays, lists, the config as JSON) and call the native core themselves.
+    """
     n = len(job_p)
+    if executor is not None:
+        return executor.run_jobs(a, job_p, job_t, job_s, progress=progress, **kw)
     if not progress:
         return _core.evaluate(a, job_p, job_t, job_s, **kw)
     from tqdm.auto import tqdm
@@ -338,13 +346,14 @@ def objective(
     threads: int | None = None,
     config: ConfigLike = None,
     progress: bool = False,
+    executor: Any = None,
 ) -> pd.DataFrame:
     """The tuning objective (paper eq. 11): one row per parameter vector with J, g and crashed.
 
     See :func:`aggregate_objective` for how the runs over the trajectories are combined.
     """
     runs = evaluate(params, filter=filter, loop=loop, trajectories=trajectories, seeds=seeds, outages=outages,
-                    threads=threads, config=config, progress=progress)
+                    threads=threads, config=config, progress=progress, executor=executor)
     return aggregate_objective(runs, loop=loop)
 
 
