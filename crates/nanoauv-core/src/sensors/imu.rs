@@ -21,10 +21,12 @@ use rand_chacha::ChaCha8Rng;
 pub struct ImuParams {
     /// Output rate (Hz), default 100.
     pub rate_hz: f64,
-    /// Accelerometer error model (m/s^2).
+    /// Accelerometer error model (m/s^2). A partial object overrides the STIM300 values.
+    #[serde(deserialize_with = "super::stochastic::de_stim300_accel")]
     pub accel: StochasticErrorParams,
     /// Gyroscope error model (rad/s). Its `resolution` is the datasheet's angle increment per
     /// sample (rad); the rate quantum used is `resolution * rate_hz`.
+    #[serde(deserialize_with = "super::stochastic::de_stim300_gyro")]
     pub gyro: StochasticErrorParams,
 }
 

@@ -14,7 +14,8 @@ use rand_chacha::ChaCha8Rng;
 pub struct MagnetometerParams {
     /// Output rate (Hz), default 100.
     pub rate_hz: f64,
-    /// Error model (T).
+    /// Error model (T). A partial object overrides the RM3100 values.
+    #[serde(deserialize_with = "super::stochastic::de_rm3100")]
     pub error: StochasticErrorParams,
 }
 

@@ -151,6 +151,59 @@ impl StochasticErrorParams {
     }
 }
 
+/// All-optional mirror of [`StochasticErrorParams`] used to deserialise a *partial* nested error
+/// model on top of an instrument-specific base (serde's container default would otherwise fill
+/// the missing fields from `StochasticErrorParams::default()`, the accelerometer).
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PartialStochasticErrorParams {
+    n: Option<[f64; 3]>,
+    b: Option<[f64; 3]>,
+    k: Option<[f64; 3]>,
+    t_c: Option<[f64; 3]>,
+    turn_on_bias_std: Option<f64>,
+    range: Option<f64>,
+    resolution: Option<f64>,
+}
+
+impl PartialStochasticErrorParams {
+    fn over(self, base: StochasticErrorParams) -> StochasticErrorParams {
+        StochasticErrorParams {
+            n: self.n.unwrap_or(base.n),
+            b: self.b.unwrap_or(base.b),
+            k: self.k.unwrap_or(base.k),
+            t_c: self.t_c.unwrap_or(base.t_c),
+            turn_on_bias_std: self.turn_on_bias_std.unwrap_or(base.turn_on_bias_std),
+            range: self.range.unwrap_or(base.range),
+            resolution: self.resolution.unwrap_or(base.resolution),
+        }
+    }
+}
+
+/// Deserialise a partial error model over the STIM300 accelerometer defaults.
+pub(crate) fn de_stim300_accel<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<StochasticErrorParams, D::Error> {
+    let p: PartialStochasticErrorParams = serde::Deserialize::deserialize(d)?;
+    Ok(p.over(StochasticErrorParams::stim300_accel()))
+}
+
+/// Deserialise a partial error model over the STIM300 gyroscope defaults.
+pub(crate) fn de_stim300_gyro<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<StochasticErrorParams, D::Error> {
+    let p: PartialStochasticErrorParams = serde::Deserialize::deserialize(d)?;
+    Ok(p.over(StochasticErrorParams::stim300_gyro()))
+}
+
+/// Deserialise a partial error model over the RM3100 defaults.
+pub(crate) fn de_rm3100<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<StochasticErrorParams, D::Error> {
+    let p: PartialStochasticErrorParams = serde::Deserialize::deserialize(d)?;
+    Ok(p.over(StochasticErrorParams::rm3100()))
+}
+
 /// Saturate `x` to `[lo, hi]` (if `lo < hi`), then quantise to multiples of `res` (if `res > 0`),
 /// keeping the result inside the limits (steps one quantum inwards if rounding left them).
 #[inline]

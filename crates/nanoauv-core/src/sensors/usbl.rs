@@ -356,6 +356,20 @@ mod tests {
         }
     }
 
+    proptest::proptest! {
+        #[test]
+        fn noise_free_fix_equals_truth_everywhere(
+            n in -200.0f64..200.0, e in -200.0f64..200.0, d in -50.0f64..150.0,
+            phi in -3.1f64..3.1, theta in -1.5f64..1.5, psi in -3.14f64..3.14,
+        ) {
+            let pos = Vec3::new(n, e, d);
+            proptest::prop_assume!(pos.norm() > 0.1 && pos.norm() <= 300.0);
+            let mut m = model(false, 0);
+            let fix = m.measure(&pos, &quat_from_euler(&Vec3::new(phi, theta, psi))).unwrap();
+            proptest::prop_assert!((fix - pos).norm() < 1e-6);
+        }
+    }
+
     #[test]
     fn no_fix_beyond_max_range() {
         let mut m = model(true, 1);
