@@ -444,6 +444,61 @@ mod tests {
         }
     }
 
+    /// Each noise source alone (RTT incl. quantisation, TDOA, AHRS) against its own linearised
+    /// term, tighter (10 %), so that a wrong Jacobian of one term cannot hide behind another.
+    #[test]
+    fn each_noise_term_matches_its_linearisation() {
+        let base = UsblParams::default();
+        let only_rtt = UsblParams {
+            tdoa_std: 0.0,
+            ahrs_std: [0.0; 3],
+            ..base.clone()
+        };
+        let only_tdoa = UsblParams {
+            rtt_std: 0.0,
+            rtt_resolution: 0.0,
+            ahrs_std: [0.0; 3],
+            ..base.clone()
+        };
+        let only_ahrs = UsblParams {
+            rtt_std: 0.0,
+            rtt_resolution: 0.0,
+            tdoa_std: 0.0,
+            ..base.clone()
+        };
+        let pos = Vec3::new(-60.0, 70.0, 35.0);
+        let q = quat_from_euler(&Vec3::new(0.2, -0.3, -2.0));
+        for (name, p) in [("rtt", only_rtt), ("tdoa", only_tdoa), ("ahrs", only_ahrs)] {
+            let mut m = UsblModel::new(&p, ChaCha8Rng::seed_from_u64(8), true).unwrap();
+            let n = 20_000;
+            let mut s1 = Vec3::zeros();
+            let mut s2 = Mat3::zeros();
+            for _ in 0..n {
+                let err = m.measure(&pos, &q).unwrap() - pos;
+                s1 += err;
+                s2 += err * err.transpose();
+            }
+            let mean = s1 / n as f64;
+            let emp = s2 / n as f64 - mean * mean.transpose();
+            let pred = m.predicted_fix_cov(&pos, &q);
+            let ratio = emp.trace() / pred.trace();
+            println!(
+                "{name} only: trace emp {:.4e} pred {:.4e} ratio {ratio:.4}",
+                emp.trace(),
+                pred.trace()
+            );
+            assert!((ratio - 1.0).abs() < 0.1, "{name}: {ratio}");
+            // Direction of the error: the predicted covariance explains the empirical one.
+            let max_var = pred.diagonal().max();
+            for i in 0..3 {
+                if pred[(i, i)] > 0.1 * max_var {
+                    let r = (emp[(i, i)] / pred[(i, i)]).sqrt();
+                    assert!((r - 1.0).abs() < 0.1, "{name} axis {i}: {r}");
+                }
+            }
+        }
+    }
+
     #[test]
     fn predicted_std_grows_with_range() {
         let m = model(true, 0);
