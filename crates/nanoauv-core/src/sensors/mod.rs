@@ -53,10 +53,9 @@ mod tests {
         );
         assert!(serde_json::from_str::<UsblParams>(r#"{"speed": 1}"#).is_err());
         assert!(serde_json::from_str::<DepthParams>(r#"{"k_p": 1, "bogus": 2}"#).is_err());
-        for text in [serde_json::to_string(&UsblParams::default()).unwrap()] {
-            let back: UsblParams = serde_json::from_str(&text).unwrap();
-            assert_eq!(back, UsblParams::default());
-        }
+        let text = serde_json::to_string(&UsblParams::default()).unwrap();
+        let back: UsblParams = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, UsblParams::default());
         let m: MagnetometerParams = serde_json::from_str("{}").unwrap();
         assert_eq!(m, MagnetometerParams::default());
     }

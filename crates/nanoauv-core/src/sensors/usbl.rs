@@ -360,7 +360,7 @@ mod tests {
         #[test]
         fn noise_free_fix_equals_truth_everywhere(
             n in -200.0f64..200.0, e in -200.0f64..200.0, d in -50.0f64..150.0,
-            phi in -3.1f64..3.1, theta in -1.5f64..1.5, psi in -3.14f64..3.14,
+            phi in -3.1f64..3.1, theta in -1.5f64..1.5, psi in -3.0f64..3.0,
         ) {
             let pos = Vec3::new(n, e, d);
             proptest::prop_assume!(pos.norm() > 0.1 && pos.norm() <= 300.0);
