@@ -356,6 +356,20 @@ mod tests {
         }
     }
 
+    proptest::proptest! {
+        #[test]
+        fn noise_free_fix_equals_truth_everywhere(
+            n in -200.0f64..200.0, e in -200.0f64..200.0, d in -50.0f64..150.0,
+            phi in -3.1f64..3.1, theta in -1.5f64..1.5, psi in -3.0f64..3.0,
+        ) {
+            let pos = Vec3::new(n, e, d);
+            proptest::prop_assume!(pos.norm() > 0.1 && pos.norm() <= 300.0);
+            let mut m = model(false, 0);
+            let fix = m.measure(&pos, &quat_from_euler(&Vec3::new(phi, theta, psi))).unwrap();
+            proptest::prop_assert!((fix - pos).norm() < 1e-6);
+        }
+    }
+
     #[test]
     fn no_fix_beyond_max_range() {
         let mut m = model(true, 1);
@@ -427,6 +441,61 @@ mod tests {
             }
             // Bias is negligible relative to the spread.
             assert!(mean.norm() < 0.1 * emp.trace().sqrt(), "{mean}");
+        }
+    }
+
+    /// Each noise source alone (RTT incl. quantisation, TDOA, AHRS) against its own linearised
+    /// term, tighter (10 %), so that a wrong Jacobian of one term cannot hide behind another.
+    #[test]
+    fn each_noise_term_matches_its_linearisation() {
+        let base = UsblParams::default();
+        let only_rtt = UsblParams {
+            tdoa_std: 0.0,
+            ahrs_std: [0.0; 3],
+            ..base.clone()
+        };
+        let only_tdoa = UsblParams {
+            rtt_std: 0.0,
+            rtt_resolution: 0.0,
+            ahrs_std: [0.0; 3],
+            ..base.clone()
+        };
+        let only_ahrs = UsblParams {
+            rtt_std: 0.0,
+            rtt_resolution: 0.0,
+            tdoa_std: 0.0,
+            ..base.clone()
+        };
+        let pos = Vec3::new(-60.0, 70.0, 35.0);
+        let q = quat_from_euler(&Vec3::new(0.2, -0.3, -2.0));
+        for (name, p) in [("rtt", only_rtt), ("tdoa", only_tdoa), ("ahrs", only_ahrs)] {
+            let mut m = UsblModel::new(&p, ChaCha8Rng::seed_from_u64(8), true).unwrap();
+            let n = 20_000;
+            let mut s1 = Vec3::zeros();
+            let mut s2 = Mat3::zeros();
+            for _ in 0..n {
+                let err = m.measure(&pos, &q).unwrap() - pos;
+                s1 += err;
+                s2 += err * err.transpose();
+            }
+            let mean = s1 / n as f64;
+            let emp = s2 / n as f64 - mean * mean.transpose();
+            let pred = m.predicted_fix_cov(&pos, &q);
+            let ratio = emp.trace() / pred.trace();
+            println!(
+                "{name} only: trace emp {:.4e} pred {:.4e} ratio {ratio:.4}",
+                emp.trace(),
+                pred.trace()
+            );
+            assert!((ratio - 1.0).abs() < 0.1, "{name}: {ratio}");
+            // Direction of the error: the predicted covariance explains the empirical one.
+            let max_var = pred.diagonal().max();
+            for i in 0..3 {
+                if pred[(i, i)] > 0.1 * max_var {
+                    let r = (emp[(i, i)] / pred[(i, i)]).sqrt();
+                    assert!((r - 1.0).abs() < 0.1, "{name} axis {i}: {r}");
+                }
+            }
         }
     }
 
