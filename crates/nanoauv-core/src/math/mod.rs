@@ -124,7 +124,7 @@ mod tests {
 
     proptest! {
         #[test]
-        fn euler_round_trip(phi in -3.1f64..3.1, theta in -1.5f64..1.5, psi in -3.14f64..3.14) {
+        fn euler_round_trip(phi in -3.1f64..3.1, theta in -1.5f64..1.5, psi in -3.1f64..3.1) {
             let e = Vec3::new(phi, theta, psi);
             let back = euler_from_quat(&quat_from_euler(&e));
             prop_assert!((back - e).norm() < 1e-9);
@@ -139,7 +139,7 @@ mod tests {
         }
 
         #[test]
-        fn rotation_is_orthonormal(phi in -3.1f64..3.1, theta in -1.5f64..1.5, psi in -3.14f64..3.14) {
+        fn rotation_is_orthonormal(phi in -3.1f64..3.1, theta in -1.5f64..1.5, psi in -3.1f64..3.1) {
             let c = c_b_n(&quat_from_euler(&Vec3::new(phi, theta, psi)));
             prop_assert!((c.transpose() * c - Mat3::identity()).norm() < 1e-12);
             prop_assert!((c.determinant() - 1.0).abs() < 1e-12);
@@ -148,7 +148,7 @@ mod tests {
         #[test]
         fn wrap_is_in_range(a in -100.0f64..100.0) {
             let w = wrap_pi(a);
-            prop_assert!(w >= -std::f64::consts::PI && w < std::f64::consts::PI);
+            prop_assert!((-std::f64::consts::PI..std::f64::consts::PI).contains(&w));
             prop_assert!(((a - w) / (2.0 * std::f64::consts::PI)).round() * 2.0 * std::f64::consts::PI - (a - w) < 1e-9);
         }
     }
