@@ -64,7 +64,12 @@ impl CurrentParams {
         for i in 0..3 {
             check_nonnegative(&format!("{prefix}.sigma[{i}]"), self.sigma[i])?;
             check_nonnegative(&format!("{prefix}.limit[{i}]"), self.limit[i])?;
-            crate::error::check_range(&format!("{prefix}.initial_n[{i}]"), self.initial_n[i], -1e3, 1e3)?;
+            crate::error::check_range(
+                &format!("{prefix}.initial_n[{i}]"),
+                self.initial_n[i],
+                -1e3,
+                1e3,
+            )?;
         }
         Ok(())
     }
@@ -93,8 +98,20 @@ impl WaterCurrent {
     /// `mu` is treated as disabling the process rather than panicking).
     pub fn new(p: &CurrentParams, mut rng: ChaCha8Rng) -> Self {
         let enabled = p.enabled && p.mu.is_finite() && p.mu > 0.0;
-        let sigma = Vec3::new(p.sigma[0], p.sigma[1], p.sigma[2]).map(|s| if s.is_finite() { s.abs() } else { 0.0 });
-        let limit = Vec3::new(p.limit[0], p.limit[1], p.limit[2]).map(|l| if l.is_nan() { 0.0 } else { l.abs() });
+        let sigma = Vec3::new(p.sigma[0], p.sigma[1], p.sigma[2]).map(|s| {
+            if s.is_finite() {
+                s.abs()
+            } else {
+                0.0
+            }
+        });
+        let limit = Vec3::new(p.limit[0], p.limit[1], p.limit[2]).map(|l| {
+            if l.is_nan() {
+                0.0
+            } else {
+                l.abs()
+            }
+        });
         let mut v = Vec3::zeros();
         if enabled {
             if p.start_stationary {
@@ -110,12 +127,20 @@ impl WaterCurrent {
                 v[i] = v[i].clamp(-limit[i], limit[i]);
             }
         }
-        Self { mu: p.mu, sigma, limit, enabled, v, last_rate: Vec3::zeros(), rng }
+        Self {
+            mu: p.mu,
+            sigma,
+            limit,
+            enabled,
+            v,
+            last_rate: Vec3::zeros(),
+            rng,
+        }
     }
 
     /// Advance by `dt` (exact discretisation, then saturation). Disabled or `dt <= 0`: no-op.
     pub fn step(&mut self, dt: f64) {
-        if !self.enabled || !(dt.is_finite() && dt > 0.0) {
+        if !self.enabled || !dt.is_finite() || dt <= 0.0 {
             return;
         }
         let phi = (-self.mu * dt).exp();
@@ -123,7 +148,8 @@ impl WaterCurrent {
         let old = self.v;
         for i in 0..3 {
             let n: f64 = self.rng.sample(StandardNormal);
-            self.v[i] = (phi * self.v[i] + self.sigma[i] * q * n).clamp(-self.limit[i], self.limit[i]);
+            self.v[i] =
+                (phi * self.v[i] + self.sigma[i] * q * n).clamp(-self.limit[i], self.limit[i]);
         }
         self.last_rate = (self.v - old) / dt;
     }
@@ -155,7 +181,10 @@ mod tests {
 
     #[test]
     fn stationary_std_matches_psd_interpretation() {
-        let p = CurrentParams { limit: [1e3; 3], ..CurrentParams::default() };
+        let p = CurrentParams {
+            limit: [1e3; 3],
+            ..CurrentParams::default()
+        };
         let want = p.stationary_std();
         assert!((want[0] - 0.05 / 0.4f64.sqrt()).abs() < 1e-15);
         for dt in [0.1, 0.5] {
@@ -169,7 +198,11 @@ mod tests {
             }
             for i in 0..3 {
                 let std = (s2[i] / n as f64).sqrt();
-                assert!((std / want[i] - 1.0).abs() < 0.1, "dt {dt} axis {i}: {std} vs {}", want[i]);
+                assert!(
+                    (std / want[i] - 1.0).abs() < 0.1,
+                    "dt {dt} axis {i}: {std} vs {}",
+                    want[i]
+                );
             }
         }
     }
@@ -192,7 +225,10 @@ mod tests {
 
     #[test]
     fn disabled_is_zero_and_draws_nothing() {
-        let p = CurrentParams { enabled: false, ..CurrentParams::default() };
+        let p = CurrentParams {
+            enabled: false,
+            ..CurrentParams::default()
+        };
         let mut c = WaterCurrent::new(&p, ChaCha8Rng::seed_from_u64(5));
         for _ in 0..100 {
             c.step(0.1);
@@ -204,7 +240,10 @@ mod tests {
 
     #[test]
     fn reproducible_and_correlated() {
-        let p = CurrentParams { start_stationary: false, ..CurrentParams::default() };
+        let p = CurrentParams {
+            start_stationary: false,
+            ..CurrentParams::default()
+        };
         let mut a = WaterCurrent::new(&p, ChaCha8Rng::seed_from_u64(9));
         let mut b = WaterCurrent::new(&p, ChaCha8Rng::seed_from_u64(9));
         assert_eq!(a.velocity_n(), Vec3::zeros());
@@ -215,6 +254,10 @@ mod tests {
         assert_eq!(a.velocity_n(), b.velocity_n());
         assert!(a.velocity_n().norm() > 0.0);
         assert!((a.derivative_n() + 0.2 * a.velocity_n()).norm() < 1e-15);
-        assert!(CurrentParams { mu: 0.0, ..p }.validate("c").unwrap_err().to_string().contains("c.mu"));
+        assert!(CurrentParams { mu: 0.0, ..p }
+            .validate("c")
+            .unwrap_err()
+            .to_string()
+            .contains("c.mu"));
     }
 }

@@ -16,7 +16,9 @@ pub struct MagneticFieldParams {
 
 impl Default for MagneticFieldParams {
     fn default() -> Self {
-        Self { field_n: [17983.6e-9, -4755.4e-9, -32898.3e-9] }
+        Self {
+            field_n: [17983.6e-9, -4755.4e-9, -32898.3e-9],
+        }
     }
 }
 
@@ -27,7 +29,10 @@ impl MagneticFieldParams {
             check_range(&format!("{prefix}.field_n[{i}]"), *c, -1e-3, 1e-3)?;
         }
         if self.field().norm() == 0.0 {
-            return Err(crate::error::NanoauvError::param(format!("{prefix}.field_n"), "must be non-zero"));
+            return Err(crate::error::NanoauvError::param(
+                format!("{prefix}.field_n"),
+                "must be non-zero",
+            ));
         }
         Ok(())
     }

@@ -41,7 +41,12 @@ fn sat(x: f64, lim: f64) -> f64 {
 impl Actuators {
     /// All actuators at rest (zero thrust, zero buoyancy change, mass centred).
     pub fn new(params: &VehicleParams) -> Self {
-        Self { params: params.clone(), thrust: [0.0; 3], delta_buoyancy_n: 0.0, mass_x_m: 0.0 }
+        Self {
+            params: params.clone(),
+            thrust: [0.0; 3],
+            delta_buoyancy_n: 0.0,
+            mass_x_m: 0.0,
+        }
     }
 
     /// Set the states directly (saturated), e.g. to start a run trimmed.
@@ -58,13 +63,23 @@ impl Actuators {
     /// the first-order lag `T f_dot = f_cmd - f`, buoyancy engine and mass move toward their
     /// (saturated) commands at most at their rate limits. NaN commands count as 0; a
     /// non-positive or non-finite `dt` does nothing.
-    pub fn step(&mut self, thrust_cmd: &ThrusterCommand, buoyancy_cmd_n: f64, mass_x_cmd_m: f64, dt: f64) {
+    pub fn step(
+        &mut self,
+        thrust_cmd: &ThrusterCommand,
+        buoyancy_cmd_n: f64,
+        mass_x_cmd_m: f64,
+        dt: f64,
+    ) {
         if !(dt.is_finite() && dt > 0.0) {
             return;
         }
         let tp = &self.params.thrusters;
         let lim = tp.limits();
-        let alpha = if tp.time_constant_s > 0.0 { 1.0 - (-dt / tp.time_constant_s).exp() } else { 1.0 };
+        let alpha = if tp.time_constant_s > 0.0 {
+            1.0 - (-dt / tp.time_constant_s).exp()
+        } else {
+            1.0
+        };
         for k in 0..3 {
             let c = sat(thrust_cmd[k], lim[k]);
             self.thrust[k] += alpha * (c - self.thrust[k]);
@@ -84,7 +99,10 @@ impl Actuators {
 
     /// Trim state (buoyancy change and movable-mass position) for the restoring forces.
     pub fn trim(&self) -> Trim {
-        Trim { delta_buoyancy_n: self.delta_buoyancy_n, mass_x_m: self.mass_x_m }
+        Trim {
+            delta_buoyancy_n: self.delta_buoyancy_n,
+            mass_x_m: self.mass_x_m,
+        }
     }
 
     /// Current thrusts `[port, starboard, vertical]`, N.
@@ -96,8 +114,8 @@ impl Actuators {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::vehicle::{step_rk4, Hydrodynamics, Mismatch, RigidBodyState};
     use crate::math::{euler_from_quat, Vec3};
+    use crate::vehicle::{step_rk4, Hydrodynamics, Mismatch, RigidBodyState};
 
     #[test]
     fn lag_saturation_and_rate_limits() {
@@ -150,7 +168,10 @@ mod tests {
         let f_cruise = 0.5 * h.damping()[0] / 2.0;
         assert!(f_cruise <= 0.5 * fmax);
         // turn: simple feedback on r and u in simulation, then check the steady thrusts.
-        let mut s = RigidBodyState { nu: Vec6::new(0.5, 0.0, 0.0, 0.0, 0.0, 0.0), ..Default::default() };
+        let mut s = RigidBodyState {
+            nu: Vec6::new(0.5, 0.0, 0.0, 0.0, 0.0, 0.0),
+            ..Default::default()
+        };
         let mut act = Actuators::new(&p);
         let (u_d, r_d) = (0.5, 0.1);
         let (mut iu, mut ir) = (0.0, 0.0);
@@ -163,15 +184,33 @@ mod tests {
             let n = 0.5 * er + 0.5 * ir;
             let dfp = n / p.thrusters.y_h_m;
             act.step(&[0.5 * (fx + dfp), 0.5 * (fx - dfp), 0.0], 0.0, 0.0, dt);
-            s = step_rk4(&h, &s, &act.tau(), &act.trim(), &Vec3::zeros(), &Vec3::zeros(), dt);
+            s = step_rk4(
+                &h,
+                &s,
+                &act.tau(),
+                &act.trim(),
+                &Vec3::zeros(),
+                &Vec3::zeros(),
+                dt,
+            );
         }
-        assert!((s.nu[0] - u_d).abs() < 1e-3 && (s.nu[5] - r_d).abs() < 1e-3, "{:?}", s.nu);
+        assert!(
+            (s.nu[0] - u_d).abs() < 1e-3 && (s.nu[5] - r_d).abs() < 1e-3,
+            "{:?}",
+            s.nu
+        );
         let f = act.thrust();
         let radius = (s.nu[0].powi(2) + s.nu[1].powi(2)).sqrt() / s.nu[5];
         assert!((radius - 5.0).abs() < 0.1, "radius {radius}");
-        assert!(f[0].abs() <= 0.55 * fmax && f[1].abs() <= 0.55 * fmax, "thrust {f:?}");
+        assert!(
+            f[0].abs() <= 0.55 * fmax && f[1].abs() <= 0.55 * fmax,
+            "thrust {f:?}"
+        );
         let n = act.tau()[5];
-        assert!(n.abs() <= 0.5 * 2.0 * fmax * p.thrusters.y_h_m, "yaw moment {n}");
+        assert!(
+            n.abs() <= 0.5 * 2.0 * fmax * p.thrusters.y_h_m,
+            "yaw moment {n}"
+        );
         // pitch hold 12 deg by the vertical thruster alone
         let m_pitch = h.pitch_moment_for_pitch(12f64.to_radians());
         let fv = m_pitch / (-p.thrusters.x_v_m);

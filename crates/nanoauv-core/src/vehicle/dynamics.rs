@@ -56,7 +56,11 @@ pub struct RigidBodyState {
 
 impl Default for RigidBodyState {
     fn default() -> Self {
-        Self { pos_n: Vec3::zeros(), q: Quat::identity(), nu: Vec6::zeros() }
+        Self {
+            pos_n: Vec3::zeros(),
+            q: Quat::identity(),
+            nu: Vec6::zeros(),
+        }
     }
 }
 
@@ -89,9 +93,12 @@ impl Hydrodynamics {
         let inertia = Mat3::from_diagonal(&Vec3::new(i[0], i[1], i[2]));
         let r_g = Vec3::new(0.0, 0.0, p.z_g);
         let mut m_rb = Mat6::zeros();
-        m_rb.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Mat3::identity() * m));
-        m_rb.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-m * skew(&r_g)));
-        m_rb.fixed_view_mut::<3, 3>(3, 0).copy_from(&(m * skew(&r_g)));
+        m_rb.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(Mat3::identity() * m));
+        m_rb.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(-m * skew(&r_g)));
+        m_rb.fixed_view_mut::<3, 3>(3, 0)
+            .copy_from(&(m * skew(&r_g)));
         m_rb.fixed_view_mut::<3, 3>(3, 3).copy_from(&inertia);
         let ma_nom = p.added_mass();
         let d_nom = p.damping();
@@ -107,7 +114,9 @@ impl Hydrodynamics {
         }
         let m_inv = m_total
             .try_inverse()
-            .ok_or_else(|| NanoauvError::NotPositiveDefinite { name: "vehicle mass matrix".into() })?;
+            .ok_or_else(|| NanoauvError::NotPositiveDefinite {
+                name: "vehicle mass matrix".into(),
+            })?;
         let w = m * p.g;
         Ok(Self {
             m,
@@ -198,9 +207,12 @@ impl Hydrodynamics {
         let sg = skew(&self.r_g);
         let mut c = Mat6::zeros();
         c.fixed_view_mut::<3, 3>(0, 0).copy_from(&(self.m * sw));
-        c.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-self.m * sw * sg));
-        c.fixed_view_mut::<3, 3>(3, 0).copy_from(&(self.m * sg * sw));
-        c.fixed_view_mut::<3, 3>(3, 3).copy_from(&(-skew(&(self.inertia * w))));
+        c.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(-self.m * sw * sg));
+        c.fixed_view_mut::<3, 3>(3, 0)
+            .copy_from(&(self.m * sg * sw));
+        c.fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&(-skew(&(self.inertia * w))));
         c
     }
 
@@ -244,7 +256,11 @@ impl Hydrodynamics {
     /// CG including the movable-mass shift.
     #[inline]
     pub fn r_g_trimmed(&self, trim: &Trim) -> Vec3 {
-        Vec3::new(self.r_g.x + self.movable_mass * trim.mass_x_m / self.m, self.r_g.y, self.r_g.z)
+        Vec3::new(
+            self.r_g.x + self.movable_mass * trim.mass_x_m / self.m,
+            self.r_g.y,
+            self.r_g.z,
+        )
     }
 
     /// Restoring forces g(eta) (Fossen 2011 eq. 4.6, left-hand side sign convention).
@@ -287,7 +303,14 @@ impl Hydrodynamics {
         let w = Vec3::new(nu[3], nu[4], nu[5]);
         let vc_b = q.inverse_transform_vector(current_n);
         let vcd_b = q.inverse_transform_vector(current_dot_n);
-        let nu_r = Vec6::new(nu[0] - vc_b.x, nu[1] - vc_b.y, nu[2] - vc_b.z, nu[3], nu[4], nu[5]);
+        let nu_r = Vec6::new(
+            nu[0] - vc_b.x,
+            nu[1] - vc_b.y,
+            nu[2] - vc_b.z,
+            nu[3],
+            nu[4],
+            nu[5],
+        );
         // d/dt (C_n^b v_c) = -omega x (C_n^b v_c) + C_n^b v_c_dot
         let a_c = vcd_b - w.cross(&vc_b);
         let mut rhs = tau - self.c_rb_nu(nu) - self.c_a_nu(&nu_r) - self.restoring(q, trim);
@@ -345,12 +368,33 @@ pub fn step_rk4(
     let c_mid = current_n + half * current_dot_n;
     let c_end = current_n + dt * current_dot_n;
     let (p1, q1, n1) = derivative(h, &q0, &s.nu, tau, trim, current_n, current_dot_n);
-    let (p2, q2, n2) =
-        derivative(h, &(q0 + q1 * half), &(s.nu + n1 * half), tau, trim, &c_mid, current_dot_n);
-    let (p3, q3, n3) =
-        derivative(h, &(q0 + q2 * half), &(s.nu + n2 * half), tau, trim, &c_mid, current_dot_n);
-    let (p4, q4, n4) =
-        derivative(h, &(q0 + q3 * dt), &(s.nu + n3 * dt), tau, trim, &c_end, current_dot_n);
+    let (p2, q2, n2) = derivative(
+        h,
+        &(q0 + q1 * half),
+        &(s.nu + n1 * half),
+        tau,
+        trim,
+        &c_mid,
+        current_dot_n,
+    );
+    let (p3, q3, n3) = derivative(
+        h,
+        &(q0 + q2 * half),
+        &(s.nu + n2 * half),
+        tau,
+        trim,
+        &c_mid,
+        current_dot_n,
+    );
+    let (p4, q4, n4) = derivative(
+        h,
+        &(q0 + q3 * dt),
+        &(s.nu + n3 * dt),
+        tau,
+        trim,
+        &c_end,
+        current_dot_n,
+    );
     let sixth = dt / 6.0;
     let pos_n = s.pos_n + (p1 + 2.0 * p2 + 2.0 * p3 + p4) * sixth;
     let q = UnitQuaternion::new_normalize(q0 + (q1 + q2 * 2.0 + q3 * 2.0 + q4) * sixth);
@@ -393,7 +437,15 @@ mod tests {
     #[test]
     fn neutral_vehicle_at_rest_stays_at_rest() {
         let h = hydro();
-        let s = run(&h, RigidBodyState::default(), &Vec6::zeros(), &Trim::default(), &z3(), 60.0, 0.01);
+        let s = run(
+            &h,
+            RigidBodyState::default(),
+            &Vec6::zeros(),
+            &Trim::default(),
+            &z3(),
+            60.0,
+            0.01,
+        );
         assert!(s.pos_n.norm() < 1e-9, "drift {}", s.pos_n.norm());
         assert!(s.nu.norm() < 1e-12);
         assert!(s.q.angle() < 1e-12);
@@ -402,8 +454,7 @@ mod tests {
     fn random_nu(rng: &mut ChaCha8Rng) -> Vec6 {
         let mut nu = Vec6::zeros();
         for k in 0..6 {
-            let scale = if k < 3 { 0.5 } else { 0.5 };
-            nu[k] = scale * (2.0 * rng.random::<f64>() - 1.0);
+            nu[k] = 0.5 * (2.0 * rng.random::<f64>() - 1.0);
         }
         nu
     }
@@ -411,11 +462,17 @@ mod tests {
     #[test]
     fn kinetic_energy_decays_monotonically_without_restoring() {
         // z_g = 0: no restoring moment, so 1/2 nu^T M nu must decay at every step.
-        let p = VehicleParams { z_g: 0.0, ..VehicleParams::default() };
+        let p = VehicleParams {
+            z_g: 0.0,
+            ..VehicleParams::default()
+        };
         let h = Hydrodynamics::new(&p, &Mismatch::nominal()).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         for _ in 0..3 {
-            let mut s = RigidBodyState { nu: random_nu(&mut rng), ..Default::default() };
+            let mut s = RigidBodyState {
+                nu: random_nu(&mut rng),
+                ..Default::default()
+            };
             let mut e = h.kinetic_energy(&s.nu);
             let e0 = e;
             for _ in 0..3000 {
@@ -438,7 +495,9 @@ mod tests {
             q: quat_from_euler(&Vec3::new(0.3, -0.2, 1.0)),
             ..Default::default()
         };
-        let energy = |s: &RigidBodyState| h.kinetic_energy(&s.nu) + h.potential_energy(&s.pos_n, &s.q, &trim);
+        let energy = |s: &RigidBodyState| {
+            h.kinetic_energy(&s.nu) + h.potential_energy(&s.pos_n, &s.q, &trim)
+        };
         let mut e = energy(&s);
         for _ in 0..3000 {
             s = step_rk4(&h, &s, &Vec6::zeros(), &trim, &z3(), &z3(), 0.01);
@@ -452,11 +511,21 @@ mod tests {
     fn roll_and_pitch_return_to_level() {
         let h = hydro();
         let d = 20f64.to_radians();
-        for e0 in [Vec3::new(d, 0.0, 0.0), Vec3::new(0.0, d, 0.0), Vec3::new(d, -d, 0.5)] {
-            let s0 = RigidBodyState { q: quat_from_euler(&e0), ..Default::default() };
+        for e0 in [
+            Vec3::new(d, 0.0, 0.0),
+            Vec3::new(0.0, d, 0.0),
+            Vec3::new(d, -d, 0.5),
+        ] {
+            let s0 = RigidBodyState {
+                q: quat_from_euler(&e0),
+                ..Default::default()
+            };
             let s = run(&h, s0, &Vec6::zeros(), &Trim::default(), &z3(), 60.0, 0.01);
             let e = euler_from_quat(&s.q);
-            assert!(e.x.abs() < 0.5f64.to_radians() && e.y.abs() < 0.5f64.to_radians(), "{e:?}");
+            assert!(
+                e.x.abs() < 0.5f64.to_radians() && e.y.abs() < 0.5f64.to_radians(),
+                "{e:?}"
+            );
         }
     }
 
@@ -465,9 +534,22 @@ mod tests {
         let h = hydro();
         let t = 0.356;
         let tau = Vec6::new(t, 0.0, 0.0, 0.0, 0.0, 0.0);
-        let s = run(&h, RigidBodyState::default(), &tau, &Trim::default(), &z3(), 60.0, 0.01);
+        let s = run(
+            &h,
+            RigidBodyState::default(),
+            &tau,
+            &Trim::default(),
+            &z3(),
+            60.0,
+            0.01,
+        );
         let u_ss = t / h.damping()[0];
-        assert!((s.nu[0] - u_ss).abs() < 1e-3 * u_ss, "u {} vs {}", s.nu[0], u_ss);
+        assert!(
+            (s.nu[0] - u_ss).abs() < 1e-3 * u_ss,
+            "u {} vs {}",
+            s.nu[0],
+            u_ss
+        );
         assert!((u_ss - 0.5).abs() < 0.01);
         let e = euler_from_quat(&s.q);
         assert!(e.y.abs() < 1e-6);
@@ -477,7 +559,10 @@ mod tests {
     fn vehicle_drifts_with_constant_current() {
         let h = hydro();
         let cur = Vec3::new(0.1, -0.05, 0.02);
-        let s0 = RigidBodyState { q: quat_from_euler(&Vec3::new(0.0, 0.0, 0.7)), ..Default::default() };
+        let s0 = RigidBodyState {
+            q: quat_from_euler(&Vec3::new(0.0, 0.0, 0.7)),
+            ..Default::default()
+        };
         let s = run(&h, s0, &Vec6::zeros(), &Trim::default(), &cur, 60.0, 0.01);
         let v_ground = s.q * Vec3::new(s.nu[0], s.nu[1], s.nu[2]);
         assert!((v_ground - cur).norm() < 1e-4, "{v_ground:?}");
@@ -491,7 +576,10 @@ mod tests {
         // Neutral body in uniformly accelerating water: with the Froude-Krylov force and the
         // added-mass term, nu_r stays exactly zero (the body moves with the water). z_g = 0:
         // with a CG below the CB the body also swings like a pendulum in the accelerating water.
-        let p0 = VehicleParams { z_g: 0.0, ..VehicleParams::default() };
+        let p0 = VehicleParams {
+            z_g: 0.0,
+            ..VehicleParams::default()
+        };
         let h = Hydrodynamics::new(&p0, &Mismatch::nominal()).unwrap();
         let acc = Vec3::new(0.01, 0.005, 0.0);
         let mut s = RigidBodyState::default();
@@ -504,7 +592,10 @@ mod tests {
         let v_ground = s.q * Vec3::new(s.nu[0], s.nu[1], s.nu[2]);
         assert!((v_ground - cur).norm() < 1e-9, "{v_ground:?} vs {cur:?}");
         // Without Froude-Krylov the body lags (Fossen eq. 1 as printed).
-        let p = VehicleParams { froude_krylov: false, ..p0 };
+        let p = VehicleParams {
+            froude_krylov: false,
+            ..p0
+        };
         let h2 = Hydrodynamics::new(&p, &Mismatch::nominal()).unwrap();
         let mut s = RigidBodyState::default();
         for k in 0..1000 {
@@ -524,7 +615,10 @@ mod tests {
             ..Default::default()
         };
         let tau = Vec6::new(0.3, 0.0, 0.1, 0.0, -0.02, 0.03);
-        let trim = Trim { delta_buoyancy_n: 0.05, mass_x_m: 0.02 };
+        let trim = Trim {
+            delta_buoyancy_n: 0.05,
+            mass_x_m: 0.02,
+        };
         let cur = Vec3::new(0.1, 0.05, 0.0);
         let t = 2.0;
         let reference = run(&h, s0, &tau, &trim, &cur, t, 0.05 / 64.0);
@@ -539,7 +633,10 @@ mod tests {
         let e3 = err(0.0125);
         let r1 = e1 / e2;
         let r2 = e2 / e3;
-        assert!((12.0..22.0).contains(&r1) && (12.0..22.0).contains(&r2), "{e1} {e2} {e3} {r1} {r2}");
+        assert!(
+            (12.0..22.0).contains(&r1) && (12.0..22.0).contains(&r2),
+            "{e1} {e2} {e3} {r1} {r2}"
+        );
     }
 
     #[test]
@@ -560,15 +657,42 @@ mod tests {
         let h = hydro();
         // positive roll -> negative (restoring) roll acceleration
         let q = quat_from_euler(&Vec3::new(0.2, 0.0, 0.0));
-        let a = h.nu_dot(&Vec6::zeros(), &q, &Vec6::zeros(), &Trim::default(), &z3(), &z3());
+        let a = h.nu_dot(
+            &Vec6::zeros(),
+            &q,
+            &Vec6::zeros(),
+            &Trim::default(),
+            &z3(),
+            &z3(),
+        );
         assert!(a[3] < 0.0);
         // more buoyant -> upward (negative w) acceleration
-        let trim = Trim { delta_buoyancy_n: 0.1, mass_x_m: 0.0 };
-        let a = h.nu_dot(&Vec6::zeros(), &Quat::identity(), &Vec6::zeros(), &trim, &z3(), &z3());
+        let trim = Trim {
+            delta_buoyancy_n: 0.1,
+            mass_x_m: 0.0,
+        };
+        let a = h.nu_dot(
+            &Vec6::zeros(),
+            &Quat::identity(),
+            &Vec6::zeros(),
+            &trim,
+            &z3(),
+            &z3(),
+        );
         assert!(a[2] < 0.0);
         // mass forward -> nose-down (negative q_dot)
-        let trim = Trim { delta_buoyancy_n: 0.0, mass_x_m: 0.03 };
-        let a = h.nu_dot(&Vec6::zeros(), &Quat::identity(), &Vec6::zeros(), &trim, &z3(), &z3());
+        let trim = Trim {
+            delta_buoyancy_n: 0.0,
+            mass_x_m: 0.03,
+        };
+        let a = h.nu_dot(
+            &Vec6::zeros(),
+            &Quat::identity(),
+            &Vec6::zeros(),
+            &trim,
+            &z3(),
+            &z3(),
+        );
         assert!(a[4] < 0.0);
     }
 
@@ -580,14 +704,45 @@ mod tests {
             let x = h.mass_x_for_pitch(th);
             let p = VehicleParams::default();
             assert!(x.abs() <= p.movable_mass.max_x_m, "trim {x} beyond travel");
-            let trim = Trim { delta_buoyancy_n: 0.0, mass_x_m: x };
+            let trim = Trim {
+                delta_buoyancy_n: 0.0,
+                mass_x_m: x,
+            };
             let q = quat_from_euler(&Vec3::new(0.0, th, 0.0));
             let a = h.nu_dot(&Vec6::zeros(), &q, &Vec6::zeros(), &trim, &z3(), &z3());
             assert!(a.norm() < 1e-12, "{a:?}");
             // and it settles there from level
-            let s = run(&h, RigidBodyState::default(), &Vec6::zeros(), &trim, &z3(), 60.0, 0.01);
+            let s = run(
+                &h,
+                RigidBodyState::default(),
+                &Vec6::zeros(),
+                &trim,
+                &z3(),
+                60.0,
+                0.01,
+            );
             assert!((euler_from_quat(&s.q).y - th).abs() < 1e-3);
         }
+    }
+
+    #[test]
+    fn mismatch_scales_added_mass_and_damping() {
+        let p = VehicleParams::default();
+        let mut mm = Mismatch::nominal();
+        mm.added_mass[1] = 1.2;
+        mm.damping[5] = 0.8;
+        let h0 = hydro();
+        let h = Hydrodynamics::new(&p, &mm).unwrap();
+        assert!((h.added_mass()[1] - 1.2 * h0.added_mass()[1]).abs() < 1e-12);
+        assert!((h.damping()[5] - 0.8 * h0.damping()[5]).abs() < 1e-12);
+        assert_eq!(h.added_mass()[0], h0.added_mass()[0]);
+        assert_eq!(h.damping()[1], h0.damping()[1]);
+        assert!(
+            (h.mass_matrix()[(1, 1)] - h0.mass_matrix()[(1, 1)] - 0.2 * h0.added_mass()[1]).abs()
+                < 1e-12
+        );
+        mm.damping[0] = -1.0;
+        assert!(Hydrodynamics::new(&p, &mm).is_err());
     }
 
     proptest! {

@@ -26,7 +26,10 @@ impl Default for Mismatch {
 impl Mismatch {
     /// All factors 1 (no mismatch).
     pub fn nominal() -> Self {
-        Self { added_mass: [1.0; 6], damping: [1.0; 6] }
+        Self {
+            added_mass: [1.0; 6],
+            damping: [1.0; 6],
+        }
     }
 
     /// Independent factors uniform in `[1 - range, 1 + range]` (12 draws, added mass first).

@@ -10,4 +10,6 @@ pub mod params;
 pub use actuators::{thrust_to_tau, Actuators, ThrusterCommand};
 pub use dynamics::{step_rk4, Hydrodynamics, RigidBodyState, Trim};
 pub use mismatch::Mismatch;
-pub use params::{BuoyancyEngineParams, LambFactors, MovableMassParams, ThrusterParams, VehicleParams};
+pub use params::{
+    BuoyancyEngineParams, LambFactors, MovableMassParams, ThrusterParams, VehicleParams,
+};

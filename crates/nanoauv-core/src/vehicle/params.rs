@@ -90,7 +90,10 @@ impl ThrusterParams {
     /// Validate; errors name `{prefix}.field`.
     pub fn validate(&self, prefix: &str) -> Result<()> {
         check_positive(&format!("{prefix}.max_thrust_n"), self.max_thrust_n)?;
-        check_positive(&format!("{prefix}.max_vertical_thrust_n"), self.max_vertical_thrust_n)?;
+        check_positive(
+            &format!("{prefix}.max_vertical_thrust_n"),
+            self.max_vertical_thrust_n,
+        )?;
         check_nonnegative(&format!("{prefix}.time_constant_s"), self.time_constant_s)?;
         check_range(&format!("{prefix}.y_h_m"), self.y_h_m, 0.0, 10.0)?;
         check_range(&format!("{prefix}.x_h_m"), self.x_h_m, -10.0, 10.0)?;
@@ -100,7 +103,11 @@ impl ThrusterParams {
 
     /// Saturation limits `[port, starboard, vertical]`, N.
     pub fn limits(&self) -> [f64; 3] {
-        [self.max_thrust_n, self.max_thrust_n, self.max_vertical_thrust_n]
+        [
+            self.max_thrust_n,
+            self.max_thrust_n,
+            self.max_vertical_thrust_n,
+        ]
     }
 }
 
@@ -116,7 +123,10 @@ pub struct BuoyancyEngineParams {
 
 impl Default for BuoyancyEngineParams {
     fn default() -> Self {
-        Self { max_delta_n: 0.2, rate_n_per_s: 0.02 }
+        Self {
+            max_delta_n: 0.2,
+            rate_n_per_s: 0.02,
+        }
     }
 }
 
@@ -144,7 +154,11 @@ pub struct MovableMassParams {
 
 impl Default for MovableMassParams {
     fn default() -> Self {
-        Self { mass_kg: 0.2, max_x_m: 0.05, rate_m_per_s: 0.01 }
+        Self {
+            mass_kg: 0.2,
+            max_x_m: 0.05,
+            rate_m_per_s: 0.01,
+        }
     }
 }
 
@@ -228,25 +242,39 @@ impl VehicleParams {
         if self.diameter >= self.length {
             return Err(NanoauvError::param(
                 format!("{prefix}.diameter"),
-                format!("must be below length (prolate spheroid), got {}", self.diameter),
+                format!(
+                    "must be below length (prolate spheroid), got {}",
+                    self.diameter
+                ),
             ));
         }
         check_range(&format!("{prefix}.rho"), self.rho, 1.0, 2000.0)?;
         check_range(&format!("{prefix}.g"), self.g, 0.1, 100.0)?;
         check_range(&format!("{prefix}.z_g"), self.z_g, 0.0, 0.5 * self.diameter)?;
         for (i, t) in self.damping_time_constants.iter().enumerate() {
-            check_range(&format!("{prefix}.damping_time_constants[{i}]"), *t, 1e-3, 1e4)?;
+            check_range(
+                &format!("{prefix}.damping_time_constants[{i}]"),
+                *t,
+                1e-3,
+                1e4,
+            )?;
         }
         self.thrusters.validate(&format!("{prefix}.thrusters"))?;
         self.buoyancy.validate(&format!("{prefix}.buoyancy"))?;
-        self.movable_mass.validate(&format!("{prefix}.movable_mass"))?;
+        self.movable_mass
+            .validate(&format!("{prefix}.movable_mass"))?;
         if self.movable_mass.mass_kg >= self.mass() {
             return Err(NanoauvError::param(
                 format!("{prefix}.movable_mass.mass_kg"),
                 format!("must be below the vehicle mass {}", self.mass()),
             ));
         }
-        check_range(&format!("{prefix}.mismatch_range"), self.mismatch_range, 0.0, 0.9)?;
+        check_range(
+            &format!("{prefix}.mismatch_range"),
+            self.mismatch_range,
+            0.0,
+            0.9,
+        )?;
         Ok(())
     }
 
@@ -288,7 +316,9 @@ impl VehicleParams {
     /// Nominal diagonal added mass `[m k1, m k2, m k2, 0, k' Iy, k' Iy]` (= -X_udot, -Y_vdot, ...).
     pub fn added_mass(&self) -> [f64; 6] {
         let m = self.mass();
-        let LambFactors { k1, k2, k_prime, .. } = self.lamb_factors();
+        let LambFactors {
+            k1, k2, k_prime, ..
+        } = self.lamb_factors();
         let i = self.inertia();
         [m * k1, m * k2, m * k2, 0.0, k_prime * i[1], k_prime * i[2]]
     }
@@ -335,7 +365,12 @@ mod tests {
             if want[k] == 0.0 {
                 assert!(ma[k].abs() < 1e-12);
             } else {
-                assert!(close3(ma[k], want[k]), "M_A[{k}] = {} vs {}", ma[k], want[k]);
+                assert!(
+                    close3(ma[k], want[k]),
+                    "M_A[{k}] = {} vs {}",
+                    ma[k],
+                    want[k]
+                );
             }
         }
     }
@@ -345,13 +380,26 @@ mod tests {
         let mut p = VehicleParams::default();
         p.damping_time_constants[3] = -1.0;
         let e = p.validate("veh").unwrap_err();
-        assert!(e.to_string().contains("veh.damping_time_constants[3]"), "{e}");
+        assert!(
+            e.to_string().contains("veh.damping_time_constants[3]"),
+            "{e}"
+        );
         let mut p = VehicleParams::default();
         p.thrusters.max_thrust_n = 0.0;
-        assert!(p.validate("veh").unwrap_err().to_string().contains("veh.thrusters.max_thrust_n"));
-        let mut p = VehicleParams::default();
-        p.diameter = 0.6;
-        assert!(p.validate("veh").unwrap_err().to_string().contains("veh.diameter"));
+        assert!(p
+            .validate("veh")
+            .unwrap_err()
+            .to_string()
+            .contains("veh.thrusters.max_thrust_n"));
+        let p = VehicleParams {
+            diameter: 0.6,
+            ..VehicleParams::default()
+        };
+        assert!(p
+            .validate("veh")
+            .unwrap_err()
+            .to_string()
+            .contains("veh.diameter"));
         let mut p = VehicleParams::default();
         p.movable_mass.mass_kg = 5.0;
         assert!(p.validate("veh").is_err());
