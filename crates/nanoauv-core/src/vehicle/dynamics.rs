@@ -571,6 +571,45 @@ mod tests {
         assert!((Vec3::new(s.nu[0], s.nu[1], s.nu[2]) - vc_b).norm() < 1e-4);
     }
 
+    /// Fossen 2011 Property 8.1 (Galilean invariance): in a constant irrotational current the
+    /// relative motion of a rotating vehicle equals the motion in still water. Checks the
+    /// `-omega x (C_n^b v_c)` term of `d/dt(C_n^b v_c)` and the C_RB parametrisation.
+    #[test]
+    fn constant_current_is_galilean_invariant() {
+        let h = hydro();
+        let cur = Vec3::new(0.15, -0.1, 0.03);
+        let q0 = quat_from_euler(&Vec3::new(0.3, -0.2, 1.0));
+        let nu_r0 = Vec6::new(0.4, 0.1, -0.05, 0.3, -0.2, 0.25);
+        let vc_b = q0.inverse_transform_vector(&cur);
+        let nu0 = nu_r0 + Vec6::new(vc_b.x, vc_b.y, vc_b.z, 0.0, 0.0, 0.0);
+        let tau = Vec6::new(0.3, 0.0, 0.1, 0.0, -0.02, 0.03);
+        let trim = Trim {
+            delta_buoyancy_n: 0.05,
+            mass_x_m: 0.02,
+        };
+        let mut a = RigidBodyState {
+            q: q0,
+            nu: nu0,
+            ..Default::default()
+        };
+        let mut b = RigidBodyState {
+            q: q0,
+            nu: nu_r0,
+            ..Default::default()
+        };
+        let dt = 0.01;
+        for _ in 0..2000 {
+            a = step_rk4(&h, &a, &tau, &trim, &cur, &z3(), dt);
+            b = step_rk4(&h, &b, &tau, &trim, &z3(), &z3(), dt);
+        }
+        // tolerance: RK4 truncation differs between the two runs (~2e-8 here)
+        let vc_b = a.q.inverse_transform_vector(&cur);
+        let nu_r = a.nu - Vec6::new(vc_b.x, vc_b.y, vc_b.z, 0.0, 0.0, 0.0);
+        assert!((nu_r - b.nu).norm() < 1e-6, "{nu_r:?} vs {:?}", b.nu);
+        assert!(a.q.angle_to(&b.q) < 1e-6, "angle {}", a.q.angle_to(&b.q));
+        assert!((a.pos_n - b.pos_n - cur * 20.0).norm() < 1e-6);
+    }
+
     #[test]
     fn vehicle_follows_accelerating_current_with_froude_krylov() {
         // Neutral body in uniformly accelerating water: with the Froude-Krylov force and the
