@@ -441,7 +441,7 @@ pub fn run(
             let thrust = lqr.command(&x9, r.speed, theta_d, psi_d, dt);
             // Feed-forward: buoyancy engine cancels the nominal net weight, movable mass trims the
             // desired pitch statically (paper section 4.3: strictly feed-forward).
-            let buoyancy_cmd = prep.nominal.neutral_buoyancy_command();
+            let buoyancy_cmd = prep.nominal.weight() - prep.nominal.buoyancy();
             let mass_cmd = prep.nominal.mass_x_for_pitch(theta_d);
             actuators.step(&thrust, buoyancy_cmd, mass_cmd, dt);
             cmd_row = [t, thrust[0], thrust[1], thrust[2], buoyancy_cmd, mass_cmd, r.speed, theta_d, psi_d, r.cross_track, r.vertical_error];
