@@ -1,1 +1,6 @@
-//! (module under construction)
+//! Guidance, navigation-independent planning and control (paper section "Path Planning,
+//! Guidance, and Control"): Dubins path planning, adaptive line-of-sight guidance and LQR control.
+
+pub mod dubins;
+
+pub use dubins::{DubinsPath, DubinsWord, Pose2, Projection};
