@@ -356,7 +356,7 @@ impl DubinsPath {
             (p.n - n).powi(2) + (p.e - e).powi(2)
         };
         let mut best = (a, d2(a));
-        let mut consider = |s: f64, best: &mut (f64, f64)| {
+        let consider = |s: f64, best: &mut (f64, f64)| {
             let d = d2(s);
             if d < best.1 - 1e-12
                 || (d <= best.1 + 1e-12 && (s - hint).abs() < (best.0 - hint).abs())

@@ -4,3 +4,4 @@
 pub mod dubins;
 
 pub use dubins::{DubinsPath, DubinsWord, Pose2, Projection};
+pub mod lqr;
