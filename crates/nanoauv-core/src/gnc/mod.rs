@@ -4,4 +4,7 @@
 pub mod dubins;
 
 pub use dubins::{DubinsPath, DubinsWord, Pose2, Projection};
+pub mod alos;
 pub mod lqr;
+
+pub use alos::{AlosGuidance, AlosParams};
