@@ -8,3 +8,6 @@ pub mod alos;
 pub mod lqr;
 
 pub use alos::{AlosGuidance, AlosParams};
+pub mod control;
+
+pub use control::{LqrController, LqrParams};
