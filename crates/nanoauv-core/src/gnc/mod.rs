@@ -11,3 +11,6 @@ pub use alos::{AlosGuidance, AlosParams};
 pub mod control;
 
 pub use control::{LqrController, LqrParams};
+pub mod planner;
+
+pub use planner::{PathReference, PlannerParams, WaypointPlanner};
