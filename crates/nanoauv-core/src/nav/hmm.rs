@@ -1,0 +1,1 @@
+//! HMM-based UKF (placeholder, written by helper "hmm").

@@ -1,0 +1,1 @@
+//! Mahony AHRS (placeholder, written by helper "hmm").

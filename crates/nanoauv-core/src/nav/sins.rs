@@ -1,0 +1,1 @@
+//! SINS-based UKF (under construction).

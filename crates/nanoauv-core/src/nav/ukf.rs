@@ -1,0 +1,457 @@
+//! Shared sigma-point core of both navigation filters: a scaled unscented Kalman filter
+//! (Julier 2002 scaled UT; Wan & van der Merwe 2000) on a manifold state.
+//!
+//! * Scaled unscented transform with parameters `alpha`, `beta`, `kappa`:
+//!   `lambda = alpha^2 (N + kappa) - N`, sigma points `x (+) (+-) col_j(chol((N + lambda) P))`,
+//!   weights `W_m0 = lambda / (N + lambda)`, `W_c0 = W_m0 + 1 - alpha^2 + beta`,
+//!   `W_i = 1 / (2 (N + lambda))`.
+//! * Additive process noise `Q` (added in the tangent space at the predicted mean) and additive
+//!   measurement noise `R`.
+//! * The state lives on a manifold ([`ManifoldState`]): attitude quaternions are carried in the
+//!   sigma points as a 3-vector rotation-vector error (Cheon & Kim 2007), `retract` / `local` map
+//!   between the state and its tangent space. The weighted mean is computed iteratively
+//!   (Gauss-Newton mean of the error vectors about the current reference, renormalised by the
+//!   exponential map).
+//!
+//! ## Numerical form
+//! For small `alpha` (the HMM filter uses `alpha = 1e-3`) `W_m0` and `W_c0` are of order
+//! `-1/alpha^2`. Every sum is therefore evaluated relative to sigma point 0: with
+//! `d_i = X_i (-) X_0` (so `d_0 = 0`) and `d_bar = sum_{i>=1} W_i d_i`,
+//! `mean = X_0 (+) d_bar` and
+//! `sum_i W_c,i (d_i - d_bar)(d_i - d_bar)^T = sum_{i>=1} W_i d_i d_i^T + (beta - alpha^2) d_bar d_bar^T`,
+//! an exact identity (the weights sum to 1) in which only positive weights multiply outer
+//! products. No weight of order `1/alpha^2` ever multiplies an O(1) quantity.
+//!
+//! ## Storage
+//! Sigma points are never stored as states: the 2N propagated points are stored as their
+//! tangent-space deviations from the propagated centre point in two `N x N` matrices (columns
+//! `+j` and `-j`), which keeps everything in fixed-size stack matrices; per-step code does not
+//! allocate.
+//!
+//! Failures are reported as [`Divergence`] (a result of the run, not an error): a non-finite
+//! state, covariance, measurement or innovation gives [`Divergence::NonFinite`], a failed
+//! Cholesky factorisation of `P` or `S` gives [`Divergence::NotPositiveDefinite`]. On failure
+//! the filter state is left unchanged.
+
+use nalgebra::{Cholesky, SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{check_nonnegative, check_range, Result};
+use crate::math::{Quat, Vec3};
+
+pub use super::estimate::Divergence;
+
+/// Parameters of the scaled unscented transform.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct UkfParams {
+    /// Spread of the sigma points, (0, 1]. Paper: 1 for the SINS filter, 1e-3 for the HMM filter.
+    pub alpha: f64,
+    /// Prior-distribution parameter, 2 is optimal for Gaussians.
+    pub beta: f64,
+    /// Secondary scaling parameter; `N + kappa` must be > 0.
+    pub kappa: f64,
+}
+
+impl Default for UkfParams {
+    fn default() -> Self {
+        UkfParams {
+            alpha: 1.0,
+            beta: 2.0,
+            kappa: 0.0,
+        }
+    }
+}
+
+impl UkfParams {
+    /// Check the ranges (alpha in [1e-6, 1], beta >= 0, kappa finite in [-1e3, 1e3]).
+    /// `N + kappa > 0` is checked by [`Ukf::new`], where N is known.
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        check_range(&format!("{prefix}.alpha"), self.alpha, 1e-6, 1.0)?;
+        check_nonnegative(&format!("{prefix}.beta"), self.beta)?;
+        check_range(&format!("{prefix}.kappa"), self.kappa, -1e3, 1e3)?;
+        Ok(())
+    }
+}
+
+/// A filter state that lives on a manifold with an N-dimensional tangent space.
+///
+/// `retract` and `local` must be mutually inverse near `self`:
+/// `x.local(&x.retract(dx)) == dx` and `x.retract(&x.local(y)) == y`.
+pub trait ManifoldState<const N: usize>: Clone {
+    /// Number of Gauss-Newton iterations of the weighted mean (1 suffices for vector spaces).
+    const MEAN_ITERATIONS: usize = 3;
+
+    /// `self (+) dx`: move along the tangent vector `dx`.
+    fn retract(&self, dx: &SVector<f64, N>) -> Self;
+
+    /// `other (-) self`: the tangent vector that takes `self` to `other`.
+    fn local(&self, other: &Self) -> SVector<f64, N>;
+
+    /// True if every component is finite (default: `self (-) self` is finite).
+    fn is_finite(&self) -> bool {
+        self.local(self).iter().all(|v| v.is_finite())
+    }
+}
+
+/// Plain vector space: `retract` is `+`, `local` is `-` (used by tests and linear sub-states).
+impl<const N: usize> ManifoldState<N> for SVector<f64, N> {
+    const MEAN_ITERATIONS: usize = 1;
+
+    #[inline]
+    fn retract(&self, dx: &SVector<f64, N>) -> Self {
+        self + dx
+    }
+
+    #[inline]
+    fn local(&self, other: &Self) -> SVector<f64, N> {
+        other - self
+    }
+
+    #[inline]
+    fn is_finite(&self) -> bool {
+        self.iter().all(|v| v.is_finite())
+    }
+}
+
+/// Attitude retraction `q (x) exp(dtheta)`: `dtheta` is a body-frame rotation-vector error
+/// (Cheon & Kim 2007 use the same multiplicative error). Exact exponential map.
+#[inline]
+pub fn quat_retract(q: &Quat, dtheta: &Vec3) -> Quat {
+    q * quat_exp(dtheta)
+}
+
+/// Attitude local coordinates `log(q^-1 (x) other)`: body-frame rotation vector from `q` to
+/// `other` (shortest rotation, angle in [0, pi]).
+#[inline]
+pub fn quat_local(q: &Quat, other: &Quat) -> Vec3 {
+    quat_log(&(q.inverse() * other))
+}
+
+/// Exponential map rotation vector -> unit quaternion.
+#[inline]
+pub fn quat_exp(v: &Vec3) -> Quat {
+    let angle = v.norm();
+    let half = 0.5 * angle;
+    // sin(half)/angle, with the series near 0 (also maps a zero vector to the identity)
+    let s = if angle < 1e-8 {
+        0.5 - angle * angle / 48.0
+    } else {
+        half.sin() / angle
+    };
+    Quat::new_unchecked(nalgebra::Quaternion::new(
+        half.cos(),
+        s * v.x,
+        s * v.y,
+        s * v.z,
+    ))
+}
+
+/// Logarithm map unit quaternion -> rotation vector, accurate for small angles (uses
+/// `atan2(|v|, |w|)` rather than `acos(w)`, which loses half the digits near identity) and
+/// resolving the double cover to the shortest rotation.
+#[inline]
+pub fn quat_log(q: &Quat) -> Vec3 {
+    let (w, v) = if q.w < 0.0 {
+        (-q.w, -q.vector().into_owned())
+    } else {
+        (q.w, q.vector().into_owned())
+    };
+    let vn = v.norm();
+    if vn < 1e-12 {
+        // angle = 2 vn / w to first order
+        return v * (2.0 / w.max(f64::MIN_POSITIVE));
+    }
+    let angle = 2.0 * vn.atan2(w);
+    v * (angle / vn)
+}
+
+/// Weighted (Karcher/Gauss-Newton) mean of states, starting at `reference`, with
+/// `S::MEAN_ITERATIONS` iterations. `weights` may contain large negative entries (small alpha):
+/// the sum is formed relative to the first point. Weights must have the same length as `points`
+/// and are normalised by their sum. Returns `reference` for empty input.
+pub fn weighted_mean<S: ManifoldState<N>, const N: usize>(
+    points: &[S],
+    weights: &[f64],
+    reference: &S,
+) -> S {
+    let n = points.len().min(weights.len());
+    if n == 0 {
+        return reference.clone();
+    }
+    let wsum: f64 = weights[..n].iter().sum();
+    let mut x = reference.clone();
+    for _ in 0..S::MEAN_ITERATIONS.max(1) {
+        let e0 = x.local(&points[0]);
+        let mut acc = SVector::<f64, N>::zeros();
+        for i in 1..n {
+            acc += (x.local(&points[i]) - e0) * weights[i];
+        }
+        let delta = e0 + acc / wsum;
+        x = x.retract(&delta);
+        if delta.norm() < 1e-15 {
+            break;
+        }
+    }
+    x
+}
+
+/// Precomputed weights and scale of the scaled unscented transform.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UtWeights {
+    /// `lambda = alpha^2 (N + kappa) - N`.
+    pub lambda: f64,
+    /// `sqrt(N + lambda)`, the sigma-point spread factor.
+    pub gamma: f64,
+    /// Mean weight of sigma point 0.
+    pub wm0: f64,
+    /// Covariance weight of sigma point 0.
+    pub wc0: f64,
+    /// Weight of every other sigma point (mean and covariance).
+    pub wi: f64,
+    /// `beta - alpha^2 = W_c0 - W_m0 - 1`, coefficient of the mean-offset outer product in the
+    /// point-0-relative covariance form.
+    pub c0: f64,
+}
+
+impl UtWeights {
+    /// Weights for dimension `n`. Errors if the parameters are invalid or `n + kappa <= 0`.
+    pub fn new(params: &UkfParams, n: usize, prefix: &str) -> Result<Self> {
+        params.validate(prefix)?;
+        let nf = n as f64;
+        if nf + params.kappa <= 0.0 {
+            return Err(crate::error::NanoauvError::param(
+                format!("{prefix}.kappa"),
+                format!(
+                    "N + kappa must be > 0 (N = {n}), got kappa = {}",
+                    params.kappa
+                ),
+            ));
+        }
+        let a2 = params.alpha * params.alpha;
+        let lambda = a2 * (nf + params.kappa) - nf;
+        let s = nf + lambda; // = alpha^2 (N + kappa) > 0
+        let wm0 = lambda / s;
+        let wc0 = wm0 + 1.0 - a2 + params.beta;
+        Ok(UtWeights {
+            lambda,
+            gamma: s.sqrt(),
+            wm0,
+            wc0,
+            wi: 0.5 / s,
+            c0: params.beta - a2,
+        })
+    }
+}
+
+/// Scaled unscented Kalman filter with state `S` on an N-dimensional manifold.
+#[derive(Debug, Clone)]
+pub struct Ukf<S: ManifoldState<N>, const N: usize> {
+    /// State estimate.
+    pub x: S,
+    /// Covariance of the tangent-space error at `x`.
+    pub p: SMatrix<f64, N, N>,
+    /// Unscented-transform weights.
+    pub w: UtWeights,
+}
+
+#[inline]
+fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
+    m.iter().all(|v| v.is_finite())
+}
+
+#[inline]
+fn symmetrise<const N: usize>(p: &mut SMatrix<f64, N, N>) {
+    for i in 0..N {
+        for j in (i + 1)..N {
+            let v = 0.5 * (p[(i, j)] + p[(j, i)]);
+            p[(i, j)] = v;
+            p[(j, i)] = v;
+        }
+    }
+}
+
+impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
+    /// New filter at `x0` with covariance `p0` (must be finite and symmetric positive definite).
+    pub fn new(x0: S, p0: SMatrix<f64, N, N>, params: &UkfParams) -> Result<Self> {
+        let w = UtWeights::new(params, N, "ukf")?;
+        if !all_finite(&p0) || Cholesky::new(p0).is_none() {
+            return Err(crate::error::NanoauvError::NotPositiveDefinite {
+                name: "ukf.p0".into(),
+            });
+        }
+        if !x0.is_finite() {
+            return Err(crate::error::NanoauvError::param(
+                "ukf.x0",
+                "must be finite",
+            ));
+        }
+        Ok(Ukf { x: x0, p: p0, w })
+    }
+
+    /// Columns of `chol((N + lambda) P)`, i.e. the sigma-point offsets.
+    fn sigma_offsets(&self) -> std::result::Result<SMatrix<f64, N, N>, Divergence> {
+        if !all_finite(&self.p) || !self.x.is_finite() {
+            return Err(Divergence::NonFinite);
+        }
+        let mut sp = self.p * (self.w.gamma * self.w.gamma);
+        symmetrise(&mut sp);
+        match Cholesky::new(sp) {
+            Some(c) => Ok(c.unpack()),
+            None => Err(Divergence::NotPositiveDefinite),
+        }
+    }
+
+    /// Check that the state is finite and `P` is positive definite.
+    pub fn status(&self) -> std::result::Result<(), Divergence> {
+        self.sigma_offsets().map(|_| ())
+    }
+
+    /// Time update: propagate the sigma points through `f`, take their weighted (manifold)
+    /// mean and covariance, and add the (discrete) process noise `q`.
+    pub fn predict(
+        &mut self,
+        f: impl Fn(&S) -> S,
+        q: &SMatrix<f64, N, N>,
+    ) -> std::result::Result<(), Divergence> {
+        let l = self.sigma_offsets()?;
+        let y0 = f(&self.x);
+        if !y0.is_finite() {
+            return Err(Divergence::NonFinite);
+        }
+        // propagated deviations relative to the propagated centre point
+        let mut dp = SMatrix::<f64, N, N>::zeros();
+        let mut dm = SMatrix::<f64, N, N>::zeros();
+        for j in 0..N {
+            let c: SVector<f64, N> = l.column(j).into_owned();
+            let yp = f(&self.x.retract(&c));
+            let ym = f(&self.x.retract(&(-c)));
+            dp.set_column(j, &y0.local(&yp));
+            dm.set_column(j, &y0.local(&ym));
+        }
+        if !all_finite(&dp) || !all_finite(&dm) {
+            return Err(Divergence::NonFinite);
+        }
+        let wi = self.w.wi;
+        // first mean estimate in the tangent space of y0
+        let mut d_bar = SVector::<f64, N>::zeros();
+        for j in 0..N {
+            d_bar += dp.column(j) + dm.column(j);
+        }
+        d_bar *= wi;
+        let mut mean = y0.retract(&d_bar);
+        let exact = S::MEAN_ITERATIONS <= 1;
+        if !exact {
+            // Gauss-Newton iterations about the current mean (Cheon 2007 renormalised mean)
+            for _ in 1..S::MEAN_ITERATIONS {
+                let e0 = mean.local(&y0);
+                let mut acc = SVector::<f64, N>::zeros();
+                for j in 0..N {
+                    acc += mean.local(&y0.retract(&dp.column(j).into_owned())) - e0;
+                    acc += mean.local(&y0.retract(&dm.column(j).into_owned())) - e0;
+                }
+                let delta = e0 + acc * wi;
+                mean = mean.retract(&delta);
+                if delta.norm() < 1e-15 {
+                    break;
+                }
+            }
+        }
+        // covariance in the tangent space of the mean, relative to point 0
+        let mut p = SMatrix::<f64, N, N>::zeros();
+        let mut d_bar2 = SVector::<f64, N>::zeros();
+        if exact {
+            for j in 0..N {
+                let a = dp.column(j);
+                let b = dm.column(j);
+                p += a * a.transpose() + b * b.transpose();
+                d_bar2 += a + b;
+            }
+        } else {
+            let e0 = mean.local(&y0);
+            for j in 0..N {
+                let a = mean.local(&y0.retract(&dp.column(j).into_owned())) - e0;
+                let b = mean.local(&y0.retract(&dm.column(j).into_owned())) - e0;
+                p += a * a.transpose() + b * b.transpose();
+                d_bar2 += a + b;
+            }
+        }
+        d_bar2 *= wi;
+        p *= wi;
+        p += d_bar2 * d_bar2.transpose() * self.w.c0;
+        p += q;
+        symmetrise(&mut p);
+        if !mean.is_finite() || !all_finite(&p) {
+            return Err(Divergence::NonFinite);
+        }
+        self.x = mean;
+        self.p = p;
+        Ok(())
+    }
+
+    /// Measurement update with measurement model `h`, measurement `z`, noise `r` and the
+    /// measurement residual `residual(a, b) = a (-) b` (e.g. wrapping angle components).
+    /// Returns the innovation `residual(z, z_hat)`.
+    pub fn update<const M: usize>(
+        &mut self,
+        h: impl Fn(&S) -> SVector<f64, M>,
+        z: &SVector<f64, M>,
+        r: &SMatrix<f64, M, M>,
+        residual: impl Fn(&SVector<f64, M>, &SVector<f64, M>) -> SVector<f64, M>,
+    ) -> std::result::Result<SVector<f64, M>, Divergence> {
+        if !all_finite(z) || !all_finite(r) {
+            return Err(Divergence::NonFinite);
+        }
+        let l = self.sigma_offsets()?;
+        let z0 = h(&self.x);
+        if !all_finite(&z0) {
+            return Err(Divergence::NonFinite);
+        }
+        let wi = self.w.wi;
+        let mut dz_bar = SVector::<f64, M>::zeros();
+        let mut szz = SMatrix::<f64, M, M>::zeros();
+        let mut pxz = SMatrix::<f64, N, M>::zeros();
+        for j in 0..N {
+            let c: SVector<f64, N> = l.column(j).into_owned();
+            let a = residual(&h(&self.x.retract(&c)), &z0);
+            let b = residual(&h(&self.x.retract(&(-c))), &z0);
+            szz += a * a.transpose() + b * b.transpose();
+            dz_bar += a + b;
+            // state deviations are exactly +-c about x (their weighted mean is 0), so the
+            // d_bar terms cancel in the cross covariance
+            pxz += c * (a - b).transpose();
+        }
+        dz_bar *= wi;
+        szz *= wi;
+        szz += dz_bar * dz_bar.transpose() * self.w.c0;
+        szz += r;
+        pxz *= wi;
+        symmetrise(&mut szz);
+        if !all_finite(&szz) || !all_finite(&pxz) {
+            return Err(Divergence::NonFinite);
+        }
+        let z_hat = z0 + dz_bar;
+        let nu = residual(z, &z_hat);
+        if !all_finite(&nu) {
+            return Err(Divergence::NonFinite);
+        }
+        let chol = Cholesky::new(szz).ok_or(Divergence::NotPositiveDefinite)?;
+        // K = Pxz S^-1  <=>  K^T = S^-1 Pxz^T
+        let k: SMatrix<f64, N, M> = chol.solve(&pxz.transpose()).transpose();
+        let x_new = self.x.retract(&(k * nu));
+        let mut p_new = self.p - k * szz * k.transpose();
+        symmetrise(&mut p_new);
+        if !x_new.is_finite() || !all_finite(&p_new) {
+            return Err(Divergence::NonFinite);
+        }
+        self.x = x_new;
+        self.p = p_new;
+        Ok(nu)
+    }
+}
+
+/// Plain subtraction residual (no wrapping).
+#[inline]
+pub fn sub_residual<const M: usize>(a: &SVector<f64, M>, b: &SVector<f64, M>) -> SVector<f64, M> {
+    a - b
+}
