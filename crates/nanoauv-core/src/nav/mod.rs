@@ -12,4 +12,44 @@ pub mod ukf;
 
 pub use estimate::{Divergence, NavEstimate};
 pub use params::{apply_tuning_hmm, apply_tuning_sins, HmmParams, MahonyParams, SinsParams};
+pub use sins::{SinsState, SinsUkf};
 pub use ukf::{ManifoldState, Ukf, UkfParams};
+
+/// Test-only counting allocator (per thread) to check that per-step filter code does not
+/// allocate. NOTE: this registers the `#[global_allocator]` of the crate's unit-test binary;
+/// there must be no second one in the crate's tests (reuse `count_allocs` instead).
+#[cfg(test)]
+pub(crate) mod test_alloc {
+    use std::alloc::{GlobalAlloc, Layout, System};
+    use std::cell::Cell;
+
+    thread_local! {
+        static COUNT: Cell<usize> = const { Cell::new(0) };
+    }
+
+    struct Counting;
+
+    unsafe impl GlobalAlloc for Counting {
+        unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+            let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+            unsafe { System.alloc(layout) }
+        }
+        unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+            unsafe { System.dealloc(ptr, layout) }
+        }
+        unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+            let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+            unsafe { System.realloc(ptr, layout, new_size) }
+        }
+    }
+
+    #[global_allocator]
+    static GLOBAL: Counting = Counting;
+
+    /// Number of heap allocations made by `f` on the current thread.
+    pub(crate) fn count_allocs(f: impl FnOnce()) -> usize {
+        let before = COUNT.with(|c| c.get());
+        f();
+        COUNT.with(|c| c.get()) - before
+    }
+}

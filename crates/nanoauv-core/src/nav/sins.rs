@@ -1,1 +1,628 @@
-//! SINS-based UKF (under construction).
+//! SINS-based unscented Kalman filter (paper eq. 12, Titterton & Weston 2004 strapdown
+//! mechanisation, attitude as in Cheon & Kim 2007).
+//!
+//! State `x = [nu1, eta1, q_b^n, b_a, b_g]`, error/tangent dimension 15:
+//!
+//! | index | block | unit |
+//! |---|---|---|
+//! | 0..3 | body velocity nu1 = [u, v, w] | m/s |
+//! | 3..6 | NED position eta1 | m |
+//! | 6..9 | body-frame attitude error `dtheta` (`q = q_hat (x) exp(dtheta)`) | rad |
+//! | 9..12 | accelerometer bias b_a | m/s^2 |
+//! | 12..15 | gyroscope bias b_g | rad/s |
+//!
+//! The IMU sample `(f, w)` is the input of the time update (100 Hz). Process model,
+//! explicit Euler as in the paper:
+//! * `nu1_dot = (f - b_a) + C_n^b g_n - (w - b_g) x nu1`. Two deviations from the printed
+//!   eq. 12: (i) gravity: with `g_n = [0, 0, +g]` (NED, down) the specific force is
+//!   `f = nu1_dot + nu2 x nu1 - C_n^b g_n` (MODELS.md section 3), hence `+ C_n^b g_n` here (the
+//!   paper's `- C_n^b g_nb` is the same term with `g_nb` the upward reaction); (ii) the
+//!   transport term `- nu2 x nu1`: nu1 is a body-frame velocity, so its derivative in the
+//!   rotating body frame needs it; the paper omits it, which would make every turn look like a
+//!   lateral acceleration. Earth rate and Coriolis are neglected as in the paper.
+//! * `eta1_dot = C_b^n(q) nu1`.
+//! * `q_dot = 1/2 q (x) [0, w - b_g]`, integrated with the exponential map
+//!   `q (x) exp((w - b_g) dt)` (equal to the renormalised Euler step to first order, exact for a
+//!   constant rate).
+//! * `b_a_dot = w_b_a`, `b_g_dot = w_b_g` (random walks).
+//!
+//! Process noise: `Q_d = G Q_c G^T dt` (see [`SinsParams`] for `Q_c`), where `G` maps the
+//! accelerometer noise onto nu1, the gyro noise onto the attitude error (and, through the
+//! transport term, onto nu1 with `-S(nu1)`), and the bias random walks onto the biases.
+//!
+//! Measurement updates: magnetometer `h = C_n^b m_n` (paper eq. 15, tesla), pressure
+//! `h = k_p d + p0` (paper eq. 14, Pa) and USBL `h = eta1` (paper eq. 17, lever arm neglected,
+//! range-weighted `R`).
+
+use nalgebra::{SMatrix, SVector};
+
+use crate::error::{NanoauvError, Result};
+use crate::math::{c_b_n, euler_from_quat, euler_rate_matrix, skew, Mat3, Quat, Vec3, Vec6};
+
+use super::estimate::{Divergence, NavEstimate};
+use super::params::SinsParams;
+use super::ukf::{quat_local, quat_retract, sub_residual, ManifoldState, Ukf};
+
+/// Tangent dimension of the SINS state.
+pub const SINS_DIM: usize = 15;
+
+/// 15x15 matrix.
+pub type Mat15 = SMatrix<f64, SINS_DIM, SINS_DIM>;
+/// 15-vector.
+pub type Vec15 = SVector<f64, SINS_DIM>;
+
+/// Full SINS state (see the module documentation for the tangent layout).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SinsState {
+    /// Body velocity nu1 (m/s).
+    pub nu1: Vec3,
+    /// NED position eta1 (m).
+    pub pos_n: Vec3,
+    /// Attitude q_b^n.
+    pub q: Quat,
+    /// Accelerometer bias (m/s^2).
+    pub b_a: Vec3,
+    /// Gyroscope bias (rad/s).
+    pub b_g: Vec3,
+}
+
+#[inline]
+fn seg(dx: &Vec15, i: usize) -> Vec3 {
+    Vec3::new(dx[i], dx[i + 1], dx[i + 2])
+}
+
+impl ManifoldState<SINS_DIM> for SinsState {
+    const MEAN_ITERATIONS: usize = 3;
+
+    #[inline]
+    fn retract(&self, dx: &Vec15) -> Self {
+        SinsState {
+            nu1: self.nu1 + seg(dx, 0),
+            pos_n: self.pos_n + seg(dx, 3),
+            q: quat_retract(&self.q, &seg(dx, 6)),
+            b_a: self.b_a + seg(dx, 9),
+            b_g: self.b_g + seg(dx, 12),
+        }
+    }
+
+    #[inline]
+    fn local(&self, other: &Self) -> Vec15 {
+        let mut d = Vec15::zeros();
+        d.fixed_rows_mut::<3>(0).copy_from(&(other.nu1 - self.nu1));
+        d.fixed_rows_mut::<3>(3)
+            .copy_from(&(other.pos_n - self.pos_n));
+        d.fixed_rows_mut::<3>(6)
+            .copy_from(&quat_local(&self.q, &other.q));
+        d.fixed_rows_mut::<3>(9).copy_from(&(other.b_a - self.b_a));
+        d.fixed_rows_mut::<3>(12).copy_from(&(other.b_g - self.b_g));
+        d
+    }
+
+    #[inline]
+    fn is_finite(&self) -> bool {
+        let q = self.q.quaternion();
+        self.nu1.iter().all(|v| v.is_finite())
+            && self.pos_n.iter().all(|v| v.is_finite())
+            && q.coords.iter().all(|v| v.is_finite())
+            && self.b_a.iter().all(|v| v.is_finite())
+            && self.b_g.iter().all(|v| v.is_finite())
+    }
+}
+
+/// Strapdown process model `x_{k+1} = x_k + dt f(x_k, u_k)` (explicit Euler, attitude by the
+/// exponential map); see the module documentation.
+#[inline]
+pub fn sins_propagate(x: &SinsState, f_b: &Vec3, w_b: &Vec3, g: f64, dt: f64) -> SinsState {
+    let w = w_b - x.b_g;
+    let a = f_b - x.b_a;
+    let g_b = x.q.inverse_transform_vector(&Vec3::new(0.0, 0.0, g));
+    SinsState {
+        nu1: x.nu1 + (a + g_b - w.cross(&x.nu1)) * dt,
+        pos_n: x.pos_n + x.q.transform_vector(&x.nu1) * dt,
+        q: quat_retract(&x.q, &(w * dt)),
+        b_a: x.b_a,
+        b_g: x.b_g,
+    }
+}
+
+/// SINS-based UKF (paper eq. 12). Divergence of any step is returned as [`Divergence`]; the
+/// filter state is left as it was before the failing step.
+#[derive(Debug, Clone)]
+pub struct SinsUkf {
+    ukf: Ukf<SinsState, SINS_DIM>,
+    /// Continuous-time PSDs [Q_a, Q_g, Q_b_a, Q_b_g] (tuning applied).
+    q_c: [Mat3; 4],
+    r_mag: Mat3,
+    r_depth: f64,
+    usbl_std_m: f64,
+    field_n: Vec3,
+    k_p: f64,
+    p0: f64,
+    gravity: f64,
+    dt: f64,
+    last_w: Vec3,
+}
+
+impl SinsUkf {
+    /// New filter initialised at `init` (position, attitude, body velocity; biases zero), with
+    /// the paper's initial covariance (table 2), the local magnetic field `field_n` (tesla,
+    /// NED), the pressure model constants `k_p` (Pa/m) and `p0` (Pa) and the IMU period `dt`
+    /// (s). `init.nu[3..6]` seeds the angular rate reported before the first IMU sample.
+    pub fn new(
+        params: &SinsParams,
+        init: &NavEstimate,
+        field_n: Vec3,
+        k_p: f64,
+        p0: f64,
+        dt: f64,
+    ) -> Result<Self> {
+        params.validate("sins")?;
+        crate::error::check_range("sins.dt", dt, 1e-6, 1.0)?;
+        crate::error::check_positive("sins.k_p", k_p)?;
+        crate::error::check_nonnegative("sins.p0", p0)?;
+        if !field_n.iter().all(|v| v.is_finite()) || field_n.norm() <= 0.0 {
+            return Err(NanoauvError::param(
+                "sins.field_n",
+                "must be finite and non-zero",
+            ));
+        }
+        let x0 = SinsState {
+            nu1: init.nu.fixed_rows::<3>(0).into_owned(),
+            pos_n: init.pos_n,
+            q: init.q,
+            b_a: Vec3::zeros(),
+            b_g: Vec3::zeros(),
+        };
+        if !x0.is_finite() {
+            return Err(NanoauvError::param("sins.init", "must be finite"));
+        }
+        let mut d = Vec15::zeros();
+        let stds = [
+            params.p0_nu1_std,
+            params.p0_eta1_std,
+            params.p0_att_std,
+            params.p0_ba_std,
+            params.p0_bg_std,
+        ];
+        for (b, s) in stds.iter().enumerate() {
+            for i in 0..3 {
+                d[3 * b + i] = s * s;
+            }
+        }
+        let ukf = Ukf::new(x0, Mat15::from_diagonal(&d), &params.ukf)?;
+        let qc = params.q_c();
+        let q_c = [
+            Mat3::from_diagonal(&Vec3::from(qc[0])),
+            Mat3::from_diagonal(&Vec3::from(qc[1])),
+            Mat3::from_diagonal(&Vec3::from(qc[2])),
+            Mat3::from_diagonal(&Vec3::from(qc[3])),
+        ];
+        Ok(SinsUkf {
+            ukf,
+            q_c,
+            r_mag: Mat3::from_diagonal(&Vec3::from(params.r_mag())),
+            r_depth: params.depth_std_pa * params.depth_std_pa,
+            usbl_std_m: params.usbl_std_m,
+            field_n,
+            k_p,
+            p0,
+            gravity: params.gravity,
+            dt,
+            last_w: init.nu.fixed_rows::<3>(3).into_owned(),
+        })
+    }
+
+    /// Discrete process noise `Q_d = G Q_c G^T dt` at the current velocity estimate.
+    pub fn process_noise(&self) -> Mat15 {
+        let dt = self.dt;
+        let s = skew(&self.ukf.x.nu1);
+        let [qa, qg, qba, qbg] = &self.q_c;
+        let mut q = Mat15::zeros();
+        let sqg = s * qg;
+        q.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&((qa + sqg * s.transpose()) * dt));
+        q.fixed_view_mut::<3, 3>(0, 6).copy_from(&(sqg * dt));
+        q.fixed_view_mut::<3, 3>(6, 0)
+            .copy_from(&(sqg.transpose() * dt));
+        q.fixed_view_mut::<3, 3>(6, 6).copy_from(&(qg * dt));
+        q.fixed_view_mut::<3, 3>(9, 9).copy_from(&(qba * dt));
+        q.fixed_view_mut::<3, 3>(12, 12).copy_from(&(qbg * dt));
+        q
+    }
+
+    /// Time update with one IMU sample: specific force `f_b` (m/s^2) and angular rate `w_b`
+    /// (rad/s), both body frame, over the period `dt` given at construction.
+    pub fn predict(&mut self, f_b: &Vec3, w_b: &Vec3) -> std::result::Result<(), Divergence> {
+        if !f_b.iter().chain(w_b.iter()).all(|v| v.is_finite()) {
+            return Err(Divergence::NonFinite);
+        }
+        let q = self.process_noise();
+        let (g, dt) = (self.gravity, self.dt);
+        self.ukf
+            .predict(|x| sins_propagate(x, f_b, w_b, g, dt), &q)?;
+        self.last_w = *w_b;
+        Ok(())
+    }
+
+    /// Magnetometer update (paper eq. 15): `m_b` in tesla, body frame. Returns the innovation.
+    pub fn update_mag(&mut self, m_b: &Vec3) -> std::result::Result<Vec3, Divergence> {
+        let field = self.field_n;
+        self.ukf.update(
+            |x| x.q.inverse_transform_vector(&field),
+            m_b,
+            &self.r_mag,
+            sub_residual,
+        )
+    }
+
+    /// Depth update (paper eq. 14): absolute pressure `p_pa` (Pa), `h = k_p d + p0` with `d` the
+    /// NED down position. Returns the innovation (Pa).
+    pub fn update_depth(&mut self, p_pa: f64) -> std::result::Result<f64, Divergence> {
+        let (k_p, p0) = (self.k_p, self.p0);
+        let z = SVector::<f64, 1>::new(p_pa);
+        let r = SMatrix::<f64, 1, 1>::new(self.r_depth);
+        let nu = self.ukf.update(
+            |x| SVector::<f64, 1>::new(k_p * x.pos_n.z + p0),
+            &z,
+            &r,
+            sub_residual,
+        )?;
+        Ok(nu[0])
+    }
+
+    /// USBL update (paper eq. 17): NED fix `fix_n` (m), `h = eta1`,
+    /// `R = (usbl_std_m * accuracy_m)^2 I` where `accuracy_m` is the range-dependent fix
+    /// accuracy (e.g. `UsblModel::predicted_fix_std(range)`). Returns the innovation (m).
+    pub fn update_usbl(
+        &mut self,
+        fix_n: &Vec3,
+        accuracy_m: f64,
+    ) -> std::result::Result<Vec3, Divergence> {
+        let s = self.usbl_std_m * accuracy_m;
+        if !s.is_finite() {
+            return Err(Divergence::NonFinite);
+        }
+        let r = Mat3::identity() * (s * s);
+        self.ukf.update(|x| x.pos_n, fix_n, &r, sub_residual)
+    }
+
+    /// Current estimate; the angular rate is `w - b_g` of the last IMU sample (paper).
+    pub fn estimate(&self) -> NavEstimate {
+        let x = &self.ukf.x;
+        let w = self.last_w - x.b_g;
+        NavEstimate {
+            pos_n: x.pos_n,
+            q: x.q,
+            nu: Vec6::new(x.nu1.x, x.nu1.y, x.nu1.z, w.x, w.y, w.z),
+        }
+    }
+
+    /// 1-sigma of [n, e, d, phi, theta, psi, u, v, w, p, q, r]. Euler-angle stds are the
+    /// attitude-error covariance mapped by `T(Theta)` (Euler rates = T(Theta) body rates, so
+    /// a small body-frame error `dtheta` maps to `T dtheta`); at the pitch singularity the
+    /// rotation-vector stds are reported. `p, q, r` stds come from the gyro-bias covariance.
+    pub fn std_devs(&self) -> [f64; 12] {
+        let p = &self.ukf.p;
+        let sq = |v: f64| v.max(0.0).sqrt();
+        let patt: Mat3 = p.fixed_view::<3, 3>(6, 6).into_owned();
+        let pe = match euler_rate_matrix(&euler_from_quat(&self.ukf.x.q)) {
+            Some(t) => t * patt * t.transpose(),
+            None => patt,
+        };
+        [
+            sq(p[(3, 3)]),
+            sq(p[(4, 4)]),
+            sq(p[(5, 5)]),
+            sq(pe[(0, 0)]),
+            sq(pe[(1, 1)]),
+            sq(pe[(2, 2)]),
+            sq(p[(0, 0)]),
+            sq(p[(1, 1)]),
+            sq(p[(2, 2)]),
+            sq(p[(12, 12)]),
+            sq(p[(13, 13)]),
+            sq(p[(14, 14)]),
+        ]
+    }
+
+    /// `Ok` if the state is finite and the covariance positive definite.
+    pub fn state_status(&self) -> std::result::Result<(), Divergence> {
+        self.ukf.status()
+    }
+
+    /// Full state (incl. biases).
+    pub fn state(&self) -> &SinsState {
+        &self.ukf.x
+    }
+
+    /// Covariance of the 15-dim tangent error.
+    pub fn covariance(&self) -> &Mat15 {
+        &self.ukf.p
+    }
+
+    /// The underlying sigma-point filter.
+    pub fn ukf(&self) -> &Ukf<SinsState, SINS_DIM> {
+        &self.ukf
+    }
+
+    /// IMU period (s).
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Rotation C_b^n of the current estimate (convenience).
+    pub fn c_b_n(&self) -> Mat3 {
+        c_b_n(&self.ukf.x.q)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::{quat_from_euler, quat_integrate, wrap_pi};
+
+    const G: f64 = 9.81;
+    const K_P: f64 = 9806.38;
+    const P0: f64 = 101325.0;
+
+    fn field() -> Vec3 {
+        Vec3::new(17983.6e-9, -4755.4e-9, -32898.3e-9)
+    }
+
+    /// Exact kinematics of a vehicle on a horizontal circle at constant depth: constant body
+    /// velocity nu1 and body rate w, constant roll/pitch, psi_dot = r.
+    struct Circle {
+        u: f64,
+        radius: f64,
+        depth: f64,
+        psi0: f64,
+        phi: f64,
+        theta: f64,
+    }
+
+    impl Circle {
+        fn r(&self) -> f64 {
+            self.u / self.radius
+        }
+        /// body rate for constant phi, theta and psi_dot = r: w = T^-1 [0, 0, r]
+        /// (Fossen 2011 eq. 2.28 inverted)
+        fn w_b(&self) -> Vec3 {
+            let (sp, cp) = self.phi.sin_cos();
+            let (st, ct) = self.theta.sin_cos();
+            let psid = self.r();
+            Vec3::new(-st * psid, sp * ct * psid, cp * ct * psid)
+        }
+        fn q(&self, t: f64) -> Quat {
+            quat_from_euler(&Vec3::new(self.phi, self.theta, self.psi0 + self.r() * t))
+        }
+        /// body velocity such that the NED velocity is horizontal with speed u along psi
+        /// (constant in the body frame)
+        fn nu1(&self, t: f64) -> Vec3 {
+            let psi = self.psi0 + self.r() * t;
+            self.q(t).inverse_transform_vector(&Vec3::new(
+                self.u * psi.cos(),
+                self.u * psi.sin(),
+                0.0,
+            ))
+        }
+        fn pos(&self, t: f64) -> Vec3 {
+            let psi = self.psi0 + self.r() * t;
+            Vec3::new(
+                self.radius * (psi.sin() - self.psi0.sin()),
+                -self.radius * (psi.cos() - self.psi0.cos()),
+                self.depth,
+            )
+        }
+        /// f = nu1_dot + w x nu1 - C_n^b g_n with nu1_dot = 0 (transport term included)
+        fn f_b(&self, t: f64) -> Vec3 {
+            let nu1 = self.nu1(t);
+            self.w_b().cross(&nu1) - self.q(t).inverse_transform_vector(&Vec3::new(0.0, 0.0, G))
+        }
+    }
+
+    fn make_filter(c: &Circle) -> SinsUkf {
+        let init = NavEstimate {
+            pos_n: c.pos(0.0),
+            q: c.q(0.0),
+            nu: Vec6::new(c.nu1(0.0).x, c.nu1(0.0).y, c.nu1(0.0).z, 0.0, 0.0, 0.0),
+        };
+        SinsUkf::new(&SinsParams::default(), &init, field(), K_P, P0, 0.01).unwrap()
+    }
+
+    /// `secs` seconds on the circle with noise-free IMU (100 Hz), MAG (100 Hz), depth (2 Hz)
+    /// and USBL (1 Hz). Returns (max position error, max attitude error rad, max heading step).
+    fn run_circle(c: &Circle, secs: usize) -> (f64, f64, f64) {
+        let mut filt = make_filter(c);
+        let dt = 0.01;
+        let mut max_pos: f64 = 0.0;
+        let mut max_att: f64 = 0.0;
+        let mut max_psi_step: f64 = 0.0;
+        let mut psi_prev = euler_from_quat(&filt.estimate().q).z;
+        let steps = secs * 100;
+        // the analytic attitude equals the exponential-map integration of the constant w
+        let mut q_true = c.q(0.0);
+        for k in 0..steps {
+            let t = k as f64 * dt;
+            filt.predict(&c.f_b(t), &c.w_b()).unwrap();
+            q_true = quat_integrate(&q_true, &c.w_b(), dt);
+            let t1 = (k + 1) as f64 * dt;
+            assert!(quat_local(&q_true, &c.q(t1)).norm() < 1e-9);
+            filt.update_mag(&c.q(t1).inverse_transform_vector(&field()))
+                .unwrap();
+            if (k + 1) % 50 == 0 {
+                filt.update_depth(K_P * c.depth + P0).unwrap();
+            }
+            if (k + 1) % 100 == 0 {
+                filt.update_usbl(&c.pos(t1), 0.1).unwrap();
+            }
+            let e = filt.estimate();
+            max_pos = max_pos.max((e.pos_n - c.pos(t1)).norm());
+            max_att = max_att.max(quat_local(&c.q(t1), &e.q).norm());
+            let psi = euler_from_quat(&e.q).z;
+            max_psi_step = max_psi_step.max(wrap_pi(psi - psi_prev).abs());
+            psi_prev = psi;
+        }
+        filt.state_status().unwrap();
+        eprintln!(
+            "circle {secs} s: max |pos err| {max_pos:.3e} m, max att err {max_att:.3e} rad, \
+             max heading step {max_psi_step:.3e} rad"
+        );
+        (max_pos, max_att, max_psi_step)
+    }
+
+    #[test]
+    fn circle_noise_free_stays_on_truth() {
+        let c = Circle {
+            u: 0.5,
+            radius: 10.0,
+            depth: 10.0,
+            psi0: 0.3,
+            phi: 0.0,
+            theta: 0.0,
+        };
+        let (pos, att, _) = run_circle(&c, 300);
+        assert!(pos < 0.05, "max position error {pos} m");
+        assert!(att < 1e-3, "max attitude error {att} rad");
+    }
+
+    #[test]
+    fn circle_with_roll_and_pitch_stays_on_truth() {
+        // the transport term matters here: without -w x nu1 the filter sees a spurious
+        // lateral acceleration of r*u and drifts off
+        let c = Circle {
+            u: 0.5,
+            radius: 5.0,
+            depth: 20.0,
+            psi0: -1.0,
+            phi: 0.1,
+            theta: -0.15,
+        };
+        let (pos, att, _) = run_circle(&c, 300);
+        assert!(pos < 0.05, "max position error {pos} m");
+        assert!(att < 1e-3, "max attitude error {att} rad");
+    }
+
+    #[test]
+    fn heading_through_180_has_no_jump() {
+        // start just before +180 deg and turn through it (psi passes pi at t = 2 s)
+        let c = Circle {
+            u: 0.5,
+            radius: 10.0,
+            depth: 10.0,
+            psi0: std::f64::consts::PI - 0.1,
+            phi: 0.0,
+            theta: 0.0,
+        };
+        let (pos, att, step) = run_circle(&c, 20);
+        // psi moves by r dt = 5e-4 rad per step: any wrap artefact would be ~2 pi
+        assert!(step < 1e-3, "heading step {step}");
+        assert!(att < 1e-3 && pos < 0.05, "{att} {pos}");
+    }
+
+    #[test]
+    fn specific_force_generator_has_transport_term() {
+        // guards the test generator itself: the specific force contains w x nu1 = [0, r u, 0]
+        let c = Circle {
+            u: 0.5,
+            radius: 10.0,
+            depth: 10.0,
+            psi0: 0.0,
+            phi: 0.0,
+            theta: 0.0,
+        };
+        let f = c.f_b(0.0);
+        assert!((f - Vec3::new(0.0, c.r() * c.u, -G)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn estimate_std_devs_and_status() {
+        let c = Circle {
+            u: 0.5,
+            radius: 10.0,
+            depth: 10.0,
+            psi0: 0.0,
+            phi: 0.0,
+            theta: 0.0,
+        };
+        let mut filt = make_filter(&c);
+        let s = filt.std_devs();
+        let p = SinsParams::default();
+        assert!((s[0] - 0.5).abs() < 1e-12 && (s[6] - 0.25).abs() < 1e-12);
+        assert!((s[5] - p.p0_att_std).abs() < 1e-12);
+        assert!((s[9] - p.p0_bg_std).abs() < 1e-15);
+        filt.predict(&c.f_b(0.0), &c.w_b()).unwrap();
+        let e = filt.estimate();
+        assert!((e.nu[5] - c.r()).abs() < 1e-12);
+        assert!(filt.state_status().is_ok());
+        let nan = Vec3::new(f64::NAN, 0.0, 0.0);
+        assert_eq!(filt.predict(&nan, &c.w_b()), Err(Divergence::NonFinite));
+        assert_eq!(
+            filt.update_usbl(&Vec3::zeros(), f64::INFINITY),
+            Err(Divergence::NonFinite)
+        );
+        assert_eq!(filt.update_depth(f64::NAN), Err(Divergence::NonFinite));
+        assert_eq!(filt.update_mag(&nan), Err(Divergence::NonFinite));
+        assert!(filt.state_status().is_ok());
+    }
+
+    #[test]
+    fn depth_update_pulls_depth() {
+        let c = Circle {
+            u: 0.5,
+            radius: 10.0,
+            depth: 10.0,
+            psi0: 0.0,
+            phi: 0.0,
+            theta: 0.0,
+        };
+        let mut filt = make_filter(&c);
+        // measured 1 m deeper: sigma_d = 0.5 m, sigma_p = 2500 Pa = 0.255 m: linear KF gain
+        let nu = filt.update_depth(K_P * 11.0 + P0).unwrap();
+        assert!((nu - K_P).abs() < 1e-6);
+        let rd = (2500.0 / K_P) * (2500.0 / K_P);
+        let expect = 10.0 + 0.25 / (0.25 + rd);
+        let d = filt.estimate().pos_n.z;
+        assert!((d - expect).abs() < 1e-9, "{d}");
+    }
+
+    #[test]
+    fn invalid_construction_is_error() {
+        let init = NavEstimate::at_rest(Vec3::new(0.0, 0.0, 10.0));
+        let p = SinsParams::default();
+        assert!(SinsUkf::new(&p, &init, Vec3::zeros(), K_P, P0, 0.01).is_err());
+        assert!(SinsUkf::new(&p, &init, field(), K_P, P0, 0.0).is_err());
+        let mut bad = p.clone();
+        bad.ukf.alpha = -1.0;
+        assert!(SinsUkf::new(&bad, &init, field(), K_P, P0, 0.01).is_err());
+    }
+
+    #[test]
+    fn predict_and_mag_update_do_not_allocate() {
+        let c = Circle {
+            u: 0.5,
+            radius: 10.0,
+            depth: 10.0,
+            psi0: 0.0,
+            phi: 0.1,
+            theta: 0.2,
+        };
+        let mut filt = make_filter(&c);
+        let (f, w) = (c.f_b(0.0), c.w_b());
+        let m = c.q(0.01).inverse_transform_vector(&field());
+        let n = crate::nav::test_alloc::count_allocs(|| {
+            filt.predict(&f, &w).unwrap();
+            filt.update_mag(&m).unwrap();
+            filt.update_depth(K_P * 10.0 + P0).unwrap();
+            filt.update_usbl(&c.pos(0.01), 0.2).unwrap();
+            let _ = filt.std_devs();
+            let _ = filt.estimate();
+        });
+        assert_eq!(n, 0, "allocations in one filter cycle");
+        // the counter itself works
+        let n = crate::nav::test_alloc::count_allocs(|| {
+            let v = vec![1u8; 10];
+            assert_eq!(v.len(), 10);
+        });
+        assert!(n >= 1);
+    }
+}
