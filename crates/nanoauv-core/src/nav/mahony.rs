@@ -28,41 +28,8 @@
 use crate::error::{check_nonnegative, Result};
 use crate::math::{euler_from_quat, quat_integrate, Quat, Vec3};
 
-/// Gains of the Mahony explicit complementary filter (paper table 3, BO-tuned values).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct MahonyParams {
-    /// Proportional gain k_P (1/s), paper table 3: 55.7037.
-    pub kp: f64,
-    /// Integral (gyro-bias) gain k_I (1/s^2), paper table 3: 48.3934.
-    pub ki: f64,
-    /// Weight k_1 of the accelerometer (gravity direction), paper table 3: 0.4828.
-    pub k1: f64,
-    /// Weight k_2 of the magnetometer (field direction), paper table 3: 0.0749.
-    pub k2: f64,
-}
-
-impl Default for MahonyParams {
-    fn default() -> Self {
-        Self {
-            kp: 55.7037,
-            ki: 48.3934,
-            k1: 0.4828,
-            k2: 0.0749,
-        }
-    }
-}
-
-impl MahonyParams {
-    /// Check that all gains are finite and non-negative (a zero gain switches that part off).
-    pub fn validate(&self, prefix: &str) -> Result<()> {
-        check_nonnegative(&format!("{prefix}.kp"), self.kp)?;
-        check_nonnegative(&format!("{prefix}.ki"), self.ki)?;
-        check_nonnegative(&format!("{prefix}.k1"), self.k1)?;
-        check_nonnegative(&format!("{prefix}.k2"), self.k2)?;
-        Ok(())
-    }
-}
+/// Gains (paper table 3), defined with the HMM filter parameters in [`crate::nav::params`].
+pub use super::params::MahonyParams;
 
 /// Mahony AHRS state: attitude estimate `q_hat = q_b^n` and gyro-bias estimate `b_hat` (rad/s).
 #[derive(Debug, Clone, PartialEq)]
