@@ -1,1 +1,663 @@
-//! HMM-based UKF (placeholder, written by helper "hmm").
+//! UKF with the hydrodynamic motion model (HMM, Fossen) as prediction model (paper eq. 13).
+//!
+//! State `x = [nu1, nu2, eta1, q_b^n, u_c, v_c]`: body linear velocity (m/s, over ground), body
+//! angular rate (rad/s), NED position (m), attitude quaternion and the horizontal NED water
+//! current (m/s; random walk, heave current neglected as in the paper). The UKF works on the
+//! 14-dimensional error state
+//!
+//! ```text
+//! dx = [d_nu1 (0..3), d_nu2 (3..6), d_eta1 (6..9), d_theta (9..12), d_u_c (12), d_v_c (13)]
+//! ```
+//!
+//! where `d_theta` is a body-frame rotation vector, `q = q_ref (x) exp(d_theta)` (Cheon 2007
+//! treatment of the quaternion: 3-vector in the sigma points, quaternion mean on the manifold, see
+//! [`crate::nav::ukf`]).
+//!
+//! **Prediction** (paper eq. 13, explicit Euler as the paper) with the generalised force `tau`
+//! and the trim applied by the actuators as input and the NOMINAL hydrodynamic model:
+//!
+//! ```text
+//! nu_{k+1}   = nu_k + dt * nu_dot(nu_k, q_k, tau, trim, v_c = [u_c, v_c, 0], v_c_dot = 0)
+//! eta1_{k+1} = eta1_k + dt * C_b^n(q_k) nu1_k
+//! q_{k+1}    = q_k (x) exp(dt * nu2_k / 2)     (Lie-group Euler step of q_dot = T_q(q) nu2;
+//!                                                first-order identical to the paper's Euler step
+//!                                                followed by renormalisation, stays unit-norm)
+//! u_c, v_c   constant (random walk)
+//! ```
+//!
+//! **Process noise.** The paper's table 1 gives the HMM process-noise "std" in the units of the
+//! states themselves (m/s, rad/s, m, deg), i.e. a per-step increment of a discrete random walk
+//! at the filter rate of 100 Hz. We implement exactly that at 100 Hz and keep it meaningful at
+//! other rates by scaling with the step length: `Q_k = diag(sigma_i^2) * dt / DT_REF`,
+//! `DT_REF = 0.01 s` (equivalently a continuous white-noise PSD `sigma_i^2 / DT_REF`). At 100 Hz
+//! this gives e.g. a position random walk of 0.1 m/sqrt(s) and a current random walk of
+//! 0.01 m/s/sqrt(s), which make the table-1 numbers sensible (per-second stds would make the
+//! current estimate far too stiff to follow the Gauss-Markov current of paper eq. 2).
+//!
+//! **Updates**
+//! - AHRS (external Mahony filter, [`crate::nav::MahonyAhrs`]): `h(x) = Euler(q)` (ZYX, Fossen
+//!   2011 eq. 2.44-2.46). Near +-pi the measured and predicted heading (and roll) can have
+//!   different signs (paper remark, Nitsch 2021b): the sigma-point predictions are unwrapped
+//!   around the prior mean's angles before averaging and the innovation is wrapped to [-pi, pi).
+//! - Depth: `h(x) = k_p d + p0` (Pa), paper depth measurement model.
+//! - USBL: `h(x) = eta1` (lever arms neglected, paper eq. for the USBL model), with the
+//!   range-dependent `R = (sigma_USBL * s)^2 I` where `s` is the USBL accuracy figure at the
+//!   current range (see `sensors::UsblModel::predicted_fix_std`).
+//!
+//! Everything per step is stack-allocated (no heap allocation).
+
+use nalgebra::{SMatrix, SVector, Vector2};
+
+use super::estimate::{Divergence, NavEstimate};
+use super::params::HmmParams;
+use super::ukf::{quat_local, quat_retract, ManifoldState, Ukf};
+use crate::error::{check_positive, NanoauvError, Result};
+use crate::math::{
+    c_b_n, euler_from_quat, euler_rate_matrix, quat_integrate, wrap_pi, Quat, Vec3, Vec6,
+};
+use crate::vehicle::{Hydrodynamics, Trim};
+
+/// Dimension of the HMM error state.
+pub const HMM_DIM: usize = 14;
+/// Reference step (s) at which the paper's table-1 process-noise stds are per-step values.
+pub const DT_REF: f64 = 0.01;
+
+/// Error-state vector of the HMM filter.
+pub type HmmVec = SVector<f64, HMM_DIM>;
+/// Error-state covariance of the HMM filter.
+pub type HmmMat = SMatrix<f64, HMM_DIM, HMM_DIM>;
+
+/// Index of the first attitude error component in the error state.
+const IATT: usize = 9;
+
+/// Full (manifold) state of the HMM filter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HmmState {
+    /// Generalised body velocity [u, v, w, p, q, r] (m/s, rad/s).
+    pub nu: Vec6,
+    /// NED position (m).
+    pub pos_n: Vec3,
+    /// Attitude q_b^n.
+    pub q: Quat,
+    /// Horizontal NED current [u_c, v_c] (m/s).
+    pub current_ne: Vector2<f64>,
+}
+
+impl ManifoldState<HMM_DIM> for HmmState {
+    fn retract(&self, dx: &HmmVec) -> Self {
+        let dth = Vec3::new(dx[IATT], dx[IATT + 1], dx[IATT + 2]);
+        Self {
+            nu: self.nu + dx.fixed_rows::<6>(0),
+            pos_n: self.pos_n + dx.fixed_rows::<3>(6),
+            q: quat_retract(&self.q, &dth),
+            current_ne: self.current_ne + dx.fixed_rows::<2>(12),
+        }
+    }
+
+    fn local(&self, other: &Self) -> HmmVec {
+        let mut d = HmmVec::zeros();
+        d.fixed_rows_mut::<6>(0).copy_from(&(other.nu - self.nu));
+        d.fixed_rows_mut::<3>(6)
+            .copy_from(&(other.pos_n - self.pos_n));
+        d.fixed_rows_mut::<3>(IATT)
+            .copy_from(&quat_local(&self.q, &other.q));
+        d.fixed_rows_mut::<2>(12)
+            .copy_from(&(other.current_ne - self.current_ne));
+        d
+    }
+}
+
+/// Explicit-Euler HMM prediction of one state (paper eq. 13), free function so that the UKF
+/// closure borrows only the hydrodynamic model.
+#[inline]
+fn hmm_step(hydro: &Hydrodynamics, x: &HmmState, tau: &Vec6, trim: &Trim, dt: f64) -> HmmState {
+    let current_n = Vec3::new(x.current_ne.x, x.current_ne.y, 0.0);
+    let nu_dot = hydro.nu_dot(&x.nu, &x.q, tau, trim, &current_n, &Vec3::zeros());
+    let nu1 = Vec3::new(x.nu[0], x.nu[1], x.nu[2]);
+    let nu2 = Vec3::new(x.nu[3], x.nu[4], x.nu[5]);
+    HmmState {
+        nu: x.nu + dt * nu_dot,
+        pos_n: x.pos_n + dt * (c_b_n(&x.q) * nu1),
+        q: quat_integrate(&x.q, &nu2, dt),
+        current_ne: x.current_ne,
+    }
+}
+
+/// UKF with the Fossen hydrodynamic prediction model (paper eq. 13) and AHRS, depth and USBL
+/// updates.
+#[derive(Debug, Clone)]
+pub struct HmmUkf {
+    ukf: Ukf<HmmState, HMM_DIM>,
+    hydro: Hydrodynamics,
+    q_step: HmmMat,
+    r_ahrs: SMatrix<f64, 3, 3>,
+    r_press: SMatrix<f64, 1, 1>,
+    usbl_std: f64,
+    k_p: f64,
+    p0: f64,
+    dt: f64,
+}
+
+/// Residual of Euler-angle measurements: roll and heading wrapped to [-pi, pi).
+#[inline]
+fn euler_residual(a: &Vec3, b: &Vec3) -> Vec3 {
+    Vec3::new(wrap_pi(a.x - b.x), a.y - b.y, wrap_pi(a.z - b.z))
+}
+
+impl HmmUkf {
+    /// New filter. `hydro` must be the NOMINAL model (`Mismatch::nominal()`), `init` the initial
+    /// state (the truth, per the paper), current starts at zero; `k_p` (Pa/m), `p0` (Pa) are the
+    /// depth-sensor constants and `dt` (s) the prediction step. Initial covariance and noise from
+    /// `params` (paper tables 1-3, tuning already applied by `apply_tuning_hmm`).
+    pub fn new(
+        params: &HmmParams,
+        hydro: Hydrodynamics,
+        init: &NavEstimate,
+        k_p: f64,
+        p0: f64,
+        dt: f64,
+    ) -> Result<Self> {
+        check_positive("hmm.dt", dt)?;
+        check_positive("hmm.k_p", k_p)?;
+        if !p0.is_finite() {
+            return Err(NanoauvError::param("hmm.p0", "must be finite"));
+        }
+        let all_finite = init
+            .pos_n
+            .iter()
+            .chain(init.nu.iter())
+            .all(|v| v.is_finite())
+            && init.q.coords.iter().all(|v| v.is_finite());
+        if !all_finite {
+            return Err(NanoauvError::param(
+                "hmm.init",
+                "initial state must be finite",
+            ));
+        }
+        params.validate("hmm")?;
+        let p = params;
+        // diagonal of an error-state vector from per-block values
+        let block = |s: [f64; 5]| {
+            let mut v = HmmVec::zeros();
+            for i in 0..3 {
+                v[i] = s[0];
+                v[3 + i] = s[1];
+                v[6 + i] = s[2];
+                v[IATT + i] = s[3];
+            }
+            v[12] = s[4];
+            v[13] = s[4];
+            v
+        };
+        let s0 = block([
+            p.p0_nu1_std,
+            p.p0_nu2_std,
+            p.p0_eta1_std,
+            p.p0_att_std,
+            p.p0_current_std,
+        ]);
+        let p_init = HmmMat::from_diagonal(&s0.component_mul(&s0));
+        // q_var(): [nu1, nu2, eta1, eta2, current] variances with the tuning applied
+        let qv = block(p.q_var());
+        let q_step = HmmMat::from_diagonal(&(qv * (dt / DT_REF)));
+        let x0 = HmmState {
+            nu: init.nu,
+            pos_n: init.pos_n,
+            q: init.q,
+            current_ne: Vector2::zeros(),
+        };
+        let ukf = Ukf::new(x0, p_init, &p.ukf)?;
+        let ra = p.r_ahrs_var();
+        Ok(Self {
+            ukf,
+            hydro,
+            q_step,
+            r_ahrs: SMatrix::<f64, 3, 3>::from_diagonal(&Vec3::from(ra)),
+            r_press: SMatrix::<f64, 1, 1>::new(p.depth_std_pa * p.depth_std_pa),
+            usbl_std: p.usbl_std_m,
+            k_p,
+            p0,
+            dt,
+        })
+    }
+
+    /// Time update over one step `dt` with the generalised force `tau` (N, N m; body) and the
+    /// trim currently applied by the actuators (paper eq. 13, explicit Euler).
+    pub fn predict(&mut self, tau: &Vec6, trim: &Trim) -> std::result::Result<(), Divergence> {
+        let hydro = &self.hydro;
+        let dt = self.dt;
+        self.ukf
+            .predict(|x| hmm_step(hydro, x, tau, trim, dt), &self.q_step)
+    }
+
+    /// AHRS update with the Mahony filter's Euler angles (phi, theta, psi) in rad. Returns the
+    /// innovation (rad), roll and heading wrapped to [-pi, pi).
+    pub fn update_ahrs(&mut self, euler_meas: &Vec3) -> std::result::Result<Vec3, Divergence> {
+        if !euler_meas.iter().all(|v| v.is_finite()) {
+            return Err(Divergence::NonFinite);
+        }
+        // Unwrap the sigma points' roll and heading around the prior mean so that their weighted
+        // mean is continuous across +-pi (alpha = 1e-3 gives weights of order 1e6).
+        let e_ref = euler_from_quat(&self.ukf.x.q);
+        let h = move |x: &HmmState| {
+            let e = euler_from_quat(&x.q);
+            Vec3::new(
+                e_ref.x + wrap_pi(e.x - e_ref.x),
+                e.y,
+                e_ref.z + wrap_pi(e.z - e_ref.z),
+            )
+        };
+        self.ukf.update(h, euler_meas, &self.r_ahrs, euler_residual)
+    }
+
+    /// Depth-sensor update with the absolute pressure `p_pa` (Pa): `h = k_p d + p0`. Returns the
+    /// innovation (Pa).
+    pub fn update_depth(&mut self, p_pa: f64) -> std::result::Result<f64, Divergence> {
+        if !p_pa.is_finite() {
+            return Err(Divergence::NonFinite);
+        }
+        let (k_p, p0) = (self.k_p, self.p0);
+        let h = move |x: &HmmState| SVector::<f64, 1>::new(k_p * x.pos_n.z + p0);
+        let z = SVector::<f64, 1>::new(p_pa);
+        let r = self.r_press;
+        self.ukf.update(h, &z, &r, |a, b| a - b).map(|v| v[0])
+    }
+
+    /// USBL update with the NED position fix `fix_n` (m) and the range-dependent accuracy
+    /// multiplier `std_m` (`R = (sigma_USBL * std_m)^2 I`). Returns the innovation (m).
+    pub fn update_usbl(
+        &mut self,
+        fix_n: &Vec3,
+        std_m: f64,
+    ) -> std::result::Result<Vec3, Divergence> {
+        if !fix_n.iter().all(|v| v.is_finite()) || !(std_m.is_finite() && std_m > 0.0) {
+            return Err(Divergence::NonFinite);
+        }
+        let s = self.usbl_std * std_m;
+        let r = SMatrix::<f64, 3, 3>::identity() * (s * s);
+        self.ukf
+            .update(|x: &HmmState| x.pos_n, fix_n, &r, |a, b| a - b)
+    }
+
+    /// Current estimate (position, attitude, generalised velocity).
+    pub fn estimate(&self) -> NavEstimate {
+        let x = &self.ukf.x;
+        NavEstimate {
+            pos_n: x.pos_n,
+            q: x.q,
+            nu: x.nu,
+        }
+    }
+
+    /// Standard deviations of n, e, d (m), phi, theta, psi (rad), u, v, w (m/s), p, q, r (rad/s).
+    /// The Euler-angle stds map the body-frame attitude-error covariance through the Euler-rate
+    /// matrix T(Theta) (Fossen 2011 eq. 2.29), falling back to the raw rotation-vector stds at
+    /// theta = +-90 deg.
+    pub fn std_devs(&self) -> [f64; 12] {
+        let p = &self.ukf.p;
+        let sd = |i: usize| p[(i, i)].max(0.0).sqrt();
+        let patt = p.fixed_view::<3, 3>(IATT, IATT).into_owned();
+        let e = euler_from_quat(&self.ukf.x.q);
+        let pe = match euler_rate_matrix(&e) {
+            Some(t) => t * patt * t.transpose(),
+            None => patt,
+        };
+        [
+            sd(6),
+            sd(7),
+            sd(8),
+            pe[(0, 0)].max(0.0).sqrt(),
+            pe[(1, 1)].max(0.0).sqrt(),
+            pe[(2, 2)].max(0.0).sqrt(),
+            sd(0),
+            sd(1),
+            sd(2),
+            sd(3),
+            sd(4),
+            sd(5),
+        ]
+    }
+
+    /// Estimated horizontal NED water current [u_c, v_c] (m/s).
+    pub fn current_n(&self) -> [f64; 2] {
+        [self.ukf.x.current_ne.x, self.ukf.x.current_ne.y]
+    }
+
+    /// Full manifold state.
+    pub fn state(&self) -> &HmmState {
+        &self.ukf.x
+    }
+
+    /// Error-state covariance (14x14, ordering in the module docs).
+    pub fn covariance(&self) -> &HmmMat {
+        &self.ukf.p
+    }
+
+    /// Per-step process-noise covariance in use.
+    pub fn process_noise(&self) -> &HmmMat {
+        &self.q_step
+    }
+
+    /// Prediction step (s).
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::quat_from_euler;
+    use crate::vehicle::{step_rk4, Mismatch, RigidBodyState, VehicleParams};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+    use rand_distr::StandardNormal;
+
+    const DT: f64 = 0.01;
+    const K_P: f64 = 9806.38;
+    const P0: f64 = 101325.0;
+
+    fn hydro() -> Hydrodynamics {
+        Hydrodynamics::new(&VehicleParams::default(), &Mismatch::nominal()).unwrap()
+    }
+
+    /// Constant force/moment that holds about `u` m/s surge and `r` rad/s yaw rate (solved from
+    /// the linearity of nu_dot in tau at nu = [u, 0, 0, 0, 0, r], level).
+    fn turn_tau(h: &Hydrodynamics, u: f64, r: f64) -> Vec6 {
+        let nu = Vec6::new(u, 0.0, 0.0, 0.0, 0.0, r);
+        let q = Quat::identity();
+        let z = Vec3::zeros();
+        let trim = Trim::default();
+        let a0 = h.nu_dot(&nu, &q, &Vec6::zeros(), &trim, &z, &z);
+        let mut e1 = Vec6::zeros();
+        e1[0] = 1.0;
+        let mut e6 = Vec6::zeros();
+        e6[5] = 1.0;
+        let a1 = h.nu_dot(&nu, &q, &e1, &trim, &z, &z) - a0;
+        let a6 = h.nu_dot(&nu, &q, &e6, &trim, &z, &z) - a0;
+        // solve the 2x2 system for (X, N) zeroing u_dot and r_dot
+        let m = nalgebra::Matrix2::new(a1[0], a6[0], a1[5], a6[5]);
+        let sol = m.try_inverse().unwrap() * nalgebra::Vector2::new(-a0[0], -a0[5]);
+        let mut tau = Vec6::zeros();
+        tau[0] = sol.x;
+        tau[5] = sol.y;
+        tau
+    }
+
+    #[derive(Debug, Default)]
+    struct RunStats {
+        max_pos_err: f64,
+        t_max_pos_err: f64,
+        max_pos_err_after_30s: f64,
+        rms_pos_err: f64,
+        max_att_err_deg: f64,
+        max_ahrs_innov_deg: f64,
+        max_est_step_deg: f64,
+        heading_crossings: usize,
+        current_err: f64,
+        depth_range: (f64, f64),
+        speed_range: (f64, f64),
+        divergence: Option<(usize, Divergence)>,
+    }
+
+    /// Truth from the nominal model (RK4), filter (explicit Euler) alongside; AHRS at 100 Hz from
+    /// the true Euler angles, depth at 2 Hz, USBL at 1 Hz; optional white measurement noise.
+    fn run(
+        seconds: f64,
+        current_n: Vec3,
+        psi0: f64,
+        params: &HmmParams,
+        noise: Option<u64>,
+    ) -> RunStats {
+        let h = hydro();
+        let tau = turn_tau(&h, 0.5, 0.05);
+        let trim = Trim::default();
+        let mut truth = RigidBodyState {
+            pos_n: Vec3::new(0.0, 0.0, 10.0),
+            q: quat_from_euler(&Vec3::new(0.0, 0.0, psi0)),
+            nu: Vec6::new(0.5, 0.0, 0.0, 0.0, 0.0, 0.05),
+        };
+        let init = NavEstimate {
+            pos_n: truth.pos_n,
+            q: truth.q,
+            nu: truth.nu,
+        };
+        let mut f = HmmUkf::new(params, hydro(), &init, K_P, P0, DT).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(noise.unwrap_or(0));
+        let sigma = if noise.is_some() { 1.0 } else { 0.0 };
+        let mut gauss = move || -> f64 { sigma * rng.sample::<f64, _>(StandardNormal) };
+        let zero = Vec3::zeros();
+        let steps = (seconds / DT).round() as usize;
+        let mut st = RunStats {
+            depth_range: (f64::INFINITY, f64::NEG_INFINITY),
+            speed_range: (f64::INFINITY, f64::NEG_INFINITY),
+            ..Default::default()
+        };
+        let mut sq = 0.0;
+        let mut prev_q = f.estimate().q;
+        let mut prev_psi_true = psi0;
+        for k in 1..=steps {
+            truth = step_rk4(&h, &truth, &tau, &trim, &current_n, &zero, DT);
+            let res = (|| -> std::result::Result<(), Divergence> {
+                f.predict(&tau, &trim)?;
+                let e = euler_from_quat(&truth.q);
+                let ra = params.r_ahrs_std;
+                let meas = Vec3::new(
+                    wrap_pi(e.x + ra[0] * gauss()),
+                    e.y + ra[1] * gauss(),
+                    wrap_pi(e.z + ra[2] * gauss()),
+                );
+                let inn = f.update_ahrs(&meas)?;
+                st.max_ahrs_innov_deg = st.max_ahrs_innov_deg.max(inn.norm().to_degrees());
+                if k % 50 == 0 {
+                    f.update_depth(K_P * truth.pos_n.z + P0 + params.depth_std_pa * gauss())?;
+                }
+                if k % 100 == 0 {
+                    let fix =
+                        truth.pos_n + Vec3::new(gauss(), gauss(), gauss()) * params.usbl_std_m;
+                    f.update_usbl(&fix, 1.0)?;
+                }
+                Ok(())
+            })();
+            if let Err(d) = res {
+                st.divergence = Some((k, d));
+                return st;
+            }
+            let est = f.estimate();
+            let pe = (est.pos_n - truth.pos_n).norm();
+            if pe > st.max_pos_err {
+                st.max_pos_err = pe;
+                st.t_max_pos_err = k as f64 * DT;
+            }
+            sq += pe * pe;
+            if k as f64 * DT > 30.0 {
+                st.max_pos_err_after_30s = st.max_pos_err_after_30s.max(pe);
+            }
+            st.max_att_err_deg = st
+                .max_att_err_deg
+                .max(quat_local(&truth.q, &est.q).norm().to_degrees());
+            st.max_est_step_deg = st
+                .max_est_step_deg
+                .max(quat_local(&prev_q, &est.q).norm().to_degrees());
+            prev_q = est.q;
+            let psi_true = euler_from_quat(&truth.q).z;
+            if (psi_true - prev_psi_true).abs() > std::f64::consts::PI {
+                st.heading_crossings += 1;
+            }
+            prev_psi_true = psi_true;
+            st.depth_range = (
+                st.depth_range.0.min(truth.pos_n.z),
+                st.depth_range.1.max(truth.pos_n.z),
+            );
+            let u = truth.nu[0];
+            st.speed_range = (st.speed_range.0.min(u), st.speed_range.1.max(u));
+        }
+        st.rms_pos_err = (sq / steps as f64).sqrt();
+        let c = f.current_n();
+        st.current_err = ((c[0] - current_n.x).powi(2) + (c[1] - current_n.y).powi(2)).sqrt();
+        st
+    }
+
+    #[test]
+    fn retract_local_round_trip() {
+        let x = HmmState {
+            nu: Vec6::new(0.5, 0.1, -0.1, 0.01, 0.02, 0.03),
+            pos_n: Vec3::new(1.0, 2.0, 3.0),
+            q: quat_from_euler(&Vec3::new(0.1, -0.2, 3.1)),
+            current_ne: Vector2::new(0.1, -0.2),
+        };
+        let mut dx = HmmVec::zeros();
+        for i in 0..HMM_DIM {
+            dx[i] = 0.01 * (i as f64 + 1.0) * if i % 2 == 0 { 1.0 } else { -1.0 };
+        }
+        let y = x.retract(&dx);
+        assert!((x.local(&y) - dx).norm() < 1e-12);
+        assert!(x.local(&x).norm() < 1e-15);
+    }
+
+    #[test]
+    fn process_noise_is_per_step_at_100hz_and_scales_with_dt() {
+        let p = HmmParams::default();
+        let init = NavEstimate::at_rest(Vec3::new(0.0, 0.0, 10.0));
+        let f = HmmUkf::new(&p, hydro(), &init, K_P, P0, DT).unwrap();
+        let q = f.process_noise();
+        assert!((q[(0, 0)].sqrt() - 1e-3).abs() < 1e-15);
+        assert!((q[(6, 6)].sqrt() - 0.01).abs() < 1e-15);
+        assert!((q[(IATT, IATT)].sqrt() - 0.01f64.to_radians()).abs() < 1e-15);
+        assert!((q[(13, 13)].sqrt() - 1e-3).abs() < 1e-15);
+        let f2 = HmmUkf::new(&p, hydro(), &init, K_P, P0, 0.02).unwrap();
+        assert!((f2.process_noise()[(6, 6)] / q[(6, 6)] - 2.0).abs() < 1e-12);
+        // tuning a = [Q_nu1, Q_eta1, Q_nu2, Q_eta2, R_AHRS]
+        let t = crate::nav::params::apply_tuning_hmm(&p, &[1.0, 2.0, 0.0, -1.0, 0.0]).unwrap();
+        let ft = HmmUkf::new(&t, hydro(), &init, K_P, P0, DT).unwrap();
+        let qt = ft.process_noise();
+        assert!((qt[(0, 0)] / q[(0, 0)] - 10.0).abs() < 1e-9);
+        assert!((qt[(6, 6)] / q[(6, 6)] - 100.0).abs() < 1e-9);
+        assert!((qt[(3, 3)] / q[(3, 3)] - 1.0).abs() < 1e-9);
+        assert!((qt[(IATT, IATT)] / q[(IATT, IATT)] - 0.1).abs() < 1e-9);
+        let sd = f.std_devs();
+        assert!(
+            (sd[0] - 0.5).abs() < 1e-12
+                && (sd[6] - 0.25).abs() < 1e-12
+                && (sd[9] - 0.5).abs() < 1e-12
+        );
+        assert!((sd[5] - 2.5f64.to_radians()).abs() < 1e-12);
+        assert_eq!(f.current_n(), [0.0, 0.0]);
+    }
+
+    #[test]
+    fn bad_construction_is_an_error() {
+        let init = NavEstimate::at_rest(Vec3::zeros());
+        let p = HmmParams::default();
+        assert!(HmmUkf::new(&p, hydro(), &init, K_P, P0, 0.0).is_err());
+        assert!(HmmUkf::new(&p, hydro(), &init, -1.0, P0, DT).is_err());
+        let mut bad = p.clone();
+        bad.p0_current_std = -1.0;
+        assert!(HmmUkf::new(&bad, hydro(), &init, K_P, P0, DT).is_err());
+        let mut f = HmmUkf::new(&p, hydro(), &init, K_P, P0, DT).unwrap();
+        assert_eq!(f.update_depth(f64::NAN), Err(Divergence::NonFinite));
+        assert_eq!(
+            f.update_usbl(&Vec3::zeros(), 0.0),
+            Err(Divergence::NonFinite)
+        );
+    }
+
+    #[test]
+    fn prediction_without_uncertainty_is_the_euler_step() {
+        // With (almost) zero covariance the UKF mean is the explicit Euler step of eq. 13.
+        let mut p = HmmParams::default();
+        for v in [
+            &mut p.p0_nu1_std,
+            &mut p.p0_nu2_std,
+            &mut p.p0_eta1_std,
+            &mut p.p0_att_std,
+            &mut p.p0_current_std,
+        ] {
+            *v = 1e-9;
+        }
+        let h = hydro();
+        let init = NavEstimate {
+            pos_n: Vec3::new(1.0, 2.0, 10.0),
+            q: quat_from_euler(&Vec3::new(0.1, 0.05, 1.0)),
+            nu: Vec6::new(0.5, 0.02, 0.01, 0.01, -0.02, 0.05),
+        };
+        let mut f = HmmUkf::new(&p, hydro(), &init, K_P, P0, DT).unwrap();
+        let tau = turn_tau(&h, 0.5, 0.05);
+        let x0 = f.state().clone();
+        f.predict(&tau, &Trim::default()).unwrap();
+        let expect = hmm_step(&h, &x0, &tau, &Trim::default(), DT);
+        assert!(
+            expect.local(f.state()).norm() < 1e-9,
+            "{:?}",
+            expect.local(f.state())
+        );
+    }
+
+    #[test]
+    fn turn_noise_free_keeps_position_error_small() {
+        // Paper P0 (current std 5 m/s): the second-order unscented-transform terms of the
+        // current uncertainty in nu_dot give a transient of a few decimetres in the first
+        // seconds (measured 0.47 m at t = 4 s), then the error collapses.
+        let st = run(300.0, Vec3::zeros(), 0.3, &HmmParams::default(), None);
+        println!("noise-free turn, paper P0: {st:?}");
+        assert!(st.divergence.is_none(), "{st:?}");
+        assert!(
+            st.speed_range.0 > 0.4 && st.speed_range.1 < 0.6,
+            "not a 0.5 m/s run: {st:?}"
+        );
+        assert!(st.heading_crossings >= 2, "not a turn: {st:?}");
+        assert!(st.max_pos_err < 0.6, "{st:?}");
+        assert!(st.max_pos_err_after_30s < 0.2, "{st:?}");
+        assert!(st.max_att_err_deg < 0.5, "{st:?}");
+        // With a current prior matched to the problem (0.1 m/s) the error stays below 0.2 m
+        // over the whole run.
+        let mut p = HmmParams::default();
+        p.p0_current_std = 0.1;
+        let st = run(300.0, Vec3::zeros(), 0.3, &p, None);
+        println!("noise-free turn, current P0 0.1 m/s: {st:?}");
+        assert!(st.divergence.is_none(), "{st:?}");
+        assert!(st.max_pos_err < 0.2, "{st:?}");
+        assert!(st.max_att_err_deg < 0.1, "{st:?}");
+    }
+
+    #[test]
+    fn current_estimate_converges() {
+        let c = Vec3::new(0.1, 0.0, 0.0);
+        let st = run(300.0, c, 0.0, &HmmParams::default(), None);
+        println!("current 0.1 m/s north: {st:?}");
+        assert!(st.divergence.is_none(), "{st:?}");
+        assert!(st.current_err < 0.03, "{st:?}");
+        assert!(st.max_pos_err < 1.0, "{st:?}");
+    }
+
+    #[test]
+    fn heading_crossing_pi_has_no_jump() {
+        let st = run(
+            150.0,
+            Vec3::zeros(),
+            170f64.to_radians(),
+            &HmmParams::default(),
+            None,
+        );
+        println!("heading crossing: {st:?}");
+        assert!(st.divergence.is_none(), "{st:?}");
+        assert!(st.heading_crossings >= 1, "{st:?}");
+        assert!(st.max_ahrs_innov_deg < 5.0, "{st:?}");
+        // consecutive estimates differ by the motion only (0.05 rad/s * 0.01 s = 0.03 deg)
+        assert!(st.max_est_step_deg < 0.1, "{st:?}");
+        assert!(st.max_att_err_deg < 0.5, "{st:?}");
+    }
+
+    #[test]
+    fn alpha_1e3_noisy_run_does_not_diverge() {
+        let p = HmmParams::default();
+        assert_eq!(p.ukf.alpha, 1e-3);
+        let st = run(300.0, Vec3::new(0.05, -0.05, 0.0), 2.0, &p, Some(11));
+        println!("noisy run alpha 1e-3: {st:?}");
+        assert!(st.divergence.is_none(), "{st:?}");
+        assert!(st.rms_pos_err < 1.0, "{st:?}");
+        assert!(st.max_att_err_deg < 5.0, "{st:?}");
+        // the AHRS innovation never shows a 2 pi wrap
+        assert!(st.max_ahrs_innov_deg < 10.0, "{st:?}");
+    }
+}

@@ -25,7 +25,7 @@
 //! explicit Euler for the bias. A vector measurement whose norm is (numerically) zero or
 //! non-finite is skipped for that step (no correction from that sensor).
 
-use crate::error::{check_nonnegative, Result};
+use crate::error::Result;
 use crate::math::{euler_from_quat, quat_integrate, Quat, Vec3};
 
 /// Gains (paper table 3), defined with the HMM filter parameters in [`crate::nav::params`].
