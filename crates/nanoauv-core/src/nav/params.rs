@@ -181,16 +181,19 @@ impl SinsParams {
 
     /// Continuous-time bias random-walk PSD per axis, `[accel, gyro]`, before tuning scale.
     pub fn bias_q_c(&self) -> [[f64; 3]; 2] {
-        let mut out = [[0.0; 3]; 2];
-        for i in 0..3 {
-            out[0][i] = self.accel_k[i] * self.accel_k[i];
-            out[1][i] = self.gyro_k[i] * self.gyro_k[i];
+        let gm = |b: f64, tc: f64| {
             if self.bias_instability_in_q {
-                out[0][i] += gm_psd(self.accel_b[i], self.accel_tc[i]);
-                out[1][i] += gm_psd(self.gyro_b[i], self.gyro_tc[i]);
+                gm_psd(b, tc)
+            } else {
+                0.0
             }
-        }
-        out
+        };
+        let a: [f64; 3] = std::array::from_fn(|i| {
+            self.accel_k[i].powi(2) + gm(self.accel_b[i], self.accel_tc[i])
+        });
+        let g: [f64; 3] =
+            std::array::from_fn(|i| self.gyro_k[i].powi(2) + gm(self.gyro_b[i], self.gyro_tc[i]));
+        [a, g]
     }
 
     /// Continuous-time process-noise PSD diagonals (tuning scale applied):

@@ -620,8 +620,8 @@ mod tests {
         assert_eq!(n, 0, "allocations in one filter cycle");
         // the counter itself works
         let n = crate::nav::test_alloc::count_allocs(|| {
-            let v = vec![1u8; 10];
-            assert_eq!(v.len(), 10);
+            let b = std::hint::black_box(Box::new(5u64));
+            assert_eq!(*b, 5);
         });
         assert!(n >= 1);
     }
