@@ -270,7 +270,7 @@ impl HmmUkf {
         fix_n: &Vec3,
         std_m: f64,
     ) -> std::result::Result<Vec3, Divergence> {
-        if !fix_n.iter().all(|v| v.is_finite()) || !(std_m.is_finite() && std_m > 0.0) {
+        if !(fix_n.iter().all(|v| v.is_finite()) && std_m.is_finite() && std_m > 0.0) {
             return Err(Divergence::NonFinite);
         }
         let s = self.usbl_std * std_m;
@@ -611,8 +611,10 @@ mod tests {
         assert!(st.max_att_err_deg < 0.5, "{st:?}");
         // With a current prior matched to the problem (0.1 m/s) the error stays below 0.2 m
         // over the whole run.
-        let mut p = HmmParams::default();
-        p.p0_current_std = 0.1;
+        let p = HmmParams {
+            p0_current_std: 0.1,
+            ..Default::default()
+        };
         let st = run(300.0, Vec3::zeros(), 0.3, &p, None);
         println!("noise-free turn, current P0 0.1 m/s: {st:?}");
         assert!(st.divergence.is_none(), "{st:?}");

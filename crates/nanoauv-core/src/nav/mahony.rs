@@ -80,7 +80,7 @@ impl MahonyAhrs {
     /// magnetometer `mag` (tesla), all in the body frame, over `dt` seconds. Returns the new
     /// attitude estimate q_b^n. Non-finite or non-positive `dt` leaves the state unchanged.
     pub fn update(&mut self, gyro: &Vec3, accel: &Vec3, mag: &Vec3, dt: f64) -> Quat {
-        if !(dt.is_finite() && dt > 0.0) || !gyro.iter().all(|x| x.is_finite()) {
+        if !(dt.is_finite() && dt > 0.0 && gyro.iter().all(|x| x.is_finite())) {
             return self.q;
         }
         let q_inv = self.q.inverse();
@@ -326,8 +326,10 @@ mod tests {
 
     #[test]
     fn bad_inputs_are_handled() {
-        let mut p = MahonyParams::default();
-        p.kp = -1.0;
+        let p = MahonyParams {
+            kp: -1.0,
+            ..Default::default()
+        };
         assert!(MahonyAhrs::new(&p, Quat::identity(), field_n()).is_err());
         assert!(
             MahonyAhrs::new(&MahonyParams::default(), Quat::identity(), Vec3::zeros()).is_err()
