@@ -201,6 +201,7 @@ mod tests {
     fn straight_line_converges_with_sideslip() {
         let beta = 0.3;
         let (err, bh) = run_line(beta, true);
+        eprintln!("alos line: tail |y_e| {err:.3e}, beta_hat {bh:.6}");
         assert!(err < 1e-3, "cross-track {err}");
         assert!((bh - beta).abs() < 1e-3, "beta_hat {bh}");
         // Without adaptation a steady offset remains (y = Delta tan(beta) ~ 0.93 m).
@@ -234,6 +235,10 @@ mod tests {
                 tail_max = tail_max.max(y_e.abs());
             }
         }
+        eprintln!(
+            "alos circle: tail |y_e| max {tail_max:.3e} m, beta_hat {:.4}",
+            g.beta_hat()
+        );
         assert!(tail_max < 0.2, "circle cross-track {tail_max}");
         assert!(g.beta_hat().abs() <= g_p.beta_max_rad);
     }

@@ -179,7 +179,7 @@ impl LqrController {
             xi: SVector::zeros(),
         };
         let rho = ctrl.closed_loop_spectral_radius();
-        if !(rho < 1.0) {
+        if rho.is_nan() || rho >= 1.0 {
             return Err(NanoauvError::NoConvergence {
                 what: format!("lqr design (closed-loop spectral radius {rho})"),
                 iterations: 0,
@@ -373,6 +373,7 @@ mod tests {
                 max_th_over = max_th_over.max(x[7] - thd);
             }
         }
+        eprintln!("lqr steps: errors u {:.2e} theta {:.2e} psi {:.2e}, overshoot yaw {:.3} rad pitch {:.4} rad, rho {:.5}", x[0]-ud, x[7]-thd, wrap_pi(x[8]-psd), max_psi_over, max_th_over, c.closed_loop_spectral_radius());
         assert!((x[0] - ud).abs() < 1e-4, "u {}", x[0]);
         assert!((x[7] - thd).abs() < 1e-4, "theta {}", x[7]);
         assert!(wrap_pi(x[8] - psd).abs() < 1e-4, "psi {}", x[8]);

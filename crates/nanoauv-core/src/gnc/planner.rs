@@ -407,6 +407,7 @@ mod tests {
             }
             t += dt;
         }
+        eprintln!("planner: t {t:.1} s nominal {:.1} s, closest {closest:?}, max xt {max_xt:.3} ve {max_ve:.3}", nominal / 0.5);
         assert!(pl.finished(), "not finished after {t} s, leg {}", pl.leg());
         assert!(legs_seen.iter().all(|b| *b), "{legs_seen:?}");
         for (i, c) in closest.iter().enumerate() {
