@@ -15,7 +15,7 @@ use nalgebra::SVector;
 
 use crate::environment::WaterCurrent;
 use crate::error::{NanoauvError, Result};
-use crate::gnc::{AlosGuidance, LqrController, WaypointPlanner};
+use crate::gnc::{AlosGuidance, LqrController, Pose2, WaypointPlanner};
 use crate::math::{c_b_n, euler_from_quat, euler_rate_matrix, quat_from_euler, wrap_pi, Vec3, Vec6};
 use crate::nav::params::{apply_tuning_hmm, apply_tuning_sins};
 use crate::nav::{Divergence, HmmUkf, MahonyAhrs, NavEstimate, SinsUkf};
@@ -184,7 +184,10 @@ impl Prepared {
             .ok_or_else(|| NanoauvError::param("vehicle.thrusters", "thrusters cannot produce surge force"))?
             * b.transpose()
             * f0;
-        let lqr = LqrController::design(&config.lqr, |x, u| lqr_model(&nominal, &config, x, u), x0, u0)?;
+        // The controller saturates exactly where the vehicle's thrusters do.
+        let mut lqr_params = config.lqr.clone();
+        lqr_params.max_thrust_n = config.vehicle.thrusters.limits();
+        let lqr = LqrController::design(&lqr_params, |x, u| lqr_model(&nominal, &config, x, u), &x0, &u0)?;
         Ok(Prepared { config, nominal, lqr })
     }
 }
@@ -269,21 +272,21 @@ pub fn run(
         }
         Navigation::Hmm => {
             let p = apply_tuning_hmm(&cfg.hmm, &opts.params)?;
-            let ahrs = MahonyAhrs::new(&p.mahony, init.q, field_n);
+            let ahrs = MahonyAhrs::new(&p.mahony, init.q, field_n)?;
             let f = HmmUkf::new(&p, prep.nominal.clone(), &init, cfg.depth.k_p, cfg.depth.p0, dt_imu)?;
             Navigator::Hmm(Box::new(f), Box::new(ahrs))
         }
     };
-    let mut est = init;
+    let mut est;
     let mut est_std = [0.0f64; 12];
 
     // GNC.
     let mut planner = match mission {
-        Mission::Track(t) => Some(WaypointPlanner::new(&cfg.planner, &t.waypoints, start_n, start_psi)?),
+        Mission::Track(t) => Some(WaypointPlanner::new(&cfg.planner, &t.waypoints)?),
         Mission::Static { .. } => None,
     };
     let nominal_duration = match (&planner, mission) {
-        (Some(p), _) => p.nominal_length() / cfg.planner.cruise_speed,
+        (Some(p), _) => p.nominal_length(Pose2 { n: start_n.x, e: start_n.y, psi: start_psi })? / cfg.planner.cruise_speed,
         (None, Mission::Static { duration_s, .. }) => *duration_s,
         _ => unreachable!(),
     };
@@ -291,7 +294,7 @@ pub fn run(
         Mission::Track(t) => *t.waypoints.last().expect("validated non-empty"),
         Mission::Static { position, .. } => *position,
     };
-    let mut alos = AlosGuidance::new(&cfg.alos);
+    let mut alos = AlosGuidance::new(&cfg.alos)?;
     let mut lqr = prep.lqr.clone();
     lqr.reset();
     let t_limit = match (opts.duration_s, is_static) {
@@ -357,14 +360,14 @@ pub fn run(
                     r = f.predict(&imu_f, &imu_w);
                 }
                 if r.is_ok() && mag_now {
-                    r = f.update_mag(&mag_m);
+                    r = f.update_mag(&mag_m).map(|_| ());
                 }
                 if let (Ok(()), Some(p)) = (&r, pressure) {
-                    r = f.update_depth(p);
+                    r = f.update_depth(p).map(|_| ());
                 }
                 if let (Ok(()), Some(z)) = (&r, fix) {
                     let std = usbl.predicted_fix_std(z.norm());
-                    r = f.update_usbl(&z, std);
+                    r = f.update_usbl(&z, std).map(|_| ());
                 }
                 if let Err(d) = r {
                     divergence = Some(d);
@@ -380,15 +383,15 @@ pub fn run(
                     ahrs.update(&imu_w, &imu_f, &mag_m, dt_imu);
                     r = f.predict(&tau, &trim);
                     if r.is_ok() {
-                        r = f.update_ahrs(&ahrs.euler());
+                        r = f.update_ahrs(&ahrs.euler()).map(|_| ());
                     }
                 }
                 if let (Ok(()), Some(p)) = (&r, pressure) {
-                    r = f.update_depth(p);
+                    r = f.update_depth(p).map(|_| ());
                 }
                 if let (Ok(()), Some(z)) = (&r, fix) {
                     let std = usbl.predicted_fix_std(z.norm());
-                    r = f.update_usbl(&z, std);
+                    r = f.update_usbl(&z, std).map(|_| ());
                 }
                 if let Err(d) = r {
                     divergence = Some(d);
