@@ -52,9 +52,9 @@ pub struct AlosParams {
 impl Default for AlosParams {
     fn default() -> Self {
         AlosParams {
-            lookahead_h_m: 3.0,
+            lookahead_h_m: 2.0,
             lookahead_v_m: 3.0,
-            gamma_h: 0.02,
+            gamma_h: 0.05,
             gamma_v: 0.02,
             enabled_adaptation: true,
             beta_max_rad: 0.6,

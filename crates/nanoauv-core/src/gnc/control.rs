@@ -199,7 +199,23 @@ impl LqrController {
         psi_d: f64,
         dt: f64,
     ) -> [f64; 3] {
+        self.command_with_yaw_rate(x, u_d, theta_d, psi_d, 0.0, dt)
+    }
+
+    /// As [`Self::command`], with a yaw-rate reference `r_d` [rad/s] (feed-forward of the path
+    /// curvature, r_d = U kappa): the state error uses `r - r_d`, so the regulator does not
+    /// resist a planned turn.
+    pub fn command_with_yaw_rate(
+        &mut self,
+        x: &SVector<f64, 9>,
+        u_d: f64,
+        theta_d: f64,
+        psi_d: f64,
+        r_d: f64,
+        dt: f64,
+    ) -> [f64; 3] {
         if !(x.iter().all(|v| v.is_finite())
+            && r_d.is_finite()
             && u_d.is_finite()
             && theta_d.is_finite()
             && psi_d.is_finite())
@@ -212,6 +228,7 @@ impl LqrController {
             z[i] = x[i];
         }
         z[0] = e[0];
+        z[5] = x[5] - r_d;
         z[7] = e[1];
         z[8] = e[2];
         for i in 0..3 {

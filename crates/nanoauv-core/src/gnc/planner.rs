@@ -27,6 +27,9 @@ pub struct PlannerParams {
     /// Radius around the final waypoint within which the goal counts as reached [m]
     /// (default 10, MODELS.md section 4); see [`WaypointPlanner::goal_reached`].
     pub goal_radius: f64,
+    /// Goal heading at an intermediate waypoint: the bisector of the incoming and outgoing legs
+    /// (default true) or, if false, the direction of the outgoing leg.
+    pub bisector_heading: bool,
 }
 
 impl Default for PlannerParams {
@@ -35,6 +38,7 @@ impl Default for PlannerParams {
             cruise_speed: 0.5,
             turning_radius: 5.0,
             goal_radius: 10.0,
+            bisector_heading: true,
         }
     }
 }
@@ -72,6 +76,9 @@ pub struct PathReference {
     pub s: f64,
     /// Length of the current path [m].
     pub path_length: f64,
+    /// Signed horizontal curvature of the path at the closest point [1/m], `+` = starboard turn;
+    /// times the speed it is the yaw-rate feed-forward of the controller.
+    pub curvature: f64,
 }
 
 /// Current leg: horizontal Dubins path plus linear depth profile.
@@ -189,15 +196,22 @@ impl WaypointPlanner {
             }
         };
         let here = (w[i].x, w[i].y);
-        if i + 1 < w.len() {
-            if let Some(h) = dir(here, (w[i + 1].x, w[i + 1].y)) {
-                return h;
+        let incoming = if i > 0 { dir((w[i - 1].x, w[i - 1].y), here) } else { dir((from_n, from_e), here) };
+        let outgoing = if i + 1 < w.len() { dir(here, (w[i + 1].x, w[i + 1].y)) } else { None };
+        match (incoming, outgoing) {
+            // Bisector of the incoming and outgoing legs: the tangent of a smooth curve through
+            // the waypoints, so a chain of waypoints on a circle is flown as (nearly) that circle
+            // instead of S-bends or loops around each waypoint.
+            (Some(a), Some(b)) if self.params.bisector_heading => {
+                let (sy, cx) = (a.sin() + b.sin(), a.cos() + b.cos());
+                if sy * sy + cx * cx > 1e-6 {
+                    return sy.atan2(cx);
+                }
+                return b;
             }
-        }
-        if i > 0 {
-            if let Some(h) = dir((w[i - 1].x, w[i - 1].y), here) {
-                return h;
-            }
+            (_, Some(b)) => return b,
+            (Some(a), None) => return a,
+            (None, None) => {}
         }
         dir((from_n, from_e), here).unwrap_or(0.0)
     }
@@ -234,6 +248,7 @@ impl WaypointPlanner {
             leg: self.leg_index,
             s: pr.s,
             path_length: leg.path.length(),
+            curvature: leg.path.curvature_at(pr.s),
         }
     }
 
@@ -275,6 +290,7 @@ impl WaypointPlanner {
             leg: self.leg_index,
             s: self.s,
             path_length,
+            curvature: 0.0,
         }
     }
 

@@ -84,6 +84,10 @@ pub struct HmmState {
 }
 
 impl ManifoldState<HMM_DIM> for HmmState {
+    // alpha = 1e-3 puts the sigma points within 1e-3 sigma of the mean: the single-step
+    // tangent-space mean is exact to rounding there (see SinsState for the reasoning).
+    const MEAN_ITERATIONS: usize = 1;
+
     fn retract(&self, dx: &HmmVec) -> Self {
         let dth = Vec3::new(dx[IATT], dx[IATT + 1], dx[IATT + 2]);
         Self {

@@ -72,7 +72,11 @@ fn seg(dx: &Vec15, i: usize) -> Vec3 {
 }
 
 impl ManifoldState<SINS_DIM> for SinsState {
-    const MEAN_ITERATIONS: usize = 3;
+    // One Gauss-Newton step: the attitude spread of the sigma points is a few degrees at most,
+    // where the tangent-space mean about the centre point differs from the iterated
+    // (Cheon 2007) mean by a second-order term far below the attitude noise; three iterations
+    // cost 3x the quaternion exp/log work of the whole predict step.
+    const MEAN_ITERATIONS: usize = 1;
 
     #[inline]
     fn retract(&self, dx: &Vec15) -> Self {

@@ -7,7 +7,7 @@
 //!   (0, 22) with radius 22 - k m and depth 10 + k m at the k-th waypoint, k = 1..12, 45 deg apart.
 //! * `zigzag`: northward zig-zag with +-10 m lateral excursions every 20 m and depth
 //!   alternating between 10 and 14 m.
-//! * `lawnmower`: three 25 m east-west rows spaced 12 m, at 12 m depth.
+//! * `lawnmower`: three 32 m east-west rows spaced 12 m, at 12 m depth.
 
 use crate::error::{NanoauvError, Result};
 use crate::math::Vec3;
@@ -53,11 +53,11 @@ const ZIGZAG: [[f64; 3]; 6] = [
 
 const LAWNMOWER: [[f64; 3]; 6] = [
     [10.0, 0.0, 12.0],
-    [10.0, 25.0, 12.0],
-    [22.0, 25.0, 12.0],
+    [10.0, 32.0, 12.0],
+    [22.0, 32.0, 12.0],
     [22.0, 0.0, 12.0],
     [34.0, 0.0, 12.0],
-    [34.0, 25.0, 12.0],
+    [34.0, 32.0, 12.0],
 ];
 
 /// Names of the built-in trajectories.

@@ -430,7 +430,6 @@ pub fn run(
             if r.leg != last_leg {
                 last_leg = r.leg;
                 metric_hint = 0.0;
-                alos.reset();
             }
             if r.finished {
                 finished = true;
@@ -441,7 +440,7 @@ pub fn run(
             let x9 = SVector::<f64, 9>::from_column_slice(&[
                 ctrl.nu[0], ctrl.nu[1], ctrl.nu[2], ctrl.nu[3], ctrl.nu[4], ctrl.nu[5], ctrl_euler.x, ctrl_euler.y, ctrl_euler.z,
             ]);
-            let thrust = lqr.command(&x9, r.speed, theta_d, psi_d, dt);
+            let thrust = lqr.command_with_yaw_rate(&x9, r.speed, theta_d, psi_d, r.speed * r.curvature, dt);
             // Feed-forward: buoyancy engine cancels the nominal net weight, movable mass trims the
             // desired pitch statically (paper section 4.3: strictly feed-forward).
             let buoyancy_cmd = prep.nominal.weight() - prep.nominal.buoyancy();
