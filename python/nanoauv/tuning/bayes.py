@@ -1,0 +1,466 @@
+"""Bayesian optimisation with crash constraints and an inequality constraint.
+
+Built from scikit-optimize's parts (``skopt.space.Space``, the initial point
+generators of ``skopt.sampler`` and ``skopt.learning.GaussianProcessRegressor``);
+``skopt.Optimizer`` itself can take neither a crashed evaluation nor a
+constraint, and it refits all GP hyperparameters from scratch on every tell
+(about 3 s at 225 observations in 5-D).
+
+Model (inputs scaled to the unit cube):
+
+* Objective GP on J: ``ConstantKernel * RBF(length_scale per dimension) + WhiteKernel``
+  (squared-exponential ARD kernel as in the paper), ``normalize_y=True``.
+* Crash constraint by *virtual data points* (Stenger et al. 2022): a crashed
+  evaluation enters the objective GP with the worst (largest) J observed
+  among the non-crashed evaluations told so far, and the constraint GP with
+  the worst g. The acquisition thus avoids the crash region without a
+  separate classifier.
+* Inequality constraint ``g <= g_max`` by a second, independent GP on g.
+* Acquisition ``"cei"`` (default): constrained expected improvement,
+  ``EI(x) * P(g(x) <= g_max)`` (Gardner et al. 2014), maximised in log space
+  (LogEI) so it never becomes numerically flat; while no feasible point is
+  known it maximises ``P(g <= g_max)``. ``"cmes"``: constrained max-value
+  entropy search (Perrone et al. 2019), the paper's choice, with samples of
+  the feasible minimum ``y*`` drawn from joint posterior samples of f and g on
+  a candidate set.
+* Batches (``ask(n)`` with ``n > 1`` or asks before tells): constant liar;
+  pending points enter the objective GP with the liar value (``"min"``,
+  ``"mean"`` or ``"max"`` of the observed J) and the constraint GP with its
+  posterior mean (kriging believer).
+* Acquisition optimisation: a scrambled Sobol candidate set (default 2048
+  points) plus Gaussian perturbations of the best observations, then
+  L-BFGS-B (scipy) polishing of the best few candidates. All randomness is
+  drawn from generators seeded by ``(seed, n_told, n_pending)``.
+* Overhead: GP hyperparameters are optimised (marginal likelihood, L-BFGS-B)
+  only at checkpoints (every ``hyper_every`` = 5 tells while the data set is
+  small, then every ~7 % growth: every 15 tells at 225 observations), each
+  from two starts, the previous checkpoint's values (warm start) and the
+  defaults, at most ``hyper_maxiter`` iterations each (restarts and full
+  convergence only at the first checkpoint); between
+  checkpoints the GP is refitted with fixed hyperparameters (one Cholesky).
+  The checkpoint chain is a pure function of the told history, so a replayed
+  history yields exactly the same hyperparameters and proposals.
+
+Initial design: ``n_initial`` points (default ``2 * d + 1``, i.e. 11 in 5-D)
+from ``skopt.sampler.Sobol`` (``initial_design="sobol"``), ``Lhs`` (maximin)
+or uniform random; the design point number ``k = n_told + n_pending``
+is proposed while ``k < n_initial``.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+from scipy.optimize import minimize
+from scipy.stats import qmc
+
+from .acquisition import Posterior, cmes, log_expected_improvement, log_prob_feasible
+from .base import DEFAULT_BUDGET, Optimizer, child_rng, validate_positive_int
+
+_ACQUISITIONS = ("cei", "ei", "cmes")
+_DESIGNS = ("sobol", "lhs", "random")
+_LIARS = ("min", "mean", "max")
+_Y_TRANSFORMS = (None, "log")
+
+
+class _LbfgsHyper:
+    """Marginal-likelihood optimiser for sklearn's GP: L-BFGS-B with an iteration cap."""
+
+    def __init__(self, maxiter: int) -> None:
+        self.maxiter = maxiter
+
+    def __call__(self, obj_func, initial_theta, bounds):
+        res = minimize(
+            obj_func, initial_theta, method="L-BFGS-B", jac=True, bounds=bounds,
+            options={"maxiter": self.maxiter},
+        )
+        return res.x, res.fun
+
+
+class BayesianOptimizer(Optimizer):
+    """Constrained Bayesian optimisation with crash handling; see module docstring.
+
+    Parameters beyond those of :class:`~nanoauv.tuning.base.Optimizer`:
+
+    acquisition
+        ``"cei"`` (constrained EI, default; ``"ei"`` is an alias) or ``"cmes"``.
+    n_initial
+        Initial design size, default ``2 * d + 1`` (capped at the budget).
+    initial_design
+        ``"sobol"`` (default), ``"lhs"`` or ``"random"``.
+    n_candidates, n_local, n_polish, polish_maxiter
+        Acquisition optimiser: Sobol candidates, local perturbations of the
+        best observations, number of L-BFGS-B restarts and their iteration cap.
+    hyper_every, n_restarts, hyper_maxiter
+        Re-optimise GP hyperparameters every ``hyper_every`` tells; random
+        restarts of the first (cold) hyperparameter fit; L-BFGS-B iteration
+        cap of the warm-started fits.
+    liar
+        Constant-liar value for pending points: ``"min"`` (default), ``"mean"``, ``"max"``.
+    xi
+        EI exploration margin on the (transformed, unnormalised) J scale.
+    y_transform
+        ``None`` or ``"log"`` (model log J; J must be positive).
+    cmes_samples, cmes_candidates
+        Number of ``y*`` samples and size of the candidate set they are drawn on.
+    blas_threads
+        BLAS threads used while proposing (default 1: fastest for these small
+        matrices and bit-reproducible).
+    """
+
+    name = "bo"
+
+    def __init__(
+        self,
+        *,
+        bounds: Any = None,
+        budget: int = DEFAULT_BUDGET,
+        seed: int = 0,
+        g_max: float | None = None,
+        acquisition: str = "cei",
+        n_initial: int | None = None,
+        initial_design: str = "sobol",
+        n_candidates: int = 2048,
+        n_local: int = 512,
+        n_polish: int = 3,
+        polish_maxiter: int = 25,
+        hyper_every: int = 5,
+        n_restarts: int = 2,
+        liar: str = "min",
+        xi: float = 0.0,
+        y_transform: str | None = None,
+        cmes_samples: int = 16,
+        cmes_candidates: int = 512,
+        hyper_maxiter: int = 15,
+        blas_threads: int = 1,
+    ) -> None:
+        super().__init__(bounds=bounds, budget=budget, seed=seed, g_max=g_max)
+        if acquisition not in _ACQUISITIONS:
+            raise ValueError(f"acquisition must be one of {_ACQUISITIONS}, got {acquisition!r}")
+        if initial_design not in _DESIGNS:
+            raise ValueError(f"initial_design must be one of {_DESIGNS}, got {initial_design!r}")
+        if liar not in _LIARS:
+            raise ValueError(f"liar must be one of {_LIARS}, got {liar!r}")
+        if y_transform not in _Y_TRANSFORMS:
+            raise ValueError(f"y_transform must be one of {_Y_TRANSFORMS}, got {y_transform!r}")
+        self.acquisition = "cei" if acquisition == "ei" else acquisition
+        n_init = 2 * self.dim + 1 if n_initial is None else validate_positive_int("n_initial", n_initial)
+        self.n_initial = min(int(n_init), self.budget)
+        self.initial_design = initial_design
+        self.n_candidates = validate_positive_int("n_candidates", n_candidates)
+        if isinstance(n_local, bool) or not isinstance(n_local, int) or n_local < 0:
+            raise ValueError(f"n_local must be a non-negative integer, got {n_local!r}")
+        self.n_local = n_local
+        if isinstance(n_polish, bool) or not isinstance(n_polish, int) or n_polish < 0:
+            raise ValueError(f"n_polish must be a non-negative integer, got {n_polish!r}")
+        self.n_polish = n_polish
+        self.polish_maxiter = validate_positive_int("polish_maxiter", polish_maxiter)
+        self.hyper_every = validate_positive_int("hyper_every", hyper_every)
+        if isinstance(n_restarts, bool) or not isinstance(n_restarts, int) or n_restarts < 0:
+            raise ValueError(f"n_restarts must be a non-negative integer, got {n_restarts!r}")
+        self.n_restarts = n_restarts
+        self.liar = liar
+        self.xi = float(xi)
+        if not np.isfinite(self.xi):
+            raise ValueError(f"xi must be finite, got {xi!r}")
+        self.y_transform = y_transform
+        self.cmes_samples = validate_positive_int("cmes_samples", cmes_samples)
+        self.cmes_candidates = validate_positive_int("cmes_candidates", cmes_candidates)
+        self.blas_threads = validate_positive_int("blas_threads", blas_threads)
+        self.hyper_maxiter = validate_positive_int("hyper_maxiter", hyper_maxiter)
+
+        from skopt.space import Real, Space
+
+        self.space = Space([Real(float(lo), float(hi)) for lo, hi in self.bounds])
+        self._design = self._make_design()
+        self._theta_cache: dict[tuple[str, int], np.ndarray | None] = {}
+
+    def config(self) -> dict[str, Any]:
+        cfg = super().config()
+        cfg.update(
+            acquisition=self.acquisition,
+            n_initial=self.n_initial,
+            initial_design=self.initial_design,
+            n_candidates=self.n_candidates,
+            n_local=self.n_local,
+            n_polish=self.n_polish,
+            polish_maxiter=self.polish_maxiter,
+            hyper_every=self.hyper_every,
+            n_restarts=self.n_restarts,
+            hyper_maxiter=self.hyper_maxiter,
+            liar=self.liar,
+            xi=self.xi,
+            y_transform=self.y_transform,
+            cmes_samples=self.cmes_samples,
+            cmes_candidates=self.cmes_candidates,
+        )
+        return cfg
+
+    # ------------------------------------------------------------------ design
+    def _make_design(self) -> np.ndarray:
+        from skopt.sampler import Lhs, Sobol
+
+        n = self.n_initial
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            if self.initial_design == "sobol":
+                pts = Sobol().generate(self.space.dimensions, n, random_state=self.seed)
+            elif self.initial_design == "lhs":
+                pts = Lhs(criterion="maximin", iterations=200).generate(
+                    self.space.dimensions, n, random_state=self.seed
+                )
+            else:
+                pts = self.space.rvs(n, random_state=self.seed)
+        X = np.asarray(pts, dtype=float).reshape(n, self.dim)
+        return np.clip(X, self.bounds[:, 0], self.bounds[:, 1])
+
+    # ------------------------------------------------------------------ GP
+    def _kernel(self, theta: np.ndarray | None):
+        from skopt.learning.gaussian_process.kernels import (
+            RBF,
+            ConstantKernel,
+            WhiteKernel,
+        )
+
+        k = ConstantKernel(1.0, (1e-3, 1e3)) * RBF(
+            length_scale=np.full(self.dim, 0.3), length_scale_bounds=(0.05, 20.0)
+        ) + WhiteKernel(1e-4, (1e-8, 1e-1))
+        if theta is not None:
+            k = k.clone_with_theta(theta)
+        return k
+
+    def _fit(self, U: np.ndarray, y: np.ndarray, theta: np.ndarray | None, optimise: bool, restarts: int, rs: int):
+        """Fit skopt's GP; return (gp, theta incl. the white-noise level).
+
+        With ``optimise`` the marginal likelihood is maximised from ``theta``
+        (warm start, at most ``hyper_maxiter`` L-BFGS-B iterations) and, when
+        a warm start is given, also from the default hyperparameters; the
+        better fit wins. ``restarts`` adds skopt/sklearn random restarts.
+        """
+        starts: list[np.ndarray | None] = [theta]
+        if optimise and theta is not None:
+            starts.append(None)
+        maxiter = 15000 if theta is None else self.hyper_maxiter
+        best = None
+        for th0 in starts:
+            gp = self._fit_one(U, y, th0, optimise, restarts, rs, maxiter)
+            lml = float(getattr(gp, "log_marginal_likelihood_value_", 0.0))
+            if best is None or lml > best[0]:
+                best = (lml, gp)
+        assert best is not None
+        gp = best[1]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            th = np.array(gp.kernel_.theta, dtype=float)
+        th[-1] = np.log(max(float(gp.noise_ or 1e-8), 1e-8))
+        return gp, th
+
+    def _fit_one(self, U, y, theta, optimise, restarts, rs, maxiter):
+        from skopt.learning import GaussianProcessRegressor
+
+        optimizer: Any = None
+        if optimise:
+            optimizer = _LbfgsHyper(maxiter)
+        gp = GaussianProcessRegressor(
+            kernel=self._kernel(theta),
+            normalize_y=True,
+            noise="gaussian",
+            optimizer=optimizer,
+            n_restarts_optimizer=restarts if optimise else 0,
+            random_state=rs,
+        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            gp.fit(U, y)
+        return gp
+
+    def _training(self, m: int) -> dict[str, np.ndarray] | None:
+        """Training data from the first m told evaluations (virtual data for crashes)."""
+        if m == 0:
+            return None
+        X = np.asarray(self._X[:m], dtype=float)
+        J = np.asarray(self._J[:m], dtype=float)
+        g = np.asarray(self._g[:m], dtype=float)
+        crashed = np.asarray(self._crashed[:m], dtype=bool)
+        ok = ~crashed
+        if not ok.any():
+            return None
+        yJ = np.log(np.maximum(J, 1e-300)) if self.y_transform == "log" else J.copy()
+        yJ[crashed] = np.max(yJ[ok])
+        data = {"U": self._to_unit(X), "yJ": yJ, "ok": ok}
+        if self.g_max is not None:
+            yg = g.copy()
+            yg[crashed] = np.max(yg[ok])
+            data["yg"] = yg
+            with np.errstate(invalid="ignore"):
+                data["feasible"] = ok & (g <= self.g_max)
+        else:
+            data["feasible"] = ok
+        return data
+
+    def _checkpoints(self, m: int) -> list[int]:
+        """Told counts at which hyperparameters are re-optimised, up to m.
+
+        ``c_0 = n_initial``, ``c_{j+1} = c_j + max(hyper_every, c_j // 15)``:
+        every ``hyper_every`` tells while the data set is small, then whenever
+        it has grown by about 7 % (every 15 tells at 225 observations).
+        """
+        if m < self.n_initial:
+            return [m]
+        cps = [self.n_initial]
+        while True:
+            nxt = cps[-1] + max(self.hyper_every, cps[-1] // 15)
+            if nxt > m:
+                return cps
+            cps.append(nxt)
+
+    def _theta(self, which: str, m: int) -> np.ndarray | None:
+        """Hyperparameters for the model of `which` ("J" or "g") given m told points."""
+        key_id = 0 if which == "J" else 1
+        checkpoints = self._checkpoints(m)
+        prev: np.ndarray | None = None
+        for c in checkpoints:
+            key = (which, c)
+            if key not in self._theta_cache:
+                data = self._training(c)
+                if data is None or c < 2:
+                    self._theta_cache[key] = prev
+                else:
+                    y = data["yJ"] if which == "J" else data["yg"]
+                    cold = prev is None
+                    rs = int(np.random.SeedSequence([self.seed, c, key_id, 7]).generate_state(1)[0])
+                    _, th = self._fit(data["U"], y, prev, True, self.n_restarts if cold else 0, rs)
+                    self._theta_cache[key] = th
+            prev = self._theta_cache[key]
+        return prev
+
+    # ------------------------------------------------------------------ ask
+    def _ask(self, n: int) -> np.ndarray:
+        from threadpoolctl import threadpool_limits
+
+        # Small dense algebra (n <= a few hundred): multithreaded BLAS only adds
+        # contention (50x slower on a loaded 2-core machine) and makes the
+        # results depend on the thread count. One thread is fast and reproducible.
+        with threadpool_limits(limits=self.blas_threads, user_api="blas"):
+            return self._ask_impl(n)
+
+    def _ask_impl(self, n: int) -> np.ndarray:
+        out: list[np.ndarray] = []
+        for _ in range(n):
+            k = self.n_told + self.n_pending + len(out)
+            if k < self.n_initial:
+                out.append(self._design[k].copy())
+            else:
+                out.append(self._propose(self._pending + out))
+        return np.array(out)
+
+    def _propose(self, pending: list[np.ndarray]) -> np.ndarray:
+        m = self.n_told
+        rng = child_rng(self.seed, m, len(pending), 1)
+        data = self._training(m)
+        if data is None or m + len(pending) < 2:
+            return self._from_unit(rng.uniform(size=self.dim))
+        U, yJ = data["U"], data["yJ"]
+        P = self._to_unit(np.asarray(pending, dtype=float).reshape(-1, self.dim))
+
+        thJ = self._theta("J", m)
+        thg = self._theta("g", m) if self.g_max is not None else None
+
+        post_g = None
+        if self.g_max is not None:
+            yg = data["yg"]
+            if len(P):
+                gp_g0, _ = self._fit(U, yg, thg, thg is None, 0, 0)
+                lie_g = Posterior(gp_g0).predict(P)[0]
+                yg = np.concatenate([yg, lie_g])
+            gp_g, _ = self._fit(np.vstack([U, P]), yg, thg, thg is None, 0, 0)
+            post_g = Posterior(gp_g)
+
+        if len(P):
+            finite = yJ[data["ok"]]
+            lie = {"min": np.min, "mean": np.mean, "max": np.max}[self.liar](finite)
+            yJ = np.concatenate([yJ, np.full(len(P), lie)])
+        gp_J, _ = self._fit(np.vstack([U, P]), yJ, thJ, thJ is None, 0, 0)
+        post_J = Posterior(gp_J)
+
+        feas = data["feasible"]
+        best = float(np.min(data["yJ"][feas])) if feas.any() else None
+
+        # candidate set: scrambled Sobol + perturbations of the best observations
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            cand = [qmc.Sobol(self.dim, scramble=True, seed=rng).random(self.n_candidates)]
+        if self.n_local > 0:
+            order = np.argsort(np.where(feas, data["yJ"], np.inf) if feas.any() else np.where(data["ok"], data["yJ"], np.inf))
+            top = U[order[: min(5, len(order))]]
+            centres = top[rng.integers(0, len(top), self.n_local)]
+            scale = np.where(rng.uniform(size=(self.n_local, 1)) < 0.5, 0.02, 0.1)
+            cand.append(np.clip(centres + scale * rng.standard_normal((self.n_local, self.dim)), 0.0, 1.0))
+        C = np.vstack(cand)
+
+        acq = self._make_acquisition(post_J, post_g, best, C, rng)
+        vals = acq(C)
+        vals = np.where(np.isfinite(vals), vals, -np.inf)
+        i_best = int(np.argmax(vals))
+        u_best, v_best = C[i_best], vals[i_best]
+        if self.n_polish > 0:
+            starts = np.argsort(-vals, kind="stable")[: self.n_polish]
+            for s in starts:
+                res = minimize(
+                    lambda u: -float(acq(u[None, :])[0]),
+                    C[s],
+                    method="L-BFGS-B",
+                    bounds=[(0.0, 1.0)] * self.dim,
+                    options={"maxiter": self.polish_maxiter},
+                )
+                if np.isfinite(res.fun) and -res.fun > v_best:
+                    u_best, v_best = np.clip(res.x, 0.0, 1.0), -res.fun
+        return self._from_unit(u_best)
+
+    def _make_acquisition(self, post_J: Posterior, post_g: Posterior | None, best: float | None, C, rng):
+        g_max = self.g_max
+
+        def log_pof(U):
+            if post_g is None:
+                return 0.0
+            mg, sg = post_g.predict(U)
+            return log_prob_feasible(mg, sg, g_max)
+
+        if self.acquisition == "cei":
+            def acq_cei(U):
+                if best is None:
+                    return np.broadcast_to(log_pof(U), (len(U),)).astype(float)
+                mu, sd = post_J.predict(U)
+                return log_expected_improvement(mu, sd, best, self.xi) + log_pof(U)
+
+            return acq_cei
+
+        # constrained max-value entropy search: samples of the feasible minimum
+        n_s = min(self.cmes_candidates, len(C))
+        mu_all = post_J.predict(C)[0]
+        n_low = n_s // 4
+        low = np.argsort(mu_all, kind="stable")[:n_low]
+        rest = np.setdiff1d(np.arange(len(C)), low)
+        pick = np.concatenate([low, rng.choice(rest, size=n_s - n_low, replace=False)])
+        S = C[pick]
+        f_s = post_J.sample(S, self.cmes_samples, rng)
+        if post_g is not None:
+            g_s = post_g.sample(S, self.cmes_samples, rng)
+            f_s = np.where(g_s <= g_max, f_s, np.inf)
+        y_star = f_s.min(axis=1)
+        big = float(np.max(post_J.predict(S)[0]) + 3.0 * post_J.y_std)
+        y_star = np.where(np.isfinite(y_star), y_star, big)
+        if best is not None:
+            y_star = np.minimum(y_star, best)
+        y_star = y_star - 1e-9 * max(1.0, abs(post_J.y_std))
+
+        def acq_cmes(U):
+            mu, sd = post_J.predict(U)
+            if post_g is None:
+                return cmes(mu, sd, y_star)
+            mg, sg = post_g.predict(U)
+            return cmes(mu, sd, y_star, mg, sg, g_max)
+
+        return acq_cmes
