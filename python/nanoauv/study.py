@@ -1,0 +1,467 @@
+"""Resumable tuning studies persisted in SQLite.
+
+:func:`run_study` drives an ask/tell optimiser (:mod:`nanoauv.tuning`) against
+the simulator's objective and writes every evaluation to a SQLite database
+the moment it completes (WAL mode, one transaction per evaluation). Running
+it again with the same database and study name resumes: the stored
+evaluations are told, in order, to a freshly constructed optimiser with the
+same settings and seed (never recomputed), so that the resumed study
+proposes exactly the points the uninterrupted one would have proposed.
+
+Resume with batches: the stored evaluations are replayed with the same
+sequence of batch sizes as the original run. Complete batches are told
+directly; a batch that was interrupted part-way is asked again (the
+optimisers are deterministic given seed and history, so it yields the same
+points), its stored members are told from the database and only the missing
+ones are evaluated. A mismatch between a re-asked point and the stored one
+raises ``RuntimeError``.
+
+Schema::
+
+    studies(study_name TEXT PRIMARY KEY, settings TEXT /* JSON */, created TEXT)
+    evaluations(study_name, "index", a1..a5, J, g, crashed, crash_reason,
+                metrics TEXT /* JSON: every other evaluator column */,
+                started, finished /* ISO 8601 UTC */, optimizer, seed,
+                PRIMARY KEY(study_name, "index"))
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+import os
+import sqlite3
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .tuning import OPTIMIZERS, Best, Optimizer, make_optimizer
+from .tuning.base import param_names
+
+#: the paper's open-loop constraint: RMS Euler-angle error <= 3 deg
+OPEN_LOOP_G_MAX_DEG = 3.0
+REQUIRED_COLUMNS = ("J", "g", "crashed", "crash_reason")
+_LOOPS = {
+    "open": "open", "ol": "open", "open_loop": "open", "open-loop": "open",
+    "closed": "closed", "cl": "closed", "closed_loop": "closed", "closed-loop": "closed",
+}
+# settings that may differ between a run and its resumption
+_NOT_COMPARED = ("evaluator", "created")
+
+Evaluator = Callable[[np.ndarray], pd.DataFrame]
+
+
+def _now() -> str:
+    return _dt.datetime.now(_dt.UTC).isoformat(timespec="microseconds")
+
+
+def _jsonable(value: Any) -> Any:
+    """Convert numpy scalars/arrays and tuples to plain JSON types."""
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, (np.floating, float)):
+        v = float(value)
+        return v if math.isfinite(v) else None
+    if value is None or isinstance(value, (str, int)):
+        return value
+    return str(value)
+
+
+def normalise_loop(loop: str) -> str:
+    try:
+        return _LOOPS[str(loop).lower()]
+    except KeyError:
+        raise ValueError(f"loop must be 'open' or 'closed', got {loop!r}") from None
+
+
+def derive_seeds(seed: int, n: int) -> list[int]:
+    """Per-trajectory simulation seeds derived from the study seed (SeedSequence)."""
+    return [int(s) for s in np.random.SeedSequence([int(seed), 0x5EED]).generate_state(n, dtype=np.uint32)]
+
+
+# ---------------------------------------------------------------------- database
+def _connect(db: str | os.PathLike) -> sqlite3.Connection:
+    con = sqlite3.connect(os.fspath(db), timeout=60.0, isolation_level=None)
+    con.execute("PRAGMA journal_mode=WAL")
+    con.execute("PRAGMA synchronous=NORMAL")
+    return con
+
+
+def _create_schema(con: sqlite3.Connection, dim: int) -> None:
+    names = param_names(dim)
+    cols = ", ".join(f"{n} REAL" for n in names)
+    con.execute(
+        "CREATE TABLE IF NOT EXISTS studies (study_name TEXT PRIMARY KEY, settings TEXT NOT NULL, created TEXT)"
+    )
+    con.execute(
+        f"""CREATE TABLE IF NOT EXISTS evaluations (
+            study_name TEXT NOT NULL, "index" INTEGER NOT NULL, {cols},
+            J REAL, g REAL, crashed INTEGER NOT NULL, crash_reason TEXT, metrics TEXT,
+            started TEXT, finished TEXT, optimizer TEXT, seed INTEGER,
+            PRIMARY KEY (study_name, "index"))"""
+    )
+    existing = {row[1] for row in con.execute("PRAGMA table_info(evaluations)")}
+    missing = [n for n in names if n not in existing]
+    for n in missing:  # a study of another dimension in the same file
+        con.execute(f"ALTER TABLE evaluations ADD COLUMN {n} REAL")
+
+
+def _read_rows(con: sqlite3.Connection, name: str, dim: int) -> list[dict[str, Any]]:
+    names = param_names(dim)
+    cur = con.execute(
+        f"""SELECT "index", {", ".join(names)}, J, g, crashed, crash_reason, metrics, started, finished
+            FROM evaluations WHERE study_name = ? ORDER BY "index" """,
+        (name,),
+    )
+    rows = []
+    for r in cur.fetchall():
+        rows.append(
+            {
+                "index": int(r[0]),
+                "x": np.array([np.nan if v is None else float(v) for v in r[1 : 1 + dim]]),
+                "J": np.nan if r[1 + dim] is None else float(r[1 + dim]),
+                "g": np.nan if r[2 + dim] is None else float(r[2 + dim]),
+                "crashed": bool(r[3 + dim]),
+                "crash_reason": r[4 + dim],
+                "metrics": json.loads(r[5 + dim]) if r[5 + dim] else {},
+                "started": r[6 + dim],
+                "finished": r[7 + dim],
+            }
+        )
+    return rows
+
+
+# ---------------------------------------------------------------------- Study
+@dataclass
+class Study:
+    """A tuning study stored in a SQLite database."""
+
+    name: str
+    db: str
+    settings: dict[str, Any]
+    optimizer: Optimizer | None = field(default=None, repr=False)
+
+    @classmethod
+    def load(cls, db: str | os.PathLike, study_name: str) -> Study:
+        """Open a stored study (read-only use: history, best)."""
+        con = _connect(db)
+        try:
+            row = con.execute("SELECT settings FROM studies WHERE study_name = ?", (study_name,)).fetchone()
+        finally:
+            con.close()
+        if row is None:
+            raise ValueError(f"study_name {study_name!r} not found in {os.fspath(db)}")
+        return cls(name=study_name, db=os.fspath(db), settings=json.loads(row[0]))
+
+    @property
+    def dim(self) -> int:
+        return int(self.settings["dim"])
+
+    @property
+    def g_max(self) -> float | None:
+        return self.settings.get("g_max")
+
+    @property
+    def history(self) -> pd.DataFrame:
+        """index, a1..a5, J, g, crashed, crash_reason, feasible, best_so_far, metrics (dict), started, finished."""
+        con = _connect(self.db)
+        try:
+            rows = _read_rows(con, self.name, self.dim)
+        finally:
+            con.close()
+        names = param_names(self.dim)
+        X = np.array([r["x"] for r in rows]).reshape(len(rows), self.dim)
+        df = pd.DataFrame({"index": [r["index"] for r in rows]})
+        for j, n in enumerate(names):
+            df[n] = X[:, j]
+        df["J"] = [r["J"] for r in rows]
+        df["g"] = [r["g"] for r in rows]
+        df["crashed"] = np.array([r["crashed"] for r in rows], dtype=bool)
+        df["crash_reason"] = [r["crash_reason"] for r in rows]
+        feas = ~df["crashed"].to_numpy()
+        if self.g_max is not None:
+            with np.errstate(invalid="ignore"):
+                feas = feas & (df["g"].to_numpy(dtype=float) <= self.g_max)
+        df["feasible"] = feas
+        cost = np.where(feas, df["J"].to_numpy(dtype=float), np.inf)
+        bsf = np.minimum.accumulate(cost) if len(cost) else cost
+        df["best_so_far"] = np.where(np.isfinite(bsf), bsf, np.nan)
+        df["metrics"] = [r["metrics"] for r in rows]
+        df["started"] = [r["started"] for r in rows]
+        df["finished"] = [r["finished"] for r in rows]
+        return df
+
+    @property
+    def best(self) -> Best | None:
+        """The best feasible, non-crashed evaluation (None if there is none)."""
+        h = self.history
+        h = h[h["feasible"]]
+        if h.empty:
+            return None
+        r = h.loc[h["J"].idxmin()]
+        names = param_names(self.dim)
+        return Best(x=r[names].to_numpy(dtype=float), J=float(r["J"]), g=float(r["g"]), index=int(r["index"]))
+
+    @property
+    def n_evaluations(self) -> int:
+        con = _connect(self.db)
+        try:
+            return int(con.execute("SELECT COUNT(*) FROM evaluations WHERE study_name = ?", (self.name,)).fetchone()[0])
+        finally:
+            con.close()
+
+
+# ---------------------------------------------------------------------- evaluator
+def default_evaluator(
+    *,
+    filter: str,
+    loop: str,
+    trajectories: Sequence[str] | None,
+    seeds: Sequence[int] | None,
+    outages: Any,
+    threads: int | None,
+) -> Evaluator:
+    """Evaluator calling ``nanoauv.objective`` (imported lazily); None-valued options are omitted."""
+    kwargs: dict[str, Any] = {"filter": filter, "loop": loop}
+    for key, val in (("trajectories", trajectories), ("seeds", seeds), ("outages", outages), ("threads", threads)):
+        if val is not None:
+            kwargs[key] = list(val) if isinstance(val, tuple) else val
+
+    def evaluate(x: np.ndarray) -> pd.DataFrame:
+        import nanoauv
+
+        return nanoauv.objective(np.asarray(x, dtype=float), **kwargs)
+
+    evaluate.__qualname__ = "nanoauv.objective"
+    return evaluate
+
+
+def _check_result(df: Any, n: int) -> pd.DataFrame:
+    if not isinstance(df, pd.DataFrame):
+        raise TypeError(f"evaluator must return a pandas DataFrame, got {type(df).__name__}")
+    missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
+    if missing:
+        raise ValueError(f"evaluator result lacks column(s) {missing}; required: {list(REQUIRED_COLUMNS)}")
+    if len(df) != n:
+        raise ValueError(f"evaluator returned {len(df)} rows for {n} parameter vectors")
+    return df.reset_index(drop=True)
+
+
+def _float_or_nan(v: Any) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return float("nan")
+    return f
+
+
+# ---------------------------------------------------------------------- run_study
+def run_study(
+    *,
+    optimizer: str | Optimizer = "bo",
+    filter: str,
+    loop: str,
+    budget: int = 225,
+    seed: int = 0,
+    trajectories: Sequence[str] | None = None,
+    outages: Any = None,
+    db: str | os.PathLike,
+    batch_size: int = 1,
+    progress: bool = True,
+    evaluator: Evaluator | None = None,
+    study_name: str | None = None,
+    g_max: float | None | str = "auto",
+    seeds: Sequence[int] | None = None,
+    threads: int | None = None,
+    optimizer_options: dict[str, Any] | None = None,
+) -> Study:
+    """Run (or resume) a tuning study; every evaluation is stored in ``db``.
+
+    optimizer
+        ``"bo"``, ``"pso"``, ``"random"`` or a fresh :class:`~nanoauv.tuning.Optimizer`
+        (no tells yet; its budget and seed must equal ``budget`` and ``seed``).
+    filter, loop
+        Passed to the objective; ``loop`` is ``"open"`` or ``"closed"``.
+    g_max
+        ``"auto"``: 3.0 deg for the open loop (paper), None (unconstrained) for the closed loop.
+    seeds
+        Per-trajectory simulation seeds; default derived from ``seed``
+        (:func:`derive_seeds`) when ``trajectories`` is given, else None.
+    evaluator
+        ``evaluator(x: (n, d) ndarray) -> DataFrame`` with at least the columns
+        J, g, crashed, crash_reason (one row per point, same order); every
+        further column is stored in the ``metrics`` JSON column. Default:
+        ``nanoauv.objective(x, filter=, loop=, trajectories=, seeds=, outages=, threads=)``.
+    optimizer_options
+        Extra constructor arguments for a string ``optimizer`` (e.g. ``{"n_particles": 10}``).
+    """
+    from .tuning.base import validate_positive_int, validate_seed
+
+    budget = validate_positive_int("budget", budget)
+    seed = validate_seed(seed)
+    batch_size = validate_positive_int("batch_size", batch_size)
+    loop_n = normalise_loop(loop)
+    if g_max == "auto":
+        g_eff = OPEN_LOOP_G_MAX_DEG if loop_n == "open" else None
+    else:
+        g_eff = None if g_max is None else float(g_max)  # type: ignore[arg-type]
+    if seeds is None and trajectories is not None:
+        seeds = derive_seeds(seed, len(list(trajectories)))
+
+    if isinstance(optimizer, Optimizer):
+        opt = optimizer
+        if opt.n_told or opt.n_pending:
+            raise ValueError("optimizer must be freshly constructed (no asks or tells) for run_study")
+        if opt.budget != budget:
+            raise ValueError(f"budget={budget} differs from the optimizer's budget={opt.budget}")
+        if opt.seed != seed:
+            raise ValueError(f"seed={seed} differs from the optimizer's seed={opt.seed}")
+        if g_max != "auto" and opt.g_max != g_eff:
+            raise ValueError(f"g_max={g_eff} differs from the optimizer's g_max={opt.g_max}")
+        opt_name = opt.name
+        if optimizer_options:
+            raise ValueError("optimizer_options only apply to a string optimizer")
+    else:
+        if optimizer not in OPTIMIZERS:
+            raise ValueError(f"optimizer must be one of {sorted(OPTIMIZERS)} or an Optimizer, got {optimizer!r}")
+        opt_name = str(optimizer)
+        opt = make_optimizer(opt_name, budget=budget, seed=seed, g_max=g_eff, **(optimizer_options or {}))
+
+    name = study_name or f"{opt_name}-{filter}-{loop_n}-seed{seed}"
+    if evaluator is None:
+        evaluator = default_evaluator(
+            filter=filter, loop=loop_n, trajectories=trajectories, seeds=seeds, outages=outages, threads=threads
+        )
+    settings = _jsonable(
+        {
+            "optimizer": opt_name,
+            "optimizer_config": opt.config(),
+            "filter": filter,
+            "loop": loop_n,
+            "budget": budget,
+            "seed": seed,
+            "trajectories": trajectories,
+            "outages": outages,
+            "seeds": seeds,
+            "batch_size": batch_size,
+            "g_max": opt.g_max,
+            "dim": opt.dim,
+            "evaluator": getattr(evaluator, "__qualname__", repr(evaluator)),
+        }
+    )
+
+    db_path = os.fspath(db)
+    con = _connect(db_path)
+    try:
+        _create_schema(con, opt.dim)
+        row = con.execute("SELECT settings FROM studies WHERE study_name = ?", (name,)).fetchone()
+        if row is None:
+            con.execute(
+                "INSERT INTO studies (study_name, settings, created) VALUES (?, ?, ?)",
+                (name, json.dumps(settings, sort_keys=True), _now()),
+            )
+        else:
+            stored = json.loads(row[0])
+            a = {k: v for k, v in stored.items() if k not in _NOT_COMPARED}
+            b = {k: v for k, v in settings.items() if k not in _NOT_COMPARED}
+            if a != b:
+                diff = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+                raise ValueError(
+                    f"study {name!r} in {db_path} was created with different settings ({', '.join(diff)}); "
+                    "use another study_name or db"
+                )
+        done = _read_rows(con, name, opt.dim)
+        if [r["index"] for r in done] != list(range(len(done))):
+            raise ValueError(f"study {name!r}: stored evaluation indices are not contiguous")
+        if len(done) > budget:
+            raise ValueError(f"study {name!r} already holds {len(done)} evaluations > budget={budget}")
+
+        _drive(opt, con, name, opt_name, seed, done, batch_size, budget, evaluator, progress)
+    finally:
+        con.close()
+    return Study(name=name, db=db_path, settings=settings, optimizer=opt)
+
+
+def _tell_rows(opt: Optimizer, rows: list[dict[str, Any]]) -> None:
+    X = np.array([r["x"] for r in rows])
+    opt.tell(X, [r["J"] for r in rows], [r["g"] for r in rows], [r["crashed"] for r in rows])
+
+
+def _drive(opt, con, name, opt_name, seed, done, batch_size, budget, evaluator, progress) -> None:
+    from tqdm.auto import tqdm
+
+    names = param_names(opt.dim)
+    insert = (
+        f"""INSERT INTO evaluations (study_name, "index", {", ".join(names)}, J, g, crashed, crash_reason,
+            metrics, started, finished, optimizer, seed) VALUES ({", ".join(["?"] * (len(names) + 11))})"""
+    )
+    pos = 0
+    bar = tqdm(total=budget, initial=len(done), desc=name, disable=not progress, unit="eval")
+    try:
+        while opt.n_told < budget:
+            n_ask = min(batch_size, opt.available, budget - opt.n_told)
+            if n_ask < 1:
+                raise RuntimeError(f"{type(opt).__name__} cannot propose points (told={opt.n_told})")
+            if pos + n_ask <= len(done):
+                _tell_rows(opt, done[pos : pos + n_ask])  # replay a complete batch
+                pos += n_ask
+                continue
+            X = opt.ask(n_ask)
+            k = len(done) - pos  # stored members of an interrupted batch
+            if k > 0:
+                stored = np.array([r["x"] for r in done[pos:]])
+                if not np.allclose(X[:k], stored, rtol=0.0, atol=1e-9):
+                    raise RuntimeError(
+                        f"resuming study {name!r}: the optimiser re-proposed different points than stored "
+                        "(non-deterministic optimiser or changed code)"
+                    )
+                _tell_rows(opt, done[pos:])
+                pos = len(done)
+            Xn = X[k:]
+            started = _now()
+            res = _check_result(evaluator(Xn), len(Xn))
+            finished = _now()
+            extra = [c for c in res.columns if c not in REQUIRED_COLUMNS]
+            for i in range(len(Xn)):
+                rec = res.iloc[i]
+                J, g = _float_or_nan(rec["J"]), _float_or_nan(rec["g"])
+                crashed = bool(rec["crashed"]) or not math.isfinite(J)
+                if opt.g_max is not None and not math.isfinite(g):
+                    crashed = True
+                reason = rec["crash_reason"]
+                reason = None if reason is None or (isinstance(reason, float) and math.isnan(reason)) else str(reason)
+                metrics = json.dumps(_jsonable({c: rec[c] for c in extra}), sort_keys=True)
+                idx = opt.n_told
+                con.execute("BEGIN IMMEDIATE")
+                try:
+                    con.execute(
+                        insert,
+                        (
+                            name, idx, *[float(v) for v in Xn[i]],
+                            None if crashed else J, g if math.isfinite(g) and not crashed else None,
+                            int(crashed), reason, metrics, started, finished, opt_name, seed,
+                        ),
+                    )
+                    con.execute("COMMIT")
+                except BaseException:
+                    con.execute("ROLLBACK")
+                    raise
+                opt.tell(Xn[i], J, g, crashed)
+                bar.update(1)
+                best = opt.best
+                if best is not None:
+                    bar.set_postfix(best=f"{best.J:.4g}", refresh=False)
+    finally:
+        bar.close()
