@@ -1,0 +1,286 @@
+"""Tests of nanoauv.study: SQLite persistence and kill/resume determinism.
+
+The evaluator is a parameter of every helper here (``evaluator=`` for
+in-process runs, ``evaluator_spec="module:function"`` for the subprocess), so
+the same tests can be pointed at the real simulator (``nanoauv.objective``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from nanoauv.study import Study, run_study
+from nanoauv.tuning import BayesianOptimizer
+
+HERE = Path(__file__).resolve().parent
+PYTHON_DIR = HERE.parent / "python"
+PARAMS = ["a1", "a2", "a3", "a4", "a5"]
+CENTRE = np.array([0.5, -1.0, 1.0, 0.0, -0.5])
+
+
+def cheap_evaluator(x: np.ndarray) -> pd.DataFrame:
+    """A cheap stand-in for nanoauv.objective: sphere, crash for a1 < -2, g = RMS-like of a4, a5."""
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    crashed = x[:, 0] < -2.0
+    spiral = np.sum((x - CENTRE) ** 2, axis=1)
+    zigzag = spiral + 0.1 * np.abs(x[:, 1])
+    J = np.where(crashed, np.nan, 0.5 * (spiral + zigzag))
+    g = np.where(crashed, np.nan, 1.0 + 0.5 * np.abs(x[:, 3]))
+    return pd.DataFrame(
+        {
+            "J": J,
+            "g": g,
+            "crashed": crashed,
+            "crash_reason": np.where(crashed, "filter diverged", None),
+            "spiral_J": np.where(crashed, np.nan, spiral),
+            "zigzag_J": np.where(crashed, np.nan, zigzag),
+        }
+    )
+
+
+def slow_evaluator(x: np.ndarray) -> pd.DataFrame:
+    """cheap_evaluator that takes a while (so a subprocess can be killed half-way)."""
+    time.sleep(0.15 * len(np.atleast_2d(x)))
+    return cheap_evaluator(x)
+
+
+class Counting:
+    def __init__(self, evaluator):
+        self.evaluator = evaluator
+        self.points = 0
+        self.calls = 0
+
+    def __call__(self, x):
+        self.calls += 1
+        self.points += len(x)
+        return self.evaluator(x)
+
+
+def study_kwargs(optimizer: str, db: Path, budget: int, **extra) -> dict:
+    kw = {
+        "optimizer": optimizer,
+        "filter": "sins",
+        "loop": "open",
+        "budget": budget,
+        "seed": 3,
+        "trajectories": ["spiral", "zigzag", "lawnmower"],
+        "outages": [[60.0, 30.0]],
+        "db": str(db),
+        "progress": False,
+    }
+    kw.update(extra)
+    return kw
+
+
+def db_rows(db: Path, table: str = "evaluations") -> pd.DataFrame:
+    con = sqlite3.connect(db)
+    try:
+        return pd.read_sql_query(f'SELECT * FROM {table} ORDER BY rowid', con)
+    finally:
+        con.close()
+
+
+def count_rows(db: Path) -> int:
+    if not db.exists():
+        return 0
+    try:
+        con = sqlite3.connect(db, timeout=1.0)
+        try:
+            return int(con.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0])
+        finally:
+            con.close()
+    except sqlite3.OperationalError:
+        return 0  # table not created yet / locked
+
+
+# ---------------------------------------------------------------------- persistence
+def test_every_evaluation_is_written_immediately(tmp_path):
+    db = tmp_path / "s.sqlite"
+    seen: list[int] = []
+
+    def checking(x):
+        # every earlier evaluation is already committed when the next one starts
+        seen.append(count_rows(db))
+        return cheap_evaluator(x)
+
+    study = run_study(**study_kwargs("bo", db, 14, evaluator=checking))
+    assert seen == list(range(14))
+    rows = db_rows(db)
+    assert len(rows) == 14 and rows["index"].tolist() == list(range(14))
+    for col in ["study_name", *PARAMS, "J", "g", "crashed", "crash_reason", "metrics", "started", "finished",
+                "optimizer", "seed"]:
+        assert col in rows.columns
+    assert (rows["optimizer"] == "bo").all() and (rows["seed"] == 3).all()
+    assert (rows["study_name"] == study.name).all()
+    hist = study.optimizer.history
+    np.testing.assert_array_equal(rows[PARAMS].to_numpy(), hist[PARAMS].to_numpy())
+    ref = cheap_evaluator(rows[PARAMS].to_numpy())
+    np.testing.assert_allclose(rows["J"].to_numpy(float), ref["J"].to_numpy(float), equal_nan=True)
+    crashed = rows["crashed"].astype(bool)
+    assert rows.loc[crashed, "J"].isna().all()
+    assert (rows.loc[crashed, "crash_reason"] == "filter diverged").all()
+    metrics = [json.loads(m) for m in rows["metrics"]]
+    assert set(metrics[0]) == {"spiral_J", "zigzag_J"}
+    assert metrics[0]["spiral_J"] == pytest.approx(ref["spiral_J"].iloc[0])
+    assert (rows["started"] <= rows["finished"]).all()
+
+    settings = json.loads(db_rows(db, "studies")["settings"].iloc[0])
+    assert settings["budget"] == 14 and settings["filter"] == "sins" and settings["g_max"] == 3.0
+    assert settings["optimizer_config"]["class"] == "BayesianOptimizer"
+    con = sqlite3.connect(db)
+    assert con.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    con.close()
+
+    h = study.history
+    assert len(h) == 14 and h["metrics"].iloc[0] == metrics[0]
+    assert study.best is not None and study.best.J == pytest.approx(study.optimizer.best.J)
+    np.testing.assert_array_equal(study.best.x, study.optimizer.best.x)
+    loaded = Study.load(db, study.name)
+    assert loaded.best.index == study.best.index and loaded.best.J == study.best.J
+
+
+def test_complete_study_is_not_recomputed_and_settings_are_checked(tmp_path):
+    db = tmp_path / "s.sqlite"
+    first = run_study(**study_kwargs("random", db, 10, evaluator=cheap_evaluator, study_name="s"))
+    counter = Counting(cheap_evaluator)
+    again = run_study(**study_kwargs("random", db, 10, evaluator=counter, study_name="s"))
+    assert counter.points == 0
+    pd.testing.assert_frame_equal(first.history, again.history)
+    for change in ({"budget": 12}, {"seed": 4}, {"filter": "hmm"}, {"outages": [[60.0, 10.0]]},
+                   {"batch_size": 2}, {"optimizer_options": {}, "g_max": None}):
+        with pytest.raises(ValueError, match="different settings"):
+            run_study(**study_kwargs("random", db, change.pop("budget", 10), evaluator=cheap_evaluator,
+                                     study_name="s", **change))
+    # another study name in the same file is independent
+    other = run_study(**study_kwargs("random", db, 5, evaluator=cheap_evaluator, study_name="other"))
+    assert other.n_evaluations == 5 and first.n_evaluations == 10
+
+
+def test_bad_evaluator_and_arguments(tmp_path):
+    db = tmp_path / "s.sqlite"
+    with pytest.raises(ValueError, match="crash_reason"):
+        run_study(**study_kwargs("random", db, 3, evaluator=lambda x: cheap_evaluator(x).drop(columns="crash_reason")))
+    with pytest.raises(ValueError, match="rows"):
+        run_study(**study_kwargs("random", db, 3, study_name="b", evaluator=lambda x: cheap_evaluator(x).iloc[:0]))
+    with pytest.raises(ValueError, match="optimizer"):
+        run_study(**study_kwargs("nelder-mead", db, 3, evaluator=cheap_evaluator))
+    with pytest.raises(ValueError, match="loop"):
+        run_study(**study_kwargs("bo", db, 3, loop="sideways", evaluator=cheap_evaluator))
+    used = BayesianOptimizer(budget=3, seed=3)
+    used.ask()
+    with pytest.raises(ValueError, match="fresh"):
+        run_study(**study_kwargs(used, db, 3, evaluator=cheap_evaluator))
+    with pytest.raises(ValueError, match="budget"):
+        run_study(**study_kwargs(BayesianOptimizer(budget=4, seed=3), db, 3, evaluator=cheap_evaluator))
+
+
+def test_optimizer_instance_and_closed_loop(tmp_path):
+    db = tmp_path / "s.sqlite"
+    opt = BayesianOptimizer(budget=12, seed=3, acquisition="cmes", n_initial=5)
+    study = run_study(**study_kwargs(opt, db, 12, loop="closed", evaluator=cheap_evaluator))
+    assert study.optimizer is opt and opt.n_told == 12 and study.g_max is None
+    assert study.settings["optimizer_config"]["acquisition"] == "cmes"
+
+
+# ---------------------------------------------------------------------- kill and resume
+def run_uninterrupted(tmp_path: Path, optimizer: str, budget: int, evaluator=cheap_evaluator, **extra) -> Study:
+    return run_study(**study_kwargs(optimizer, tmp_path / f"ref-{optimizer}.sqlite", budget, evaluator=evaluator,
+                                    **extra))
+
+
+def run_killed_then_resumed(
+    tmp_path: Path,
+    optimizer: str,
+    budget: int,
+    kill_after: int,
+    evaluator_spec: str = "test_study:slow_evaluator",
+    resume_evaluator=cheap_evaluator,
+    timeout: float = 60.0,
+    **extra,
+) -> tuple[Study, int, Counting]:
+    """Run a study in a subprocess, SIGKILL it once `kill_after` rows exist, resume it here."""
+    db = tmp_path / f"killed-{optimizer}.sqlite"
+    kwargs = study_kwargs(optimizer, db, budget, **extra)
+    script = textwrap.dedent(
+        f"""
+        import importlib, json, sys
+        sys.path[:0] = [{str(PYTHON_DIR)!r}, {str(HERE)!r}]
+        from nanoauv.study import run_study
+        module, name = {evaluator_spec!r}.split(":")
+        evaluator = getattr(importlib.import_module(module), name)
+        run_study(evaluator=evaluator, **json.loads({json.dumps(kwargs)!r}))
+        """
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    t0 = time.monotonic()
+    try:
+        while count_rows(db) < kill_after:
+            if proc.poll() is not None:
+                out, err = proc.communicate()
+                pytest.fail(f"study subprocess ended early (rc={proc.returncode}):\n{err.decode()[-3000:]}")
+            if time.monotonic() - t0 > timeout:
+                pytest.fail("study subprocess too slow")
+            time.sleep(0.02)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    n_at_kill = count_rows(db)
+    assert kill_after <= n_at_kill < budget
+    counter = Counting(resume_evaluator)
+    study = run_study(evaluator=counter, **kwargs)
+    return study, n_at_kill, counter
+
+
+@pytest.mark.parametrize(
+    ("optimizer", "budget", "kill_after"),
+    [("bo", 24, 14), ("pso", 30, 20)],  # pso: 15 particles, killed inside the 2nd iteration
+)
+def test_killed_study_resumes_like_an_uninterrupted_one(tmp_path, optimizer, budget, kill_after):
+    ref = run_uninterrupted(tmp_path, optimizer, budget)
+    study, n_at_kill, counter = run_killed_then_resumed(tmp_path, optimizer, budget, kill_after)
+    rows = db_rows(Path(study.db))
+    assert len(rows) == budget
+    assert rows["index"].tolist() == list(range(budget))  # none duplicated, none missing
+    assert counter.points == budget - n_at_kill  # stored evaluations were not recomputed
+    h, hr = study.history, ref.history
+    np.testing.assert_allclose(h[PARAMS].to_numpy(), hr[PARAMS].to_numpy(), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(h["J"].to_numpy(float), hr["J"].to_numpy(float), equal_nan=True)
+    assert study.best.index == ref.best.index and study.best.J == pytest.approx(ref.best.J)
+    np.testing.assert_allclose(study.best.x, ref.best.x, atol=1e-9)
+
+
+@pytest.mark.parametrize("optimizer", ["bo", "pso"])
+def test_resume_inside_an_interrupted_batch(tmp_path, optimizer):
+    """A kill between the transactions of a batch: the batch is re-asked, only missing points evaluated."""
+    extra = {"batch_size": 4}
+    if optimizer == "pso":
+        extra["optimizer_options"] = {"n_particles": 6}  # batches of 4, 2, 4, 2, ...
+    ref = run_uninterrupted(tmp_path, optimizer, 18, **extra)
+    db = tmp_path / "partial.sqlite"
+    con = sqlite3.connect(db)
+    src = sqlite3.connect(ref.db)
+    src.backup(con)
+    src.close()
+    con.execute('DELETE FROM evaluations WHERE "index" >= 13')  # batches 0-3, 4-7, 8-11, [12] of 12-15
+    con.commit()
+    con.close()
+    counter = Counting(cheap_evaluator)
+    study = run_study(evaluator=counter, study_name=ref.name, **study_kwargs(optimizer, db, 18, **extra))
+    assert counter.points == 5
+    np.testing.assert_allclose(study.history[PARAMS].to_numpy(), ref.history[PARAMS].to_numpy(), atol=1e-9)
+    assert db_rows(db)["index"].tolist() == list(range(18))
