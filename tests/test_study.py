@@ -222,13 +222,16 @@ def run_killed_then_resumed(
         run_study(evaluator=evaluator, **json.loads({json.dumps(kwargs)!r}))
         """
     )
-    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    err_path = tmp_path / f"stderr-{optimizer}.txt"
+    err_file = err_path.open("wb")
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.DEVNULL, stderr=err_file)
     t0 = time.monotonic()
     try:
         while count_rows(db) < kill_after:
             if proc.poll() is not None:
-                out, err = proc.communicate()
-                pytest.fail(f"study subprocess ended early (rc={proc.returncode}):\n{err.decode()[-3000:]}")
+                err_file.close()
+                err = err_path.read_text(errors="replace")[-3000:]
+                pytest.fail(f"study subprocess ended early (rc={proc.returncode}):\n{err}")
             if time.monotonic() - t0 > timeout:
                 pytest.fail("study subprocess too slow")
             time.sleep(0.02)
@@ -238,6 +241,7 @@ def run_killed_then_resumed(
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+        err_file.close()
     assert proc.returncode == -signal.SIGKILL
     n_at_kill = count_rows(db)
     assert kill_after <= n_at_kill < budget
