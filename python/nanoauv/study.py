@@ -86,11 +86,6 @@ def normalise_loop(loop: str) -> str:
         raise ValueError(f"loop must be 'open' or 'closed', got {loop!r}") from None
 
 
-def derive_seeds(seed: int, n: int) -> list[int]:
-    """Per-trajectory simulation seeds derived from the study seed (SeedSequence)."""
-    return [int(s) for s in np.random.SeedSequence([int(seed), 0x5EED]).generate_state(n, dtype=np.uint32)]
-
-
 # ---------------------------------------------------------------------- database
 def _connect(db: str | os.PathLike) -> sqlite3.Connection:
     con = sqlite3.connect(os.fspath(db), timeout=60.0, isolation_level=None)
@@ -297,8 +292,10 @@ def run_study(
     g_max
         ``"auto"``: 3.0 deg for the open loop (paper), None (unconstrained) for the closed loop.
     seeds
-        Per-trajectory simulation seeds; default derived from ``seed``
-        (:func:`derive_seeds`) when ``trajectories`` is given, else None.
+        Simulation seeds passed to the objective, applied to every trajectory (each
+        (trajectory, seed) pair has independent random streams). Default None: the objective's
+        default (seed 0), so every study, whatever its optimiser seed, tunes the same objective
+        function, as in the paper (common random numbers across evaluations and runs).
     evaluator
         ``evaluator(x: (n, d) ndarray) -> DataFrame`` with at least the columns
         J, g, crashed, crash_reason (one row per point, same order); every
@@ -317,8 +314,6 @@ def run_study(
         g_eff = OPEN_LOOP_G_MAX_DEG if loop_n == "open" else None
     else:
         g_eff = None if g_max is None else float(g_max)  # type: ignore[arg-type]
-    if seeds is None and trajectories is not None:
-        seeds = derive_seeds(seed, len(list(trajectories)))
 
     if isinstance(optimizer, Optimizer):
         opt = optimizer

@@ -504,12 +504,6 @@ pub fn run(
         if crash.is_some() || finished {
             break;
         }
-        if t + 0.5 * dt >= t_limit {
-            if !is_static && opts.duration_s.is_none() {
-                crash = Some(CrashReason::Timeout);
-            }
-            break;
-        }
 
         // 5. Integrate the truth over [t, t + dt] with the actuator output held.
         if !is_static {
@@ -524,6 +518,13 @@ pub fn run(
         current.step(dt);
         k += 1;
         t = k as f64 * dt;
+        // Samples cover [0, t_limit): the run ends once the truth has been integrated to t_limit.
+        if t + 0.5 * dt >= t_limit {
+            if !is_static && opts.duration_s.is_none() {
+                crash = Some(CrashReason::Timeout);
+            }
+            break;
+        }
     }
 
     let final_distance = (state.pos_n - final_wp).norm();
