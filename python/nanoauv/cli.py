@@ -1,0 +1,874 @@
+"""The ``nanoauv`` command line: simulate, evaluate, tune, compare, montecarlo, report, config.
+
+Every command takes ``--config FILE.toml`` with overrides of the simulation parameters (the
+sections of ``nanoauv config --dump``) and two optional CLI-level tables::
+
+    [scenario]                       # runs of evaluate / tune / montecarlo / compare
+    trajectories = ["spiral", "zigzag", "lawnmower"]
+    outages = [[120.0, 30.0]]        # optimisation: one 30 s USBL outage
+    mc_outages = [[60.0, 10.0], [180.0, 30.0]]
+    n_seeds = 120                    # Monte Carlo seeds per trajectory
+    seed_base = 1000
+
+    [tuning]
+    optimizer = "bo"                 # bo | pso | random
+    budget = 225
+    seed = 0
+    batch_size = 1
+    runs = 5                         # optimisation runs per case (compare)
+
+Command-line flags override the file. A missing file, malformed TOML, an unknown key, a wrong
+type or an out-of-range value is reported on one line on stderr (naming the key) with exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import math
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["main", "run_compare", "build_report", "load_settings", "Settings", "SCALES", "PAPER_TUNING"]
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+_TRAJECTORIES = ("spiral", "zigzag", "lawnmower")
+_OPTIMIZERS = ("bo", "pso", "random")
+
+#: Paper table 4: (nominal, best, worst) J per (filter, loop), m.
+PAPER_TUNING: dict[tuple[str, str], tuple[float, float, float]] = {
+    ("sins", "open"): (1.410, 0.544, 0.597),
+    ("sins", "closed"): (5.072, 1.366, 2.231),
+    ("hmm", "open"): (0.700, 0.608, 0.626),
+    ("hmm", "closed"): (2.439, 1.826, 2.162),
+}
+
+#: Study sizes of ``compare``: optimisation runs per case, evaluations per run, Monte Carlo seeds.
+SCALES: dict[str, dict[str, int]] = {
+    "paper": {"runs": 5, "budget": 225, "n_seeds": 120},
+    "default": {"runs": 2, "budget": 30, "n_seeds": 10},
+    "smoke": {"runs": 1, "budget": 3, "n_seeds": 1},
+}
+
+
+class CliError(ValueError):
+    """A usage error reported as one line with exit code 2."""
+
+
+# --------------------------------------------------------------------------------------------
+# settings file
+
+
+def _err(path: str, msg: str) -> CliError:
+    return CliError(f"invalid config at `{path}`: {msg}")
+
+
+def _int(path: str, v: Any, lo: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise _err(path, f"expected an integer, got {type(v).__name__} {v!r}")
+    if v < lo:
+        raise _err(path, f"must be >= {lo}, got {v}")
+    return v
+
+
+def _outage_list(path: str, v: Any) -> list[tuple[float, float]]:
+    if not isinstance(v, list):
+        raise _err(path, f"expected an array of [start_s, duration_s] pairs, got {type(v).__name__}")
+    out = []
+    for i, o in enumerate(v):
+        where = f"{path}[{i}]"
+        if (not isinstance(o, list) or len(o) != 2
+                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in o)):
+            raise _err(where, f"expected a [start_s, duration_s] pair of numbers, got {o!r}")
+        s, d = float(o[0]), float(o[1])
+        if not (math.isfinite(s) and math.isfinite(d)) or s < 0 or d < 0:
+            raise _err(where, f"start_s and duration_s must be finite and >= 0, got {o!r}")
+        out.append((s, d))
+    return out
+
+
+def _trajectory_list(path: str, v: Any) -> list[str]:
+    if not isinstance(v, list) or not v:
+        raise _err(path, "expected a non-empty array of trajectory names")
+    for i, t in enumerate(v):
+        if t not in _TRAJECTORIES:
+            raise _err(f"{path}[{i}]", f"unknown trajectory {t!r}; allowed: {', '.join(_TRAJECTORIES)}")
+    return list(v)
+
+
+def _choice(path: str, v: Any, allowed: Sequence[str]) -> str:
+    if v not in allowed:
+        raise _err(path, f"expected one of {', '.join(map(repr, allowed))}, got {v!r}")
+    return v
+
+
+_SCENARIO_SCHEMA = {
+    "trajectories": _trajectory_list,
+    "outages": _outage_list,
+    "mc_outages": _outage_list,
+    "n_seeds": lambda p, v: _int(p, v, 1),
+    "seed_base": lambda p, v: _int(p, v, 0),
+}
+_TUNING_SCHEMA = {
+    "optimizer": lambda p, v: _choice(p, v, _OPTIMIZERS),
+    "budget": lambda p, v: _int(p, v, 1),
+    "seed": lambda p, v: _int(p, v, 0),
+    "batch_size": lambda p, v: _int(p, v, 1),
+    "runs": lambda p, v: _int(p, v, 1),
+}
+
+
+def _check_table(name: str, table: Any, schema: Mapping[str, Any]) -> dict[str, Any]:
+    if not isinstance(table, Mapping):
+        raise _err(name, f"expected a table, got {type(table).__name__}")
+    out = {}
+    for k, v in table.items():
+        if k not in schema:
+            raise _err(f"{name}.{k}", f"unknown key; allowed here: {', '.join(sorted(schema))}")
+        out[k] = schema[k](f"{name}.{k}", v)
+    return out
+
+
+class Settings:
+    """The simulation :class:`nanoauv.Config` plus the CLI-level ``[scenario]`` and ``[tuning]`` tables."""
+
+    def __init__(self, config: Any = None, scenario: dict[str, Any] | None = None,
+                 tuning: dict[str, Any] | None = None, path: str | None = None) -> None:
+        self.config = config
+        self.scenario = scenario or {}
+        self.tuning = tuning or {}
+        self.path = path
+
+    def pick(self, table: str, key: str, cli_value: Any, default: Any) -> Any:
+        """CLI flag, else the file's value, else the default."""
+        if cli_value is not None:
+            return cli_value
+        return getattr(self, table).get(key, default)
+
+
+def load_settings(path: str | None) -> Settings:
+    """Read and validate a settings file (None = every default)."""
+    from .config import Config
+
+    if path is None:
+        return Settings()
+    p = Path(path)
+    if not p.exists():
+        raise FileNotFoundError(f"config file not found: {path}")
+    if p.is_dir():
+        raise CliError(f"config file {path} is a directory")
+    try:
+        with open(p, "rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as e:
+        raise CliError(f"malformed TOML in {path}: {e}") from None
+    except UnicodeDecodeError as e:
+        raise CliError(f"malformed TOML in {path}: not UTF-8 ({e})") from None
+    scenario = _check_table("scenario", data.pop("scenario", {}), _SCENARIO_SCHEMA)
+    tuning = _check_table("tuning", data.pop("tuning", {}), _TUNING_SCHEMA)
+    return Settings(Config(data), scenario, tuning, str(path))
+
+
+# --------------------------------------------------------------------------------------------
+# helpers
+
+
+def _json_safe(v: Any) -> Any:
+    if isinstance(v, Mapping):
+        return {str(k): _json_safe(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_json_safe(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return [_json_safe(x) for x in v.tolist()]
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def _print_json(obj: Any) -> None:
+    print(json.dumps(_json_safe(obj), indent=2))
+
+
+class _Exec:
+    """Executor from --executor/--scheduler/--workers (None for the default in-process path)."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        self.args = args
+        self.executor = None
+
+    def __enter__(self):
+        a = self.args
+        if a.executor == "dask":
+            from .executors import DaskExecutor
+
+            self.executor = DaskExecutor(scheduler=a.scheduler, n_workers=a.workers or 2)
+        elif a.scheduler is not None:
+            raise CliError("--scheduler needs --executor dask")
+        return self
+
+    @property
+    def threads(self) -> int | None:
+        return None if self.executor is not None else self.args.workers
+
+    def __exit__(self, *exc) -> None:
+        if self.executor is not None:
+            self.executor.close()
+
+
+def _outages_arg(args: argparse.Namespace, settings: Settings, key: str, default: Any) -> list[tuple[float, float]]:
+    if getattr(args, "no_outages", False):
+        return []
+    if getattr(args, "outage", None):
+        out = []
+        for s, d in args.outage:
+            if not (math.isfinite(s) and math.isfinite(d)) or s < 0 or d < 0:
+                raise CliError(f"--outage {s} {d}: start and duration must be finite and >= 0")
+            out.append((s, d))
+        return out
+    return [tuple(o) for o in settings.scenario.get(key, default)]
+
+
+def _progress(args: argparse.Namespace) -> bool:
+    return not args.no_progress
+
+
+# --------------------------------------------------------------------------------------------
+# commands
+
+
+def cmd_config(args: argparse.Namespace, settings: Settings) -> int:
+    from .config import Config
+
+    cfg = settings.config if settings.config is not None else Config()
+    if args.dump:
+        sys.stdout.write(cfg.to_toml())
+        if not cfg.to_toml().endswith("\n"):
+            sys.stdout.write("\n")
+    else:
+        where = settings.path or "defaults"
+        print(f"configuration OK ({where}); sections: {', '.join(cfg)}")
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace, settings: Settings) -> int:
+    from ._api import DEFAULT_OUTAGES, simulate
+
+    outages = _outages_arg(args, settings, "outages", DEFAULT_OUTAGES)
+    t0 = time.perf_counter()
+    run = simulate(args.trajectory, navigation=args.navigation, loop=args.loop, seed=args.seed, outages=outages,
+                   noise=not args.no_noise, current=not args.no_current, mismatch=not args.no_mismatch,
+                   duration_s=args.duration, config=settings.config, params=args.params)
+    wall = time.perf_counter() - t0
+    written = []
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        for name in ("truth", "reference", "imu", "mag", "depth", "usbl", "control", "estimate", "covariance"):
+            df = getattr(run, name)
+            if args.format == "parquet":
+                try:
+                    target = out / f"{name}.parquet"
+                    df.to_parquet(target)
+                except ImportError as e:
+                    raise CliError(f"--format parquet needs pyarrow or fastparquet ({e})") from None
+            else:
+                target = out / f"{name}.csv"
+                df.to_csv(target, index=False)
+            written.append(str(target))
+        (out / "summary.json").write_text(json.dumps(_json_safe({"summary": run.summary, "settings": run.settings}),
+                                                     indent=2))
+        written.append(str(out / "summary.json"))
+        if args.plot:
+            from .plots import plot_estimation_error, plot_trajectories
+
+            if args.trajectory != "static":
+                written += plot_trajectories([run], out / "trajectory", formats=("png",))
+                if args.navigation != "truth":
+                    written += plot_estimation_error(run, out / "estimation_error", formats=("png",))
+    _print_json({"summary": run.summary, "settings": run.settings, "wall_time_s": round(wall, 3),
+                 "written": written})
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace, settings: Settings) -> int:
+    from ._api import DEFAULT_OUTAGES, aggregate_objective, evaluate
+
+    params = np.array(args.params if args.params else [[0.0] * 5], dtype=float)
+    trajectories = settings.pick("scenario", "trajectories", args.trajectories, list(_TRAJECTORIES))
+    outages = _outages_arg(args, settings, "outages", DEFAULT_OUTAGES)
+    with _Exec(args) as ex:
+        t0 = time.perf_counter()
+        runs = evaluate(params, filter=args.filter, loop=args.loop, trajectories=trajectories, seeds=args.seeds,
+                        outages=outages, threads=ex.threads, config=settings.config, progress=_progress(args),
+                        executor=ex.executor)
+        wall = time.perf_counter() - t0
+    obj = aggregate_objective(runs, loop=args.loop)
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        runs.to_csv(args.out, index=False)
+    cols = ["param_index", "a1", "a2", "a3", "a4", "a5", "J", "g", "crashed", "crash_reason", "goals_reached", "runs"]
+    _print_json({"filter": args.filter, "loop": args.loop, "objective": obj[cols].to_dict(orient="records"),
+                 "runs": runs.drop(columns=["sum_sq_position_error", "sum_sq_euler_error"]).to_dict(orient="records"),
+                 "wall_time_s": round(wall, 3)})
+    return 0
+
+
+def _study_kwargs(args: argparse.Namespace, settings: Settings) -> dict[str, Any]:
+    from ._api import DEFAULT_OUTAGES
+
+    return dict(
+        trajectories=settings.pick("scenario", "trajectories", args.trajectories, list(_TRAJECTORIES)),
+        outages=_outages_arg(args, settings, "outages", DEFAULT_OUTAGES),
+    )
+
+
+def _evaluator(ex: _Exec, config: Any):
+    """An objective with the executor / thread count / config bound (None = run_study's default)."""
+    from ._api import objective
+
+    bound: dict[str, Any] = {}
+    if ex.executor is not None:
+        bound["executor"] = ex.executor
+    if ex.threads is not None:
+        bound["threads"] = ex.threads
+    if config is not None:
+        bound["config"] = config
+    return functools.partial(objective, **bound) if bound else None
+
+
+def _run_study(**kw):
+    try:
+        from .study import run_study
+    except ImportError as e:
+        raise ImportError(f"nanoauv.study is not available in this installation ({e})") from e
+    return run_study(**{k: v for k, v in kw.items() if v is not None or k in ("evaluator", "study_name")})
+
+
+def _best_dict(study: Any) -> Any:
+    best = getattr(study, "best", None)
+    if isinstance(best, pd.Series):
+        return best.to_dict()
+    if isinstance(best, pd.DataFrame):
+        return best.to_dict(orient="records")
+    if hasattr(best, "_asdict"):
+        return best._asdict()
+    if hasattr(best, "__dict__") and not isinstance(best, (dict, list)):
+        return {k: v for k, v in vars(best).items() if not k.startswith("_")}
+    return best
+
+
+def cmd_tune(args: argparse.Namespace, settings: Settings) -> int:
+    optimizer = settings.pick("tuning", "optimizer", args.optimizer, "bo")
+    budget = settings.pick("tuning", "budget", args.budget, 225)
+    seed = settings.pick("tuning", "seed", args.seed, 0)
+    batch_size = settings.pick("tuning", "batch_size", args.batch_size, 1)
+    kw = _study_kwargs(args, settings)
+    with _Exec(args) as ex:
+        t0 = time.perf_counter()
+        study = _run_study(optimizer=optimizer, filter=args.filter, loop=args.loop, budget=budget, seed=seed,
+                           trajectories=kw["trajectories"], outages=kw["outages"], db=args.db, batch_size=batch_size,
+                           progress=_progress(args), evaluator=_evaluator(ex, settings.config),
+                           study_name=args.study_name)
+        wall = time.perf_counter() - t0
+    hist = getattr(study, "history", None)
+    _print_json({"filter": args.filter, "loop": args.loop, "optimizer": optimizer, "budget": budget, "seed": seed,
+                 "db": args.db, "evaluations": None if hist is None else len(hist), "best": _best_dict(study),
+                 "wall_time_s": round(wall, 1)})
+    return 0
+
+
+def _parse_sets(sets: Sequence[Sequence[str]] | None) -> dict[str, dict[str, Any]]:
+    out: dict[str, dict[str, Any]] = {}
+    for item in sets or ():
+        name, flt, *vals = item
+        if flt not in ("sins", "hmm"):
+            raise CliError(f"--set {name}: filter must be 'sins' or 'hmm', got {flt!r}")
+        try:
+            a = [float(v) for v in vals]
+        except ValueError:
+            raise CliError(f"--set {name}: the five parameters must be numbers, got {vals!r}") from None
+        out[name] = {"filter": flt, "params": a}
+    return out
+
+
+def cmd_montecarlo(args: argparse.Namespace, settings: Settings) -> int:
+    from .montecarlo import MC_OUTAGES, config_name, monte_carlo, paper_configs, summarize_monte_carlo
+
+    configs: dict[str, dict[str, Any]] = {}
+    if args.db:
+        configs.update(paper_configs(args.db))
+    configs.update(_parse_sets(args.set))
+    if args.nominal or not configs:
+        for flt in ("sins", "hmm"):
+            configs.setdefault(config_name(flt, None), {"filter": flt, "params": [0.0] * 5})
+    n_seeds = settings.pick("scenario", "n_seeds", args.n_seeds, 120)
+    seed_base = settings.pick("scenario", "seed_base", args.seed_base, 1000)
+    trajectories = settings.pick("scenario", "trajectories", args.trajectories, list(_TRAJECTORIES))
+    outages = _outages_arg(args, settings, "mc_outages", MC_OUTAGES)
+    with _Exec(args) as ex:
+        t0 = time.perf_counter()
+        df = monte_carlo(configs, trajectories=trajectories, n_seeds=n_seeds, outages=outages, seed_base=seed_base,
+                         executor=ex.executor, threads=ex.threads, progress=_progress(args), config=settings.config)
+        wall = time.perf_counter() - t0
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    df.to_csv(out, index=False)
+    summ = summarize_monte_carlo(df)
+    summ.to_csv(out.with_name(out.stem + "_summary.csv"), index=False)
+    written = [str(out), str(out.with_name(out.stem + "_summary.csv"))]
+    if args.figure:
+        from .plots import plot_monte_carlo
+
+        written += plot_monte_carlo(df, args.figure, formats=tuple(args.formats))
+    with pd.option_context("display.width", 200, "display.max_columns", 30):
+        print(summ.to_string(index=False))
+    print(f"{len(df)} runs in {wall:.1f} s; wrote {', '.join(written)}")
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# report
+
+
+def _study_column(ev: pd.DataFrame) -> str | None:
+    for c in ("study_name", "study", "study_id", "run"):
+        if c in ev:
+            return c
+    return None
+
+
+def _order_column(ev: pd.DataFrame) -> str | None:
+    for c in ("eval_index", "evaluation", "iteration", "index", "id", "rowid"):
+        if c in ev:
+            return c
+    return None
+
+
+def read_evaluations(db: str | Path) -> pd.DataFrame:
+    """Table ``evaluations`` of a study database, normalised (see :func:`nanoauv.montecarlo.load_evaluations`)."""
+    from .montecarlo import _best_from_db
+
+    return _best_from_db(db)
+
+
+def tuning_table(ev: pd.DataFrame, nominal: Mapping[tuple[str, str], float] | None = None) -> pd.DataFrame:
+    """Per (filter, loop): best and worst over the optimisation runs of the best feasible J, the
+    nominal J, the number of runs and evaluations, the best vector, and the paper's values."""
+    nominal = dict(nominal or {})
+    scol = _study_column(ev)
+    rows = []
+    for (flt, lp), g in ev.groupby(["filter", "loop"], sort=True):
+        feas = g[g["feasible"]]
+        per_run = feas.groupby(scol)["J"].min() if scol else pd.Series([feas["J"].min()] if len(feas) else [])
+        best_row = feas.loc[feas["J"].idxmin()] if len(feas) else None
+        pn, pb, pw = PAPER_TUNING.get((flt, lp), (math.nan,) * 3)
+        rows.append({
+            "filter": flt, "loop": lp,
+            "nominal": float(nominal.get((flt, lp), math.nan)),
+            "best": float(per_run.min()) if len(per_run) else math.nan,
+            "worst": float(per_run.max()) if len(per_run) else math.nan,
+            "runs": int(g[scol].nunique()) if scol else 1,
+            "evaluations": len(g),
+            "feasible": int(g["feasible"].sum()),
+            "best_params": [] if best_row is None else [round(float(best_row[f"a{k}"]), 4) for k in range(1, 6)],
+            "paper_nominal": pn, "paper_best": pb, "paper_worst": pw,
+        })
+    return pd.DataFrame(rows)
+
+
+def convergence_histories(ev: pd.DataFrame, filter: str, loop: str) -> dict[str, list[np.ndarray]]:
+    """``{optimizer: [J values of each run in evaluation order (NaN if infeasible)]}`` for one case."""
+    g = ev[(ev["filter"] == filter) & (ev["loop"] == loop)]
+    scol, ocol = _study_column(g), _order_column(g)
+    opt = "optimizer" if "optimizer" in g else None
+    out: dict[str, list[np.ndarray]] = {}
+    groups = g.groupby([c for c in (opt, scol) if c], sort=True) if (opt or scol) else [(("all",), g)]
+    for key, h in groups:
+        key = key if isinstance(key, tuple) else (key,)
+        name = str(key[0]).upper() if opt else "optimiser"
+        if ocol:
+            h = h.sort_values(ocol, kind="stable")
+        out.setdefault(name, []).append(np.where(h["feasible"], h["J"], np.nan).astype(float))
+    return out
+
+
+def _markdown(df: pd.DataFrame) -> str:
+    cols = list(df.columns)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for _, r in df.iterrows():
+        cells = []
+        for c in cols:
+            v = r[c]
+            cells.append(f"{v:.3f}" if isinstance(v, float) else str(v))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def build_report(out_dir: str | Path, *, db: str | Path | None = None, montecarlo_csv: str | Path | None = None,
+                 simulate_figures: bool = True, formats: Sequence[str] = ("png", "pdf"), config: Any = None,
+                 outages: Any = None, trajectories: Sequence[str] = _TRAJECTORIES, threads: int | None = None,
+                 executor: Any = None, progress: bool = True, allan_duration_s: float = 600.0) -> list[str]:
+    """Tables and figures from a study database and/or a Monte Carlo CSV; returns the written files.
+
+    With ``simulate_figures`` it also runs the nominal objective of every case (for the tuning table
+    and the convergence figures' dashed lines), one closed-loop mission per trajectory (trajectory
+    figure, SINS CL-tuned or nominal), a SINS open-loop lawnmower (estimation-error figure) and a
+    static run (Allan-deviation figure).
+    """
+    from . import plots
+    from ._api import DEFAULT_OUTAGES, objective, simulate
+    from .montecarlo import paper_configs, summarize_monte_carlo
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    outages = DEFAULT_OUTAGES if outages is None else outages
+    written: list[str] = []
+    best: dict[str, dict[str, Any]] = {}
+    if db is not None:
+        ev = read_evaluations(db)
+        cases = sorted(set(zip(ev["filter"], ev["loop"])))
+        nominal: dict[tuple[str, str], float] = {}
+        if simulate_figures:
+            for flt, lp in cases:
+                o = objective(np.zeros(5), filter=flt, loop=lp, trajectories=trajectories, outages=outages,
+                              config=config, threads=threads, executor=executor, progress=False)
+                nominal[(flt, lp)] = float(o["J"].iloc[0])
+        table = tuning_table(ev, nominal)
+        table.to_csv(out / "tuning_results.csv", index=False)
+        (out / "tuning_results.md").write_text(_markdown(table))
+        written += [str(out / "tuning_results.csv"), str(out / "tuning_results.md")]
+        written += plots.plot_tuning_results(table, out / "tuning_results", formats=formats)
+        for flt, lp in cases:
+            hist = convergence_histories(ev, flt, lp)
+            written += plots.plot_convergence(hist, out / f"convergence_{flt}_{lp}",
+                                              nominal=nominal.get((flt, lp)), formats=formats,
+                                              title=f"{flt.upper()} {lp} loop")
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            best = paper_configs(db, warn=False)
+    if montecarlo_csv is not None:
+        p = Path(montecarlo_csv)
+        if not p.is_file():
+            raise FileNotFoundError(f"Monte Carlo CSV not found: {montecarlo_csv}")
+        mc = pd.read_csv(p)
+        summ = summarize_monte_carlo(mc)
+        summ.to_csv(out / "montecarlo_summary.csv", index=False)
+        (out / "montecarlo_summary.md").write_text(_markdown(summ))
+        written += [str(out / "montecarlo_summary.csv"), str(out / "montecarlo_summary.md")]
+        written += plots.plot_monte_carlo(mc, out / "montecarlo_boxplot", formats=formats)
+    if simulate_figures:
+        cl = best.get("SINS CL-tuned", {"params": [0.0] * 5})["params"]
+        ol = best.get("SINS OL-tuned", {"params": [0.0] * 5})["params"]
+        runs = {t: simulate(t, navigation="sins", loop="closed", seed=0, outages=outages, config=config, params=cl)
+                for t in trajectories}
+        written += plots.plot_trajectories(runs, out / "trajectories", formats=formats)
+        run = simulate("lawnmower", navigation="sins", loop="open", seed=0, outages=outages, config=config, params=ol)
+        written += plots.plot_estimation_error(run, out / "estimation_error_sins_open", formats=formats)
+        static = simulate("static", duration_s=allan_duration_s, seed=0, outages=(), config=config)
+        cfg = config.to_dict() if hasattr(config, "to_dict") else None
+        written += plots.plot_allan(static, out / "allan", formats=formats, config=cfg)
+    return written
+
+
+def cmd_report(args: argparse.Namespace, settings: Settings) -> int:
+    from ._api import DEFAULT_OUTAGES
+
+    if args.db is None and args.montecarlo is None and args.no_simulate:
+        raise CliError("report: nothing to do (give --db and/or --montecarlo, or drop --no-simulate)")
+    if args.db is not None and not Path(args.db).is_file():
+        raise FileNotFoundError(f"study database not found: {args.db}")
+    with _Exec(args) as ex:
+        written = build_report(args.out, db=args.db, montecarlo_csv=args.montecarlo,
+                               simulate_figures=not args.no_simulate, formats=tuple(args.formats),
+                               config=settings.config, outages=_outages_arg(args, settings, "outages", DEFAULT_OUTAGES),
+                               trajectories=settings.pick("scenario", "trajectories", None, list(_TRAJECTORIES)),
+                               threads=ex.threads, executor=ex.executor, progress=_progress(args),
+                               allan_duration_s=args.allan_duration)
+    for w in written:
+        print(w)
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# compare
+
+
+def run_compare(out_dir: str | Path, scale: str = "default", *, runs: int | None = None, budget: int | None = None,
+                n_seeds: int | None = None, filters: Sequence[str] = ("sins", "hmm"),
+                loops: Sequence[str] = ("open", "closed"), pso_cases: Sequence[tuple[str, str]] = (("sins", "open"),),
+                seed: int = 0, config: Any = None, trajectories: Sequence[str] = _TRAJECTORIES,
+                outages: Any = None, mc_outages: Any = None, seed_base: int = 1000, batch_size: int = 1,
+                executor: Any = None, threads: int | None = None, progress: bool = True,
+                simulate_figures: bool = True, formats: Sequence[str] = ("png", "pdf")) -> dict[str, Any]:
+    """The paper's study end to end, written to ``out_dir``.
+
+    1. ``runs`` BO optimisations of ``budget`` evaluations for every (filter, loop) case, plus as many
+       PSO runs for ``pso_cases`` (paper fig. 5), all in ``out_dir/study.db``;
+    2. the Monte Carlo validation of the six configurations (nominal, OL-tuned, CL-tuned per filter;
+       ``n_seeds`` seeds per trajectory, outages of 10 s and 30 s) -> ``out_dir/montecarlo.csv``;
+    3. :func:`build_report` (tables and figures) into ``out_dir``.
+
+    ``scale``: ``"paper"`` (5 runs x 225 evaluations, 120 seeds), ``"default"`` (2 x 30, 10 seeds) or
+    ``"smoke"`` (1 x 3, 1 seed); ``runs``/``budget``/``n_seeds`` override it.
+    """
+    from ._api import DEFAULT_OUTAGES
+    from .montecarlo import MC_OUTAGES, monte_carlo, paper_configs, summarize_monte_carlo
+
+    if scale not in SCALES:
+        raise CliError(f"scale must be one of {', '.join(map(repr, SCALES))}; got {scale!r}")
+    sc = dict(SCALES[scale])
+    for k, v in (("runs", runs), ("budget", budget), ("n_seeds", n_seeds)):
+        if v is not None:
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise CliError(f"{k} must be an integer >= 1, got {v!r}")
+            sc[k] = v
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    db = out / "study.db"
+    outages = list(DEFAULT_OUTAGES if outages is None else outages)
+    mc_outages = list(MC_OUTAGES if mc_outages is None else mc_outages)
+    bound: dict[str, Any] = {}
+    if executor is not None:
+        bound["executor"] = executor
+    if threads is not None:
+        bound["threads"] = threads
+    if config is not None:
+        bound["config"] = config
+    from ._api import objective
+
+    evaluator = functools.partial(objective, **bound) if bound else None
+    timings: dict[str, float] = {}
+    plan = [(flt, lp, "bo") for flt in filters for lp in loops]
+    plan += [(flt, lp, "pso") for flt, lp in pso_cases if flt in filters and lp in loops]
+    for flt, lp, opt in plan:
+        for i in range(sc["runs"]):
+            name = f"{flt}-{lp}-{opt}-{i}"
+            t0 = time.perf_counter()
+            _run_study(optimizer=opt, filter=flt, loop=lp, budget=sc["budget"], seed=seed + i,
+                       trajectories=list(trajectories), outages=outages, db=str(db), batch_size=batch_size,
+                       progress=progress, evaluator=evaluator, study_name=name)
+            timings[name] = time.perf_counter() - t0
+    configs = paper_configs(db)
+    t0 = time.perf_counter()
+    mc = monte_carlo(configs, trajectories=trajectories, n_seeds=sc["n_seeds"], outages=mc_outages,
+                     seed_base=seed_base, executor=executor, threads=threads, progress=progress, config=config)
+    timings["montecarlo"] = time.perf_counter() - t0
+    mc_csv = out / "montecarlo.csv"
+    mc.to_csv(mc_csv, index=False)
+    written = build_report(out, db=db, montecarlo_csv=mc_csv, simulate_figures=simulate_figures, formats=formats,
+                           config=config, outages=outages, trajectories=trajectories, threads=threads,
+                           executor=executor, progress=progress)
+    summary = {"scale": scale, **sc, "db": str(db), "montecarlo_csv": str(mc_csv), "written": written,
+               "timings_s": {k: round(v, 2) for k, v in timings.items()},
+               "configs": {k: {"filter": v["filter"], "params": v["params"], "J": v.get("J")} for k, v in configs.items()},
+               "montecarlo": summarize_monte_carlo(mc).to_dict(orient="records")}
+    (out / "compare.json").write_text(json.dumps(_json_safe(summary), indent=2))
+    return summary
+
+
+def cmd_compare(args: argparse.Namespace, settings: Settings) -> int:
+    from ._api import DEFAULT_OUTAGES
+    from .montecarlo import MC_OUTAGES
+
+    with _Exec(args) as ex:
+        summary = run_compare(
+            args.out, args.scale, runs=settings.pick("tuning", "runs", args.runs, None),
+            budget=settings.pick("tuning", "budget", args.budget, None),
+            n_seeds=settings.pick("scenario", "n_seeds", args.n_seeds, None),
+            seed=settings.pick("tuning", "seed", args.seed, 0), config=settings.config,
+            trajectories=settings.pick("scenario", "trajectories", None, list(_TRAJECTORIES)),
+            outages=_outages_arg(args, settings, "outages", DEFAULT_OUTAGES),
+            mc_outages=settings.scenario.get("mc_outages", MC_OUTAGES),
+            seed_base=settings.scenario.get("seed_base", 1000),
+            batch_size=settings.pick("tuning", "batch_size", None, 1),
+            executor=ex.executor, threads=ex.threads, progress=_progress(args),
+            simulate_figures=not args.no_simulate, formats=tuple(args.formats))
+    _print_json({k: summary[k] for k in ("scale", "runs", "budget", "n_seeds", "db", "montecarlo_csv", "timings_s",
+                                          "montecarlo")})
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# parser
+
+
+def _positive_int(s: str) -> int:
+    try:
+        v = int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {s!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
+    return v
+
+
+def _nonneg_int(s: str) -> int:
+    try:
+        v = int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {s!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
+    return v
+
+
+def _param(s: str) -> float:
+    try:
+        v = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {s!r}") from None
+    if not math.isfinite(v) or abs(v) > 10:
+        raise argparse.ArgumentTypeError(f"a tuning parameter must be finite with |a| <= 10, got {s}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    common = argparse.ArgumentParser(add_help=False)
+    g = common.add_argument_group("common options")
+    g.add_argument("--config", metavar="FILE.toml", help="parameter overrides (see `nanoauv config --dump`)")
+    g.add_argument("--workers", type=_positive_int, metavar="N",
+                   help="threads (in-process) or local Dask workers")
+    g.add_argument("--executor", choices=("inprocess", "dask"), default="inprocess")
+    g.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (default: a local cluster)")
+    g.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+    def scenario_opts(p, outage_help="USBL outage window (repeatable)"):
+        p.add_argument("--trajectories", nargs="+", choices=_TRAJECTORIES, metavar="NAME",
+                       help="spiral, zigzag and/or lawnmower")
+        p.add_argument("--outage", nargs=2, type=float, action="append", metavar=("START_S", "DURATION_S"),
+                       help=outage_help)
+        p.add_argument("--no-outages", action="store_true", help="no USBL outages")
+
+    formats = dict(nargs="+", choices=("png", "pdf", "svg"), default=["png", "pdf"], help="figure formats")
+
+    parser = argparse.ArgumentParser(prog="nanoauv", description=__doc__.split("\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    try:
+        from . import __version__
+
+        parser.add_argument("--version", action="version", version=f"nanoauv {__version__}")
+    except ImportError:  # pragma: no cover
+        pass
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    p = sub.add_parser("simulate", parents=[common], help="simulate one mission, print the summary as JSON")
+    p.add_argument("trajectory", nargs="?", default="lawnmower", choices=_TRAJECTORIES + ("static",))
+    p.add_argument("--navigation", choices=("truth", "sins", "hmm"), default="truth")
+    p.add_argument("--loop", choices=("closed", "open"), default="closed")
+    p.add_argument("--seed", type=_nonneg_int, default=0)
+    p.add_argument("--params", nargs=5, type=_param, metavar="A", help="tuning vector a1..a5 (default nominal)")
+    p.add_argument("--duration", type=float, metavar="S", help="simulated time (required for static)")
+    p.add_argument("--outage", nargs=2, type=float, action="append", metavar=("START_S", "DURATION_S"))
+    p.add_argument("--no-outages", action="store_true")
+    p.add_argument("--no-noise", action="store_true")
+    p.add_argument("--no-current", action="store_true")
+    p.add_argument("--no-mismatch", action="store_true")
+    p.add_argument("--out", metavar="DIR", help="write every table (CSV or parquet) and summary.json here")
+    p.add_argument("--format", choices=("csv", "parquet"), default="csv")
+    p.add_argument("--plot", action="store_true", help="also write trajectory / estimation-error PNGs to --out")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("evaluate", parents=[common], help="evaluate tuning vectors (objective J, g, per-run metrics)")
+    p.add_argument("--filter", choices=("sins", "hmm"), required=True)
+    p.add_argument("--loop", choices=("open", "closed"), required=True)
+    p.add_argument("--params", nargs=5, type=_param, action="append", metavar="A",
+                   help="tuning vector a1..a5 (repeatable; default nominal)")
+    p.add_argument("--seeds", nargs="+", type=_nonneg_int, metavar="S", help="run seeds (default 0)")
+    p.add_argument("--out", metavar="CSV", help="write the per-run table")
+    scenario_opts(p)
+    p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser("tune", parents=[common], help="tune a filter's noise parameters (writes a study database)")
+    p.add_argument("--filter", choices=("sins", "hmm"), required=True)
+    p.add_argument("--loop", choices=("open", "closed"), required=True)
+    p.add_argument("--optimizer", choices=_OPTIMIZERS)
+    p.add_argument("--budget", type=_positive_int, help="evaluations (default 225)")
+    p.add_argument("--seed", type=_nonneg_int, help="optimiser seed (default 0)")
+    p.add_argument("--batch-size", type=_positive_int)
+    p.add_argument("--db", default="study.db", metavar="FILE", help="SQLite study database")
+    p.add_argument("--study-name")
+    scenario_opts(p)
+    p.set_defaults(func=cmd_tune)
+
+    p = sub.add_parser("compare", parents=[common], help="the paper's study: BO/PSO tuning, Monte Carlo, report")
+    p.add_argument("--out", default="compare", metavar="DIR")
+    p.add_argument("--scale", choices=tuple(SCALES), default="default")
+    p.add_argument("--runs", type=_positive_int, help="optimisation runs per case")
+    p.add_argument("--budget", type=_positive_int, help="evaluations per optimisation run")
+    p.add_argument("--n-seeds", type=_positive_int, help="Monte Carlo seeds per trajectory")
+    p.add_argument("--seed", type=_nonneg_int)
+    p.add_argument("--outage", nargs=2, type=float, action="append", metavar=("START_S", "DURATION_S"),
+                   help="optimisation USBL outage (repeatable)")
+    p.add_argument("--no-outages", action="store_true")
+    p.add_argument("--no-simulate", action="store_true", help="skip the figures needing extra simulations")
+    p.add_argument("--formats", **formats)
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("montecarlo", parents=[common], help="closed-loop Monte Carlo of filter configurations")
+    p.add_argument("--db", metavar="FILE", help="take nominal, OL- and CL-tuned configurations from a study database")
+    p.add_argument("--set", nargs=7, action="append", metavar=("NAME", "FILTER", "A1", "A2", "A3", "A4", "A5"),
+                   help="an extra configuration (repeatable)")
+    p.add_argument("--nominal", action="store_true", help="include both nominal filters")
+    p.add_argument("--n-seeds", type=_positive_int, help="seeds per trajectory (default 120)")
+    p.add_argument("--seed-base", type=_nonneg_int, help="first seed (default 1000)")
+    p.add_argument("--out", default="montecarlo.csv", metavar="CSV")
+    p.add_argument("--figure", metavar="PATH", help="write the box plot")
+    p.add_argument("--formats", **formats)
+    scenario_opts(p, "USBL outage window (repeatable; default 60 s + 10 s and 180 s + 30 s)")
+    p.set_defaults(func=cmd_montecarlo)
+
+    p = sub.add_parser("report", parents=[common], help="tables and figures from a study database / Monte Carlo CSV")
+    p.add_argument("--db", metavar="FILE")
+    p.add_argument("--montecarlo", metavar="CSV")
+    p.add_argument("--out", default="report", metavar="DIR")
+    p.add_argument("--formats", **formats)
+    p.add_argument("--no-simulate", action="store_true", help="no figures or nominal J needing extra simulations")
+    p.add_argument("--allan-duration", type=float, default=600.0, metavar="S", help="static run length")
+    p.add_argument("--outage", nargs=2, type=float, action="append", metavar=("START_S", "DURATION_S"))
+    p.add_argument("--no-outages", action="store_true")
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("config", parents=[common], help="check a config file or print every default as TOML")
+    p.add_argument("--dump", action="store_true", help="print the complete configuration as TOML")
+    p.set_defaults(func=cmd_config)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # argparse: --help (0) or a usage error (2)
+        return int(e.code) if isinstance(e.code, int) else 2
+    try:
+        settings = load_settings(args.config)
+        return int(args.func(args, settings) or 0)
+    except (FileNotFoundError, ValueError) as e:  # includes nanoauv.ConfigError
+        msg = " ".join(str(e).split())
+        print(f"nanoauv {args.command}: error: {msg}", file=sys.stderr)
+        return 2
+    except ImportError as e:
+        print(f"nanoauv {args.command}: error: {' '.join(str(e).split())}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("nanoauv: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,210 @@
+"""Executors for batches of closed/open-loop runs: in-process (rayon threads) or a Dask cluster.
+
+An executor has ``run_jobs(a, job_p, job_t, job_s, *, progress, **kw) -> dict`` with the same
+return value as ``nanoauv._core.evaluate`` (one entry per job, in job order: numpy arrays, and
+``crash_reason`` as a list). Pass one to :func:`nanoauv.evaluate`, :func:`nanoauv.objective` or
+:func:`nanoauv.montecarlo.monte_carlo` as ``executor=``::
+
+    >>> from nanoauv.executors import DaskExecutor
+    >>> with DaskExecutor(n_workers=2) as ex:                      # doctest: +SKIP
+    ...     df = nanoauv.evaluate([0, 0, 0, 0, 0], filter="sins", loop="open", executor=ex)
+
+Dask workers receive plain data only (the parameter matrix as a numpy array, job lists, the
+configuration as a JSON string) and call the native core themselves, since pyo3 objects do not
+pickle. Each run depends only on its (parameters, trajectory, seed) job, so the result is the
+same, bit for bit, whatever the executor, chunking and worker count.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = ["InProcessExecutor", "DaskExecutor", "get_executor", "merge_results", "EXECUTORS"]
+
+EXECUTORS = ("inprocess", "dask")
+
+
+def merge_results(parts: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Concatenate per-chunk results of ``_core.evaluate`` (given in job order)."""
+    if not parts:
+        raise ValueError("merge_results needs at least one chunk")
+    merged: dict[str, Any] = {}
+    for k in parts[0]:
+        if k == "crash_reason":
+            merged[k] = [x for p in parts for x in p[k]]
+        else:
+            merged[k] = np.concatenate([np.asarray(p[k]) for p in parts])
+    return merged
+
+
+def _check_threads(name: str, threads: Any) -> int | None:
+    if threads is None:
+        return None
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+        raise ValueError(f"{name} must be None or an integer >= 1, got {threads!r}")
+    return int(threads)
+
+
+def _evaluate_chunk(a: np.ndarray, job_p: list[int], job_t: list[str], job_s: list[int],
+                    kw: dict[str, Any]) -> dict[str, Any]:
+    """Worker side: plain data in, plain data (numpy arrays, lists) out."""
+    from nanoauv import _core
+
+    out = _core.evaluate(np.ascontiguousarray(a, dtype=float), list(job_p), list(job_t), list(job_s), **kw)
+    return {k: (list(v) if k == "crash_reason" else np.asarray(v)) for k, v in out.items()}
+
+
+def _chunks(n: int, size: int) -> list[tuple[int, int]]:
+    return [(lo, min(n, lo + size)) for lo in range(0, n, size)]
+
+
+class _Base:
+    def close(self) -> None:  # pragma: no cover - trivial
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class InProcessExecutor(_Base):
+    """Runs the jobs in this process on ``threads`` rayon threads (None = the caller's / all cores)."""
+
+    name = "inprocess"
+
+    def __init__(self, threads: int | None = None) -> None:
+        self.threads = _check_threads("threads", threads)
+
+    def run_jobs(self, a, job_p, job_t, job_s, *, progress: bool = False, **kw) -> dict[str, Any]:
+        from ._api import _run_jobs
+
+        if self.threads is not None:
+            kw["threads"] = self.threads
+        return _run_jobs(np.ascontiguousarray(a, dtype=float), list(job_p), list(job_t), list(job_s),
+                         progress=progress, executor=None, **kw)
+
+    def __repr__(self) -> str:
+        return f"InProcessExecutor(threads={self.threads})"
+
+
+class DaskExecutor(_Base):
+    """Runs the jobs on a Dask ``distributed`` cluster.
+
+    Parameters
+    ----------
+    scheduler:
+        Address of a running scheduler (``"tcp://host:8786"``); None starts a ``LocalCluster``
+        on the loopback interface with ``n_workers`` workers (closed by :meth:`close`).
+    n_workers:
+        Workers of the local cluster (ignored with ``scheduler``).
+    chunk_size:
+        Jobs per task (None = spread the batch evenly over twice the number of worker threads).
+    processes:
+        Local cluster only: worker processes (True) or threads in this process (False; the core
+        releases the GIL, so threads run in parallel too and start much faster).
+    threads_per_task:
+        rayon threads inside each task (None = the ``threads`` passed to ``run_jobs``, else 1, since
+        the cluster already runs one task per worker thread).
+    """
+
+    name = "dask"
+
+    def __init__(self, scheduler: str | None = None, n_workers: int = 2, chunk_size: int | None = None, *,
+                 processes: bool = True, threads_per_task: int | None = None) -> None:
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError as e:  # pragma: no cover - depends on the environment
+            raise ImportError(
+                "the Dask executor needs the optional dependency `distributed`: pip install .[dask] "
+                "(or pip install 'nanoauv[dask]')"
+            ) from e
+        n_workers = _check_threads("n_workers", n_workers) or 2
+        if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer))
+                                       or chunk_size < 1):
+            raise ValueError(f"chunk_size must be None or an integer >= 1, got {chunk_size!r}")
+        self.chunk_size = None if chunk_size is None else int(chunk_size)
+        self.threads_per_task = _check_threads("threads_per_task", threads_per_task)
+        self.scheduler = scheduler
+        self._cluster = None
+        if scheduler is None:
+            self._cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=processes,
+                                         host="127.0.0.1", dashboard_address=None)
+            self.client = Client(self._cluster)
+        else:
+            if not isinstance(scheduler, str) or not scheduler:
+                raise ValueError(f"scheduler must be an address such as 'tcp://127.0.0.1:8786', got {scheduler!r}")
+            self.client = Client(scheduler)
+
+    def _n_threads(self) -> int:
+        try:
+            return max(1, sum(self.client.nthreads().values()))
+        except Exception:  # pragma: no cover - defensive
+            return 2
+
+    def run_jobs(self, a, job_p, job_t, job_s, *, progress: bool = False, **kw) -> dict[str, Any]:
+        from distributed import as_completed
+
+        n = len(job_p)
+        if not (len(job_t) == len(job_s) == n) or n == 0:
+            raise ValueError("job_p, job_t and job_s must be non-empty and of equal length")
+        kw = dict(kw)
+        kw["threads"] = self.threads_per_task or kw.get("threads") or 1
+        size = self.chunk_size or max(1, math.ceil(n / (2 * self._n_threads())))
+        a = np.ascontiguousarray(a, dtype=float)
+        job_p = [int(x) for x in job_p]
+        job_t = [str(x) for x in job_t]
+        job_s = [int(x) for x in job_s]
+        bounds = _chunks(n, size)
+        futures = [
+            self.client.submit(_evaluate_chunk, a, job_p[lo:hi], job_t[lo:hi], job_s[lo:hi], kw, pure=False)
+            for lo, hi in bounds
+        ]
+        index = {f.key: i for i, f in enumerate(futures)}
+        parts: list[dict[str, Any] | None] = [None] * len(futures)
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=n, desc="evaluate (dask)", unit="run")
+        try:
+            for fut in as_completed(futures):
+                i = index[fut.key]
+                parts[i] = fut.result()
+                if bar is not None:
+                    lo, hi = bounds[i]
+                    bar.update(hi - lo)
+        finally:
+            if bar is not None:
+                bar.close()
+        return merge_results([p for p in parts if p is not None])
+
+    def close(self) -> None:
+        client, cluster = getattr(self, "client", None), self._cluster
+        self.client = None
+        self._cluster = None
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+
+    def __repr__(self) -> str:
+        where = self.scheduler or "LocalCluster(127.0.0.1)"
+        return f"DaskExecutor({where!r}, chunk_size={self.chunk_size})"
+
+
+def get_executor(name: str | None, scheduler: str | None = None, workers: int | None = None):
+    """``"inprocess"`` (``workers`` = rayon threads) or ``"dask"`` (``workers`` = local workers, or
+    the running cluster at ``scheduler``)."""
+    if name is None or name == "inprocess":
+        if scheduler is not None:
+            raise ValueError("--scheduler needs --executor dask")
+        return InProcessExecutor(threads=workers)
+    if name == "dask":
+        return DaskExecutor(scheduler=scheduler, n_workers=workers or 2)
+    raise ValueError(f"executor must be one of {', '.join(map(repr, EXECUTORS))}; got {name!r}")

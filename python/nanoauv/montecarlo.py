@@ -1,0 +1,253 @@
+"""Monte Carlo validation of filter parametrisations (paper section 6.2).
+
+The paper runs every configuration (nominal, open-loop tuned and closed-loop tuned, for each
+filter) in closed loop on the three trajectories with 120 seeds (360 runs) and two USBL outages
+of 10 s and 30 s, and reports the goals reached and the tracking errors of the goal-reaching
+runs. Every configuration sees the same (trajectory, seed) realisations (common random numbers),
+so configurations can be compared run by run.
+"""
+
+from __future__ import annotations
+
+import math
+import sqlite3
+import warnings
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ._api import FILTERS, LOOPS, TRAJECTORIES, evaluate
+
+__all__ = [
+    "monte_carlo",
+    "summarize_monte_carlo",
+    "paper_configs",
+    "normalize_configs",
+    "MC_OUTAGES",
+    "PAPER_GOALS_REACHED",
+    "PAPER_RUNS",
+    "config_name",
+]
+
+#: The paper's Monte Carlo outages: one 10 s and one 30 s USBL outage (start times our choice).
+MC_OUTAGES: tuple[tuple[float, float], ...] = ((60.0, 10.0), (180.0, 30.0))
+#: Runs per configuration in the paper (3 trajectories x 120 seeds).
+PAPER_RUNS = 360
+#: Goals reached in the paper's Monte Carlo study (of 360), where the text states them.
+PAPER_GOALS_REACHED: dict[str, int] = {"SINS nominal": 295, "SINS OL-tuned": 339, "SINS CL-tuned": 344}
+
+_CASE_LABEL = {None: "nominal", "nominal": "nominal", "open": "OL-tuned", "closed": "CL-tuned"}
+_METRICS = ("rms_position_error_m", "rms_euler_error_deg", "max_tracking_error_m", "rms_tracking_error_m",
+            "final_distance_m", "goal_reached", "crashed", "crash_reason", "sim_time_s", "nominal_duration_s",
+            "samples", "sum_sq_position_error", "sum_sq_euler_error")
+
+
+def config_name(filter: str, tuned_for: str | None) -> str:
+    """The configuration's display name, e.g. ``config_name("sins", "open") == "SINS OL-tuned"``."""
+    return f"{filter.upper()} {_CASE_LABEL[tuned_for]}"
+
+
+def _params5(name: str, p: Any) -> list[float]:
+    try:
+        v = [float(x) for x in (np.zeros(5) if p is None else np.asarray(p, dtype=float).ravel())]
+    except (TypeError, ValueError):
+        raise ValueError(f"configs[{name!r}].params must be 5 numbers") from None
+    if len(v) != 5 or not all(math.isfinite(x) for x in v):
+        raise ValueError(f"configs[{name!r}].params must be 5 finite numbers, got {p!r}")
+    return v
+
+
+def normalize_configs(configs: Any) -> list[dict[str, Any]]:
+    """``{name: {"filter", "params"}}`` or ``[{"name", "filter", "params"}, ...]`` -> a validated list."""
+    if isinstance(configs, Mapping):
+        items = []
+        for name, c in configs.items():
+            if not isinstance(c, Mapping):
+                raise ValueError(f"configs[{name!r}] must be a dict with 'filter' and 'params'")
+            items.append({"name": name, **c})
+    elif isinstance(configs, Iterable) and not isinstance(configs, (str, bytes)):
+        items = list(configs)
+    else:
+        raise ValueError("configs must be a mapping name -> {filter, params} or a list of dicts with 'name'")
+    if not items:
+        raise ValueError("configs must not be empty")
+    out, seen = [], set()
+    for i, c in enumerate(items):
+        if not isinstance(c, Mapping) or "name" not in c:
+            raise ValueError(f"configs[{i}] must be a dict with 'name', 'filter' and 'params'")
+        name = str(c["name"])
+        if name in seen:
+            raise ValueError(f"configs: duplicate name {name!r}")
+        seen.add(name)
+        unknown = set(c) - {"name", "filter", "params", "source", "J", "tuned_for"}
+        if unknown:
+            raise ValueError(f"configs[{name!r}]: unknown keys {sorted(unknown)}; allowed: name, filter, params")
+        flt = c.get("filter")
+        if flt not in FILTERS:
+            raise ValueError(f"configs[{name!r}].filter must be one of {', '.join(map(repr, FILTERS))}; got {flt!r}")
+        out.append({"name": name, "filter": flt, "params": _params5(name, c.get("params"))})
+    return out
+
+
+def monte_carlo(
+    configs: Any,
+    *,
+    trajectories: Sequence[str] = TRAJECTORIES,
+    n_seeds: int = 120,
+    outages: Any = MC_OUTAGES,
+    seed_base: int = 1000,
+    executor: Any = None,
+    threads: int | None = None,
+    progress: bool = True,
+    config: Any = None,
+) -> pd.DataFrame:
+    """Closed-loop Monte Carlo runs of every configuration; one row per run.
+
+    Parameters
+    ----------
+    configs:
+        ``{name: {"filter": "sins"|"hmm", "params": a}}`` or a list of such dicts with ``"name"``
+        (``params`` = the 5 log10 multipliers; None = nominal).
+    trajectories, n_seeds, seed_base:
+        Every configuration runs every trajectory with seeds ``seed_base .. seed_base + n_seeds - 1``.
+    outages:
+        USBL outages ``(start_s, duration_s)`` (default: the paper's 10 s and 30 s).
+    executor, threads, progress, config:
+        As for :func:`nanoauv.evaluate`; all configurations of a filter go in one batch.
+
+    Returns
+    -------
+    DataFrame with columns ``config, filter, a1..a5, trajectory, seed`` and every run metric of
+    :func:`nanoauv.evaluate` (``goal_reached``, ``max_tracking_error_m``, ``crashed``, ...).
+    """
+    cfgs = normalize_configs(configs)
+    if isinstance(n_seeds, bool) or not isinstance(n_seeds, (int, np.integer)) or n_seeds < 1:
+        raise ValueError(f"n_seeds must be an integer >= 1, got {n_seeds!r}")
+    if isinstance(seed_base, bool) or not isinstance(seed_base, (int, np.integer)) or seed_base < 0:
+        raise ValueError(f"seed_base must be an integer >= 0, got {seed_base!r}")
+    seeds = [int(seed_base) + i for i in range(int(n_seeds))]
+    frames = []
+    for flt in FILTERS:
+        group = [c for c in cfgs if c["filter"] == flt]
+        if not group:
+            continue
+        a = np.array([c["params"] for c in group], dtype=float)
+        runs = evaluate(a, filter=flt, loop="closed", trajectories=trajectories, seeds=seeds, outages=outages,
+                        threads=threads, config=config, progress=progress, executor=executor)
+        runs.insert(0, "config", [group[i]["name"] for i in runs["param_index"]])
+        runs.insert(1, "filter", flt)
+        frames.append(runs)
+    df = pd.concat(frames, ignore_index=True)
+    order = {c["name"]: i for i, c in enumerate(cfgs)}
+    df["_order"] = df["config"].map(order)
+    df = df.sort_values(["_order", "trajectory", "seed"], kind="stable").drop(columns=["_order", "param_index"])
+    cols = ["config", "filter", "a1", "a2", "a3", "a4", "a5", "trajectory", "seed"] + [m for m in _METRICS if m in df]
+    return df[cols].reset_index(drop=True)
+
+
+def summarize_monte_carlo(df: pd.DataFrame) -> pd.DataFrame:
+    """Per configuration: runs, goals reached (``"x/n"``), the paper's count where known, crashes and
+    the 25/50/75 % quantiles (and mean, max) of the maximum tracking error of the goal-reaching runs."""
+    missing = {"config", "goal_reached", "max_tracking_error_m"} - set(df.columns)
+    if missing:
+        raise ValueError(f"summarize_monte_carlo: missing columns {sorted(missing)}")
+    rows = []
+    for name, g in df.groupby("config", sort=False):
+        ok = g["goal_reached"].to_numpy(bool)
+        te = g.loc[ok, "max_tracking_error_m"].to_numpy(float)
+        n = len(g)
+        paper = PAPER_GOALS_REACHED.get(str(name))
+        q = np.quantile(te, [0.25, 0.5, 0.75]) if len(te) else [math.nan] * 3
+        rows.append({
+            "config": name,
+            "filter": g["filter"].iloc[0] if "filter" in g else None,
+            "runs": n,
+            "goals_reached": int(ok.sum()),
+            "goals": f"{int(ok.sum())}/{n}",
+            "goal_rate": ok.mean(),
+            "paper_goals": f"{paper}/{PAPER_RUNS}" if paper is not None else "",
+            "paper_goal_rate": paper / PAPER_RUNS if paper is not None else math.nan,
+            "crashed": int(g["crashed"].sum()) if "crashed" in g else 0,
+            "tracking_q25_m": float(q[0]),
+            "tracking_median_m": float(q[1]),
+            "tracking_q75_m": float(q[2]),
+            "tracking_mean_m": float(te.mean()) if len(te) else math.nan,
+            "tracking_max_m": float(te.max()) if len(te) else math.nan,
+        })
+    return pd.DataFrame(rows)
+
+
+def _best_from_db(db_path: str | Path) -> pd.DataFrame:
+    """Every evaluation of the study database (table ``evaluations``) with a ``feasible`` column."""
+    path = Path(db_path)
+    if not path.is_file():
+        raise FileNotFoundError(f"study database not found: {db_path}")
+    with sqlite3.connect(f"file:{path}?mode=ro", uri=True) as con:
+        try:
+            ev = pd.read_sql_query("SELECT * FROM evaluations", con)
+        except (pd.errors.DatabaseError, sqlite3.Error) as e:
+            raise ValueError(f"{db_path}: no readable table `evaluations` ({e})") from None
+    return load_evaluations(ev, source=str(db_path))
+
+
+def load_evaluations(ev: pd.DataFrame, source: str = "evaluations") -> pd.DataFrame:
+    """Normalise an ``evaluations`` table: columns ``filter, loop, a1..a5, J, g, crashed, feasible``.
+
+    Accepts the parameters as ``a1..a5`` or as a JSON list in ``params``; ``feasible`` is taken
+    from the table when present, else J finite, not crashed and (open loop) g <= 3 deg.
+    """
+    import json
+
+    ev = ev.copy()
+    for col in ("filter", "loop", "J"):
+        if col not in ev:
+            raise ValueError(f"{source}: table `evaluations` has no column {col!r} (columns: {list(ev.columns)})")
+    if not all(f"a{k}" in ev for k in range(1, 6)):
+        if "params" not in ev:
+            raise ValueError(f"{source}: table `evaluations` has neither a1..a5 nor params")
+        vecs = np.array([json.loads(p) if isinstance(p, str) else list(p) for p in ev["params"]], dtype=float)
+        for k in range(5):
+            ev[f"a{k + 1}"] = vecs[:, k]
+    ev["J"] = pd.to_numeric(ev["J"], errors="coerce")
+    if "g" in ev:
+        ev["g"] = pd.to_numeric(ev["g"], errors="coerce")
+    crashed = ev["crashed"].astype(bool) if "crashed" in ev else pd.Series(False, index=ev.index)
+    if "feasible" in ev:
+        feas = ev["feasible"].astype(bool)
+    else:
+        feas = np.isfinite(ev["J"]) & ~crashed
+        if "g" in ev:
+            feas &= ~((ev["loop"] == "open") & ~(ev["g"] <= 3.0))
+    ev["feasible"] = feas & np.isfinite(ev["J"])
+    return ev
+
+
+def paper_configs(db_path: str | Path, *, warn: bool = True) -> dict[str, dict[str, Any]]:
+    """The paper's six configurations from a study database.
+
+    For each filter: ``"<FILTER> nominal"`` (a = 0), ``"<FILTER> OL-tuned"`` and ``"<FILTER> CL-tuned"``
+    (the best feasible vector of table ``evaluations`` for (filter, loop open / closed)). A case the
+    database lacks falls back to the nominal vector with a warning. Each value is a dict with
+    ``filter``, ``params``, ``tuned_for`` (None / "open" / "closed") and ``J`` (the tuned objective).
+    """
+    ev = _best_from_db(db_path)
+    out: dict[str, dict[str, Any]] = {}
+    for flt in FILTERS:
+        out[config_name(flt, None)] = {"filter": flt, "params": [0.0] * 5, "tuned_for": None, "J": math.nan}
+        for lp in ("open", "closed"):
+            sel = ev[(ev["filter"] == flt) & (ev["loop"] == lp) & ev["feasible"]]
+            name = config_name(flt, lp)
+            if sel.empty:
+                if warn:
+                    warnings.warn(f"{db_path}: no feasible evaluation for filter={flt!r}, loop={lp!r}; "
+                                  f"using the nominal parameters for {name!r}", stacklevel=2)
+                out[name] = {"filter": flt, "params": [0.0] * 5, "tuned_for": lp, "J": math.nan}
+                continue
+            best = sel.loc[sel["J"].idxmin()]
+            out[name] = {"filter": flt, "params": [float(best[f"a{k}"]) for k in range(1, 6)], "tuned_for": lp,
+                         "J": float(best["J"])}
+    assert set(LOOPS) == {"open", "closed"}
+    return out
