@@ -1,0 +1,178 @@
+"""The command line end to end, in subprocesses."""
+
+import json
+import os
+import sqlite3
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+import nanoauv
+
+try:
+    import tomllib
+except ImportError:  # Python < 3.11
+    import tomli as tomllib
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def cli(*args, cwd=None, timeout=120):
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    return subprocess.run([sys.executable, "-m", "nanoauv.cli", *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd, env=env, timeout=timeout)
+
+
+def test_config_dump_parses_back(tmp_path):
+    r = cli("config", "--dump")
+    assert r.returncode == 0, r.stderr
+    doc = tomllib.loads(r.stdout)
+    assert doc == nanoauv.default_config()
+    # The dump is itself a valid config file.
+    f = tmp_path / "all.toml"
+    f.write_text(r.stdout)
+    r2 = cli("config", "--config", f)
+    assert r2.returncode == 0, r2.stderr
+    assert "configuration OK" in r2.stdout
+
+
+def test_config_dump_reflects_overrides(tmp_path):
+    f = tmp_path / "c.toml"
+    f.write_text("[planner]\ncruise_speed = 0.6\n\n[scenario]\nn_seeds = 3\n")
+    r = cli("config", "--dump", "--config", f)
+    assert r.returncode == 0, r.stderr
+    assert tomllib.loads(r.stdout)["planner"]["cruise_speed"] == 0.6
+
+
+def test_simulate_prints_summary_and_writes_tables(tmp_path):
+    r = cli("simulate", "zigzag", "--seed", "3", "--navigation", "sins", "--out", tmp_path / "run", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    ref = nanoauv.simulate("zigzag", navigation="sins", seed=3).summary
+    assert out["summary"]["goal_reached"] == ref["goal_reached"]
+    assert out["summary"]["max_tracking_error_m"] == pytest.approx(ref["max_tracking_error_m"], rel=1e-12)
+    assert out["settings"]["navigation"] == "sins"
+    truth = pd.read_csv(tmp_path / "run" / "truth.csv")
+    assert list(truth.columns[:4]) == ["t", "n", "e", "d"] and len(truth) > 1000
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["settings"]["seed"] == 3
+
+
+def test_simulate_with_config_and_params(tmp_path):
+    f = tmp_path / "c.toml"
+    f.write_text("[planner]\ncruise_speed = 0.6\n")
+    r = cli("simulate", "lawnmower", "--config", f, "--navigation", "sins", "--params", "0.5", "0", "0", "0", "-0.5")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    ref = nanoauv.simulate("lawnmower", navigation="sins", config={"planner": {"cruise_speed": 0.6}},
+                           params=[0.5, 0, 0, 0, -0.5]).summary
+    assert out["summary"]["sim_time_s"] == pytest.approx(ref["sim_time_s"])
+    assert out["settings"]["params"] == [0.5, 0.0, 0.0, 0.0, -0.5]
+
+
+@pytest.mark.parametrize(
+    "content, needles",
+    [
+        (None, ["not found", "nope.toml"]),
+        ("[sim\ndt = 0.01\n", ["malformed TOML"]),
+        ("[vehicle]\nno_such_key = 1\n", ["vehicle.no_such_key", "unknown"]),
+        ("[sim]\ndt = -0.01\n", ["sim.dt"]),
+        ("[sim]\ndt = \"fast\"\n", ["sim.dt"]),
+        ("[warp_drive]\nfactor = 9\n", ["warp_drive"]),
+        ("[scenario]\nn_seeds = 0\n", ["scenario.n_seeds", ">= 1"]),
+        ("[scenario]\ntrajectories = [\"circle\"]\n", ["scenario.trajectories[0]", "circle"]),
+        ("[tuning]\noptimiser = \"bo\"\n", ["tuning.optimiser", "unknown"]),
+        ("[tuning]\nbudget = \"many\"\n", ["tuning.budget", "integer"]),
+    ],
+)
+def test_bad_config_file_exits_2_with_one_line(tmp_path, content, needles):
+    f = tmp_path / "nope.toml"
+    if content is not None:
+        f.write_text(content)
+    r = cli("simulate", "lawnmower", "--config", f)
+    assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    for n in needles:
+        assert n in lines[0], (n, lines[0])
+    assert r.stdout == ""
+
+
+def test_bad_arguments_exit_2(tmp_path):
+    assert cli("simulate", "circle").returncode == 2
+    assert cli("evaluate", "--filter", "ekf", "--loop", "open").returncode == 2
+    r = cli("simulate", "--params", "0", "0", "0", "0", "99")
+    assert r.returncode == 2 and "|a| <= 10" in r.stderr
+    r = cli("simulate", "static")  # no --duration: the library's ValueError
+    assert r.returncode == 2 and "duration_s" in r.stderr
+    r = cli("simulate", "--scheduler", "tcp://127.0.0.1:1")
+    assert r.returncode == 2 and "--executor dask" in r.stderr
+
+
+def test_evaluate_matches_objective(tmp_path):
+    r = cli("evaluate", "--filter", "sins", "--loop", "open", "--trajectories", "lawnmower", "spiral",
+            "--params", "0", "0", "0", "0", "0", "--params", "0.5", "0", "0", "0", "0", "--workers", "1",
+            "--out", tmp_path / "runs.csv", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    ref = nanoauv.objective([[0.0] * 5, [0.5, 0, 0, 0, 0]], filter="sins", loop="open",
+                            trajectories=("lawnmower", "spiral"))
+    assert [o["J"] for o in out["objective"]] == pytest.approx(ref["J"].tolist(), rel=1e-12, nan_ok=True)
+    assert len(pd.read_csv(tmp_path / "runs.csv")) == 4
+
+
+def test_montecarlo_and_report(tmp_path):
+    db = tmp_path / "study.db"
+    rows = [dict(filter="sins", loop=lp, study_name=f"sins-{lp}-{opt}-{i}", optimizer=opt, eval_index=k,
+                 a1=0.1 * k, a2=0, a3=0, a4=0, a5=0, J=2.0 - 0.1 * k + 0.05 * i, g=1.0, crashed=False)
+            for lp in ("open", "closed") for opt in ("bo", "pso") for i in range(2) for k in range(5)]
+    with sqlite3.connect(db) as con:
+        pd.DataFrame(rows).to_sql("evaluations", con, index=False)
+    mc_csv = tmp_path / "mc.csv"
+    r = cli("montecarlo", "--db", db, "--n-seeds", "1", "--trajectories", "lawnmower", "--out", mc_csv,
+            "--figure", tmp_path / "mcfig", "--formats", "png", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    mc = pd.read_csv(mc_csv)
+    assert len(mc) == 6  # six configurations x 1 trajectory x 1 seed (HMM tuned fall back to nominal)
+    assert "SINS CL-tuned" in r.stdout and "295/360" in r.stdout
+    assert (tmp_path / "mcfig.png").read_bytes()[:8] == PNG_SIGNATURE
+    r = cli("report", "--db", db, "--montecarlo", mc_csv, "--out", tmp_path / "rep", "--no-simulate",
+            "--formats", "png")
+    assert r.returncode == 0, r.stderr
+    rep = tmp_path / "rep"
+    table = pd.read_csv(rep / "tuning_results.csv")
+    assert set(zip(table["filter"], table["loop"])) == {("sins", "open"), ("sins", "closed")}
+    assert table["best"].tolist() == pytest.approx([1.6, 1.6])
+    assert table["worst"].tolist() == pytest.approx([1.65, 1.65])
+    for name in ("tuning_results.png", "convergence_sins_open.png", "convergence_sins_closed.png",
+                 "montecarlo_boxplot.png"):
+        data = (rep / name).read_bytes()
+        assert data[:8] == PNG_SIGNATURE and len(data) > 1024
+    assert "SINS nominal" in (rep / "montecarlo_summary.md").read_text()
+
+
+def test_report_missing_inputs(tmp_path):
+    r = cli("report", "--db", tmp_path / "none.db", "--no-simulate")
+    assert r.returncode == 2 and "not found" in r.stderr
+
+
+def test_tune_small_study(tmp_path):
+    pytest.importorskip("nanoauv.study")
+    db = tmp_path / "t.db"
+    r = cli("tune", "--filter", "sins", "--loop", "open", "--optimizer", "random", "--budget", "2", "--seed", "1",
+            "--db", db, "--trajectories", "lawnmower", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    with sqlite3.connect(db) as con:
+        n = con.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0]
+    assert n == 2
+    assert json.loads(r.stdout)["budget"] == 2
+
+
+def test_help_lists_every_command():
+    r = cli("--help")
+    assert r.returncode == 0
+    for c in ("simulate", "evaluate", "tune", "compare", "montecarlo", "report", "config"):
+        assert c in r.stdout
+    assert Path(nanoauv.__file__).exists()
