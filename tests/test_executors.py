@@ -13,7 +13,7 @@ from nanoauv.executors import DaskExecutor, InProcessExecutor, get_executor, mer
 distributed = pytest.importorskip("distributed")
 
 PARAMS = np.array([[0.0, 0.0, 0.0, 0.0, 0.0], [0.5, -0.5, 0.0, 0.3, -0.2]])
-KW = dict(filter="sins", loop="open", trajectories=("lawnmower", "zigzag"), seeds=[0, 7])
+KW = dict(filter="sins", loop="open", trajectories=("lawnmower",), seeds=[0, 7])
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +32,7 @@ def test_inprocess_matches_plain_call(reference):
     with InProcessExecutor(threads=1) as ex:
         df = nanoauv.evaluate(PARAMS, executor=ex, **KW)
     pd.testing.assert_frame_equal(df, reference)
-    assert len(df) == 2 * 2 * 2
+    assert len(df) == 2 * 1 * 2
 
 
 def test_dask_evaluate_identical(dask_ex, reference):

@@ -134,7 +134,8 @@ class DaskExecutor(_Base):
         self._cluster = None
         if scheduler is None:
             self._cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=processes,
-                                         host="127.0.0.1", dashboard_address=None)
+                                         host="127.0.0.1", protocol="tcp://",
+                                         dashboard_address="127.0.0.1:0")
             self.client = Client(self._cluster)
         else:
             if not isinstance(scheduler, str) or not scheduler:

@@ -251,8 +251,10 @@ def plot_allan(run: Any, path: str | Path, *, formats: Sequence[str] = ("png", "
     axes = fig.subplots(1, 3)
     for ax, (key, table, cols, dt, scale, title) in zip(axes, panels):
         p = par[key]
+        lows = []
         for j, c in enumerate(cols):
             tau, ad = allan_deviation(table[c].to_numpy() * scale, dt)
+            lows.append(float(np.min(ad)))
             color = _COLORS[j]
             ax.loglog(tau, ad, color=color, lw=1.3, label=f"{c} simulated")
             n_, b_, k_ = p["n"][j] * scale, p["b"][j] * scale, p["k"][j] * scale
@@ -262,6 +264,8 @@ def plot_allan(run: Any, path: str | Path, *, formats: Sequence[str] = ("png", "
                 ax.loglog(tau, np.full_like(tau, 0.664 * b_), "--", color=color, lw=0.8)
             if k_ > 0:
                 ax.loglog(tau, k_ * np.sqrt(tau / 3.0), "-.", color=color, lw=0.8)
+        floor = [0.664 * float(b) * scale for b in p["b"] if b > 0]
+        ax.set_ylim(bottom=0.2 * min(lows + floor))  # the K asymptote would otherwise squash the data
         ax.set_title(title, fontsize=9)
         ax.set_xlabel("averaging time τ (s)")
         ax.grid(True, which="both", alpha=0.3)
