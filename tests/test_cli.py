@@ -30,7 +30,13 @@ def test_config_dump_parses_back(tmp_path):
     r = cli("config", "--dump")
     assert r.returncode == 0, r.stderr
     doc = tomllib.loads(r.stdout)
-    assert doc == nanoauv.default_config()
+    assert doc == nanoauv.Config().to_dict()  # every value, exactly
+    assert nanoauv.Config(doc) == nanoauv.Config()
+    flat = pd.json_normalize(doc).iloc[0]
+    ref = pd.json_normalize(nanoauv.default_config()).iloc[0]
+    assert sorted(flat.index) == sorted(ref.index)
+    for k in ref.index:  # the core's JSON parser may move a default by one ulp
+        assert flat[k] == pytest.approx(ref[k], rel=1e-15), k
     # The dump is itself a valid config file.
     f = tmp_path / "all.toml"
     f.write_text(r.stdout)

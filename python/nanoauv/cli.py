@@ -856,6 +856,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as e:  # argparse: --help (0) or a usage error (2)
         return int(e.code) if isinstance(e.code, int) else 2
     try:
+        if args.scheduler is not None and args.executor != "dask":
+            raise CliError("--scheduler needs --executor dask")
         settings = load_settings(args.config)
         return int(args.func(args, settings) or 0)
     except (FileNotFoundError, ValueError) as e:  # includes nanoauv.ConfigError
