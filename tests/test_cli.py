@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -36,7 +37,10 @@ def test_config_dump_parses_back(tmp_path):
     ref = pd.json_normalize(nanoauv.default_config()).iloc[0]
     assert sorted(flat.index) == sorted(ref.index)
     for k in ref.index:  # the core's JSON parser may move a default by one ulp
-        assert flat[k] == pytest.approx(ref[k], rel=1e-15), k
+        if isinstance(ref[k], (bool, str)):
+            assert flat[k] == ref[k], k
+        else:
+            np.testing.assert_allclose(np.asarray(flat[k], float), np.asarray(ref[k], float), rtol=1e-15, err_msg=k)
     # The dump is itself a valid config file.
     f = tmp_path / "all.toml"
     f.write_text(r.stdout)

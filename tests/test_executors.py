@@ -1,6 +1,5 @@
 """Executors: in-process and Dask give the same runs, in job order, as the plain core call."""
 
-import functools
 import time
 
 import numpy as np
@@ -51,16 +50,21 @@ def test_dask_objective_and_chunking(dask_ex):
 
 def test_dask_study_identical(dask_ex, tmp_path):
     study = pytest.importorskip("nanoauv.study")
-    kw = dict(optimizer="bo", filter="sins", loop="open", budget=3, seed=0, trajectories=("lawnmower",),
-              outages=nanoauv.DEFAULT_OUTAGES, batch_size=1, progress=False)
-    a = study.run_study(db=str(tmp_path / "a.db"), **kw)
-    b = study.run_study(db=str(tmp_path / "b.db"), evaluator=functools.partial(nanoauv.objective, executor=dask_ex),
-                        **kw)
+    from nanoauv.cli import study_evaluator
+
+    traj = ["lawnmower"]
+    seeds = study.derive_seeds(0, len(traj))
+    kw = dict(optimizer="bo", filter="sins", loop="open", budget=3, seed=0, trajectories=traj, seeds=seeds,
+              outages=list(nanoauv.DEFAULT_OUTAGES), batch_size=1, progress=False)
+    a = study.run_study(db=str(tmp_path / "a.db"), **kw)  # the study's own in-process evaluator
+    ev = study_evaluator(filter="sins", loop="open", trajectories=traj, seeds=seeds,
+                         outages=nanoauv.DEFAULT_OUTAGES, executor=dask_ex)
+    b = study.run_study(db=str(tmp_path / "b.db"), evaluator=ev, **kw)
     ha, hb = a.history, b.history
     assert len(ha) == len(hb) == 3
-    for col in ("J", "g", "a1", "a5"):
-        if col in ha:
-            np.testing.assert_array_equal(ha[col].to_numpy(float), hb[col].to_numpy(float))
+    for col in ("J", "g", "a1", "a2", "a3", "a4", "a5"):
+        np.testing.assert_array_equal(ha[col].to_numpy(float), hb[col].to_numpy(float))
+    assert len(ha[["a1", "a2", "a3", "a4", "a5"]].drop_duplicates()) == 3  # distinct proposals
 
 
 def test_dask_overhead_is_reported(dask_ex, capsys):

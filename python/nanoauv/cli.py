@@ -24,7 +24,6 @@ type or an out-of-range value is reported on one line on stderr (naming the key)
 from __future__ import annotations
 
 import argparse
-import functools
 import json
 import math
 import sys
@@ -335,18 +334,30 @@ def _study_kwargs(args: argparse.Namespace, settings: Settings) -> dict[str, Any
     )
 
 
-def _evaluator(ex: _Exec, config: Any):
-    """An objective with the executor / thread count / config bound (None = run_study's default)."""
+def study_evaluator(*, filter: str, loop: str, trajectories: Sequence[str], seeds: Sequence[int] | None,
+                    outages: Any, threads: int | None = None, executor: Any = None, config: Any = None):
+    """The objective for :func:`nanoauv.study.run_study` with an executor and/or a config bound
+    (the study's own default evaluator takes neither); None when neither is needed."""
+    if executor is None and config is None:
+        return None
     from ._api import objective
 
-    bound: dict[str, Any] = {}
-    if ex.executor is not None:
-        bound["executor"] = ex.executor
-    if ex.threads is not None:
-        bound["threads"] = ex.threads
-    if config is not None:
-        bound["config"] = config
-    return functools.partial(objective, **bound) if bound else None
+    kwargs: dict[str, Any] = {"filter": filter, "loop": loop, "trajectories": list(trajectories),
+                              "outages": list(outages), "threads": threads, "executor": executor, "config": config}
+    if seeds is not None:
+        kwargs["seeds"] = list(seeds)
+
+    def evaluate(x: np.ndarray) -> pd.DataFrame:
+        return objective(np.asarray(x, dtype=float), **kwargs)
+
+    evaluate.__qualname__ = "nanoauv.objective"
+    return evaluate
+
+
+def _study_seeds(seed: int, trajectories: Sequence[str]) -> list[int]:
+    from .study import derive_seeds
+
+    return derive_seeds(seed, len(list(trajectories)))
 
 
 def _run_study(**kw):
@@ -354,11 +365,13 @@ def _run_study(**kw):
         from .study import run_study
     except ImportError as e:
         raise ImportError(f"nanoauv.study is not available in this installation ({e})") from e
-    return run_study(**{k: v for k, v in kw.items() if v is not None or k in ("evaluator", "study_name")})
+    return run_study(**{k: v for k, v in kw.items() if v is not None or k in ("evaluator", "study_name", "threads")})
 
 
 def _best_dict(study: Any) -> Any:
     best = getattr(study, "best", None)
+    if hasattr(best, "as_dict"):
+        return best.as_dict()
     if isinstance(best, pd.Series):
         return best.to_dict()
     if isinstance(best, pd.DataFrame):
@@ -378,10 +391,14 @@ def cmd_tune(args: argparse.Namespace, settings: Settings) -> int:
     kw = _study_kwargs(args, settings)
     with _Exec(args) as ex:
         t0 = time.perf_counter()
+        seeds = _study_seeds(seed, kw["trajectories"])
+        evaluator = study_evaluator(filter=args.filter, loop=args.loop, trajectories=kw["trajectories"], seeds=seeds,
+                                    outages=kw["outages"], threads=ex.threads, executor=ex.executor,
+                                    config=settings.config)
         study = _run_study(optimizer=optimizer, filter=args.filter, loop=args.loop, budget=budget, seed=seed,
-                           trajectories=kw["trajectories"], outages=kw["outages"], db=args.db, batch_size=batch_size,
-                           progress=_progress(args), evaluator=_evaluator(ex, settings.config),
-                           study_name=args.study_name)
+                           trajectories=kw["trajectories"], outages=kw["outages"], seeds=seeds, db=args.db,
+                           batch_size=batch_size, progress=_progress(args), evaluator=evaluator,
+                           study_name=args.study_name, threads=ex.threads)
         wall = time.perf_counter() - t0
     hist = getattr(study, "history", None)
     _print_json({"filter": args.filter, "loop": args.loop, "optimizer": optimizer, "budget": budget, "seed": seed,
@@ -642,16 +659,6 @@ def run_compare(out_dir: str | Path, scale: str = "default", *, runs: int | None
     db = out / "study.db"
     outages = list(DEFAULT_OUTAGES if outages is None else outages)
     mc_outages = list(MC_OUTAGES if mc_outages is None else mc_outages)
-    bound: dict[str, Any] = {}
-    if executor is not None:
-        bound["executor"] = executor
-    if threads is not None:
-        bound["threads"] = threads
-    if config is not None:
-        bound["config"] = config
-    from ._api import objective
-
-    evaluator = functools.partial(objective, **bound) if bound else None
     timings: dict[str, float] = {}
     plan = [(flt, lp, "bo") for flt in filters for lp in loops]
     plan += [(flt, lp, "pso") for flt, lp in pso_cases if flt in filters and lp in loops]
@@ -659,9 +666,13 @@ def run_compare(out_dir: str | Path, scale: str = "default", *, runs: int | None
         for i in range(sc["runs"]):
             name = f"{flt}-{lp}-{opt}-{i}"
             t0 = time.perf_counter()
+            seeds = _study_seeds(seed + i, trajectories)
+            evaluator = study_evaluator(filter=flt, loop=lp, trajectories=trajectories, seeds=seeds, outages=outages,
+                                        threads=threads, executor=executor, config=config)
             _run_study(optimizer=opt, filter=flt, loop=lp, budget=sc["budget"], seed=seed + i,
-                       trajectories=list(trajectories), outages=outages, db=str(db), batch_size=batch_size,
-                       progress=progress, evaluator=evaluator, study_name=name)
+                       trajectories=list(trajectories), outages=outages, seeds=seeds, db=str(db),
+                       batch_size=batch_size, progress=progress, evaluator=evaluator, study_name=name,
+                       threads=threads)
             timings[name] = time.perf_counter() - t0
     configs = paper_configs(db)
     t0 = time.perf_counter()

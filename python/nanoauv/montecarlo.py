@@ -181,23 +181,52 @@ def summarize_monte_carlo(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def _best_from_db(db_path: str | Path) -> pd.DataFrame:
-    """Every evaluation of the study database (table ``evaluations``) with a ``feasible`` column."""
+    """Every evaluation of the study database (table ``evaluations``) with a ``feasible`` column.
+
+    ``filter``, ``loop``, ``optimizer`` and ``g_max`` come from table ``studies`` (the settings JSON
+    of :func:`nanoauv.study.run_study`) when ``evaluations`` does not carry them itself.
+    """
+    import json
+
     path = Path(db_path)
     if not path.is_file():
         raise FileNotFoundError(f"study database not found: {db_path}")
-    with sqlite3.connect(f"file:{path}?mode=ro", uri=True) as con:
+    con = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    try:
         try:
             ev = pd.read_sql_query("SELECT * FROM evaluations", con)
         except (pd.errors.DatabaseError, sqlite3.Error) as e:
             raise ValueError(f"{db_path}: no readable table `evaluations` ({e})") from None
+        try:
+            studies = pd.read_sql_query("SELECT study_name, settings FROM studies", con)
+        except (pd.errors.DatabaseError, sqlite3.Error):
+            studies = None
+    finally:
+        con.close()
+    if studies is not None and len(studies) and "study_name" in ev:
+        info = {}
+        for name, settings in zip(studies["study_name"], studies["settings"]):
+            try:
+                st = json.loads(settings)
+            except (TypeError, ValueError):
+                continue
+            info[name] = st
+        ev["_has_settings"] = ev["study_name"].isin(list(info))
+        for key in ("filter", "loop", "optimizer", "g_max"):
+            from_settings = ev["study_name"].map(lambda n, k=key: info.get(n, {}).get(k))
+            if key not in ev:
+                ev[key] = from_settings
+            else:
+                ev[key] = ev[key].where(ev[key].notna(), from_settings)
     return load_evaluations(ev, source=str(db_path))
 
 
 def load_evaluations(ev: pd.DataFrame, source: str = "evaluations") -> pd.DataFrame:
     """Normalise an ``evaluations`` table: columns ``filter, loop, a1..a5, J, g, crashed, feasible``.
 
-    Accepts the parameters as ``a1..a5`` or as a JSON list in ``params``; ``feasible`` is taken
-    from the table when present, else J finite, not crashed and (open loop) g <= 3 deg.
+    Accepts the parameters as ``a1..a5`` or as a JSON list in ``params``. ``feasible`` is taken
+    from the table when present, else: J finite, not crashed and g <= ``g_max`` (the study's
+    ``g_max`` column when present, else 3 deg in open loop and unconstrained in closed loop).
     """
     import json
 
@@ -218,10 +247,16 @@ def load_evaluations(ev: pd.DataFrame, source: str = "evaluations") -> pd.DataFr
     if "feasible" in ev:
         feas = ev["feasible"].astype(bool)
     else:
-        feas = np.isfinite(ev["J"]) & ~crashed
-        if "g" in ev:
-            feas &= ~((ev["loop"] == "open") & ~(ev["g"] <= 3.0))
-    ev["feasible"] = feas & np.isfinite(ev["J"])
+        gmax = np.where(ev["loop"] == "open", 3.0, np.inf)
+        if "g_max" in ev:
+            gm = pd.to_numeric(ev["g_max"], errors="coerce").to_numpy(float)
+            stored = ev["_has_settings"].to_numpy(bool) if "_has_settings" in ev else ev["g_max"].notna().to_numpy()
+            gmax = np.where(stored, np.where(np.isfinite(gm), gm, np.inf), gmax)  # stored None = unconstrained
+        g = ev["g"].to_numpy(float) if "g" in ev else np.zeros(len(ev))
+        with np.errstate(invalid="ignore"):
+            g_ok = np.isinf(gmax) | (g <= gmax)
+        feas = np.isfinite(ev["J"].to_numpy(float)) & ~crashed.to_numpy(bool) & g_ok
+    ev["feasible"] = np.asarray(feas, bool) & np.isfinite(ev["J"].to_numpy(float))
     return ev
 
 
