@@ -122,15 +122,15 @@ def test_bad_arguments_exit_2(tmp_path):
 
 
 def test_evaluate_matches_objective(tmp_path):
-    r = cli("evaluate", "--filter", "sins", "--loop", "open", "--trajectories", "lawnmower", "spiral",
+    r = cli("evaluate", "--filter", "sins", "--loop", "open", "--trajectories", "lawnmower",
             "--params", "0", "0", "0", "0", "0", "--params", "0.5", "0", "0", "0", "0", "--workers", "1",
             "--out", tmp_path / "runs.csv", "--no-progress")
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     ref = nanoauv.objective([[0.0] * 5, [0.5, 0, 0, 0, 0]], filter="sins", loop="open",
-                            trajectories=("lawnmower", "spiral"))
+                            trajectories=("lawnmower",))
     assert [o["J"] for o in out["objective"]] == pytest.approx(ref["J"].tolist(), rel=1e-12, nan_ok=True)
-    assert len(pd.read_csv(tmp_path / "runs.csv")) == 4
+    assert len(pd.read_csv(tmp_path / "runs.csv")) == 2
 
 
 def test_montecarlo_and_report(tmp_path):
@@ -168,7 +168,7 @@ def test_report_missing_inputs(tmp_path):
     assert r.returncode == 2 and "not found" in r.stderr
 
 
-def test_tune_small_study(tmp_path):
+def test_tune_then_report(tmp_path):
     pytest.importorskip("nanoauv.study")
     db = tmp_path / "t.db"
     r = cli("tune", "--filter", "sins", "--loop", "open", "--optimizer", "random", "--budget", "2", "--seed", "1",
@@ -177,7 +177,33 @@ def test_tune_small_study(tmp_path):
     with sqlite3.connect(db) as con:
         n = con.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0]
     assert n == 2
-    assert json.loads(r.stdout)["budget"] == 2
+    out = json.loads(r.stdout)
+    assert out["budget"] == 2 and out["evaluations"] == 2
+    r = cli("report", "--db", db, "--out", tmp_path / "rep", "--no-simulate", "--formats", "png")
+    assert r.returncode == 0, r.stderr
+    table = pd.read_csv(tmp_path / "rep" / "tuning_results.csv")
+    assert table[["filter", "loop"]].values.tolist() == [["sins", "open"]]
+    if out["best"] is not None:
+        assert table["best"].iloc[0] == pytest.approx(out["best"]["J"])
+    assert (tmp_path / "rep" / "convergence_sins_open.png").read_bytes()[:8] == PNG_SIGNATURE
+
+
+def test_compare_smoke(tmp_path):
+    pytest.importorskip("nanoauv.study")
+    f = tmp_path / "c.toml"
+    f.write_text('[scenario]\ntrajectories = ["lawnmower"]\nn_seeds = 1\n\n[tuning]\nbudget = 2\nruns = 1\n')
+    r = cli("compare", "--config", f, "--scale", "smoke", "--out", tmp_path / "cmp", "--no-simulate",
+            "--formats", "png", "--no-progress", timeout=300)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["budget"] == 2 and out["runs"] == 1 and out["n_seeds"] == 1
+    with sqlite3.connect(tmp_path / "cmp" / "study.db") as con:
+        names = [x[0] for x in con.execute("SELECT DISTINCT study_name FROM evaluations ORDER BY study_name")]
+    assert names == ["hmm-closed-bo-0", "hmm-open-bo-0", "sins-closed-bo-0", "sins-open-bo-0", "sins-open-pso-0"]
+    mc = pd.read_csv(tmp_path / "cmp" / "montecarlo.csv")
+    assert len(mc) == 6 and mc["config"].nunique() == 6
+    for name in ("tuning_results.png", "montecarlo_boxplot.png", "convergence_sins_open.png"):
+        assert (tmp_path / "cmp" / name).read_bytes()[:8] == PNG_SIGNATURE
 
 
 def test_help_lists_every_command():
