@@ -558,12 +558,17 @@ def build_report(out_dir: str | Path, *, db: str | Path | None = None, montecarl
         ev = read_evaluations(db)
         cases = sorted(set(zip(ev["filter"], ev["loop"])))
         nominal: dict[tuple[str, str], float] = {}
+        uncensored: dict[tuple[str, str], float] = {}
         if simulate_figures:
             for flt, lp in cases:
                 o = objective(np.zeros(5), filter=flt, loop=lp, trajectories=trajectories, outages=outages,
                               config=config, threads=threads, executor=executor, progress=False)
                 nominal[(flt, lp)] = float(o["J"].iloc[0])
+                uncensored[(flt, lp)] = float(o["J_uncensored"].iloc[0])
         table = tuning_table(ev, nominal)
+        # J of the nominal vector even when one of its runs missed the goal (then `nominal` is NaN).
+        table.insert(3, "nominal_uncensored", [uncensored.get((f, lp), math.nan)
+                                               for f, lp in zip(table["filter"], table["loop"])])
         table.to_csv(out / "tuning_results.csv", index=False)
         (out / "tuning_results.md").write_text(_markdown(table))
         written += [str(out / "tuning_results.csv"), str(out / "tuning_results.md")]
