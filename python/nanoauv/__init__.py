@@ -21,6 +21,8 @@ from ._api import (
     trajectories,
 )
 from .config import Config, default_config
+from .montecarlo import monte_carlo, paper_configs, summarize_monte_carlo
+from .study import Study, run_study
 
 __all__ = [
     "Config",
@@ -37,7 +39,12 @@ __all__ = [
     "default_config",
     "dubins_path",
     "evaluate",
+    "monte_carlo",
     "objective",
+    "paper_configs",
+    "run_study",
+    "Study",
+    "summarize_monte_carlo",
     "simulate",
     "trajectories",
 ]

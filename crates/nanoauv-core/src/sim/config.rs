@@ -32,6 +32,9 @@ pub struct SimParams {
     pub max_estimate_error: f64,
     /// Record every n-th step in the logged tables (1 = every step).
     pub log_every: u32,
+    /// Velocity-aided AHRS for the HMM filter: subtract omega x nu1 (filter velocity) from the
+    /// accelerometer before the Mahony filter (default true; false = the paper's plain AHRS).
+    pub ahrs_motion_compensation: bool,
 }
 
 impl Default for SimParams {
@@ -44,6 +47,7 @@ impl Default for SimParams {
             timeout_factor: 2.0,
             max_estimate_error: 50.0,
             log_every: 1,
+            ahrs_motion_compensation: true,
         }
     }
 }

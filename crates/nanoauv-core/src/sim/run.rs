@@ -261,6 +261,17 @@ pub fn run(
         nu: Vec6::new(speed0, 0.0, 0.0, 0.0, 0.0, 0.0),
     };
     let mut actuators = Actuators::new(&cfg.vehicle);
+    if !is_static {
+        // Missions start in trimmed cruise: thrusters at the LQR's operating-point thrust,
+        // buoyancy engine neutral, movable mass level (no start-up deceleration transient).
+        let u0 = prep.lqr.u0();
+        let speed_ratio = if cfg.planner.cruise_speed > 0.0 { speed0 / cfg.planner.cruise_speed } else { 0.0 };
+        actuators.set_state(
+            &[u0[0] * speed_ratio, u0[1] * speed_ratio, u0[2] * speed_ratio],
+            prep.nominal.weight() - prep.nominal.buoyancy(),
+            prep.nominal.mass_x_for_pitch(0.0),
+        );
+    }
 
     // Navigation, initialised at the truth (biases and current at zero), paper section 6.
     let init = truth_estimate(&state);
@@ -348,7 +359,7 @@ pub fn run(
         let pressure = if k % every_depth == 0 { Some(depth.measure(state.pos_n.z)) } else { None };
         let fix = if k % every_usbl == 0 && !in_outage(&opts.outages, t) { usbl.measure(&state.pos_n, &state.q) } else { None };
 
-        // 3. Navigation.
+        // 3a. Navigation, measurement updates at t (the filter state has been predicted to t).
         let mut divergence: Option<Divergence> = None;
         match &mut nav {
             Navigator::Truth => {
@@ -356,10 +367,7 @@ pub fn run(
             }
             Navigator::Sins(f) => {
                 let mut r: std::result::Result<(), Divergence> = Ok(());
-                if imu_now {
-                    r = f.predict(&imu_f, &imu_w);
-                }
-                if r.is_ok() && mag_now {
+                if mag_now {
                     r = f.update_mag(&mag_m).map(|_| ());
                 }
                 if let (Ok(()), Some(p)) = (&r, pressure) {
@@ -380,11 +388,8 @@ pub fn run(
             Navigator::Hmm(f, ahrs) => {
                 let mut r: std::result::Result<(), Divergence> = Ok(());
                 if imu_now {
-                    ahrs.update(&imu_w, &imu_f, &mag_m, dt_imu);
-                    r = f.predict(&tau, &trim);
-                    if r.is_ok() {
-                        r = f.update_ahrs(&ahrs.euler()).map(|_| ());
-                    }
+                    // The AHRS output was integrated to t in the previous step.
+                    r = f.update_ahrs(&ahrs.euler()).map(|_| ());
                 }
                 if let (Ok(()), Some(p)) = (&r, pressure) {
                     r = f.update_depth(p).map(|_| ());
@@ -483,6 +488,34 @@ pub fn run(
             }
             if let Some(z) = fix {
                 l.usbl.push(&[t, z.x, z.y, z.z]);
+            }
+        }
+
+        // 3b. Navigation, time update over [t, t + dt] with the inputs held over the interval:
+        // the IMU sample at t (SINS), the generalised force the actuators now apply (HMM), and
+        // the AHRS integrating the gyro from t to t + dt.
+        if divergence.is_none() && imu_now {
+            let r = match &mut nav {
+                Navigator::Truth => Ok(()),
+                Navigator::Sins(f) => f.predict(&imu_f, &imu_w),
+                Navigator::Hmm(f, ahrs) => {
+                    // Velocity-aided AHRS (our improvement over the paper's decoupled AHRS,
+                    // switchable by `sim.ahrs_motion_compensation`): remove the transport
+                    // acceleration omega x nu1 of the filter's velocity estimate from the
+                    // specific force, so that Mahony's gravity reference is not pulled by the
+                    // centripetal acceleration in turns (f_b = nu1_dot + omega x nu1 - C_n^b g_n).
+                    let f_ahrs = if cfg.sim.ahrs_motion_compensation {
+                        let v_est = Vec3::new(est.nu[0], est.nu[1], est.nu[2]);
+                        imu_f - imu_w.cross(&v_est)
+                    } else {
+                        imu_f
+                    };
+                    ahrs.update(&imu_w, &f_ahrs, &mag_m, dt_imu);
+                    f.predict(&actuators.tau(), &actuators.trim())
+                }
+            };
+            if let Err(d) = r {
+                divergence = Some(d);
             }
         }
 
