@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+
 from nanoauv.study import Study, run_study
 from nanoauv.tuning import BayesianOptimizer
 

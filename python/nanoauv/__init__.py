@@ -6,7 +6,6 @@
 True
 """
 
-from ._core import ConfigError, DubinsPath, NanoauvValueError, __version__
 from ._api import (
     DEFAULT_OUTAGES,
     FILTERS,
@@ -20,6 +19,7 @@ from ._api import (
     simulate,
     trajectories,
 )
+from ._core import ConfigError, DubinsPath, NanoauvValueError, __version__
 from .config import Config, default_config
 from .montecarlo import monte_carlo, paper_configs, summarize_monte_carlo
 from .study import Study, run_study

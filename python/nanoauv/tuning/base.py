@@ -245,10 +245,10 @@ class Optimizer(abc.ABC):
             self._crashed.append(bool(cv[i]))
         self._after_tell(X, Jv, gv, cv)
 
-    def _before_tell(self, X: np.ndarray) -> None:
+    def _before_tell(self, X: np.ndarray) -> None:  # noqa: B027 (optional hook)
         """Hook: validate told points before anything is recorded."""
 
-    def _after_tell(self, X: np.ndarray, J: np.ndarray, g: np.ndarray, crashed: np.ndarray) -> None:
+    def _after_tell(self, X: np.ndarray, J: np.ndarray, g: np.ndarray, crashed: np.ndarray) -> None:  # noqa: B027
         """Hook called after the evaluations were appended."""
 
     def _remove_pending(self, x: np.ndarray) -> None:
