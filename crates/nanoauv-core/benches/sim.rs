@@ -10,7 +10,13 @@ use nanoauv_core::scenario::Trajectory;
 use nanoauv_core::sim::{run, LoopMode, Mission, Navigation, Prepared, RunOptions, SimConfig};
 
 fn opts(navigation: Navigation, loop_mode: LoopMode) -> RunOptions {
-    RunOptions { navigation, loop_mode, seed: 1, duration_s: Some(300.0), ..RunOptions::default() }
+    RunOptions {
+        navigation,
+        loop_mode,
+        seed: 1,
+        duration_s: Some(300.0),
+        ..RunOptions::default()
+    }
 }
 
 fn whole_runs(c: &mut Criterion) {
@@ -24,18 +30,25 @@ fn whole_runs(c: &mut Criterion) {
         ("hmm_closed", Navigation::Hmm, LoopMode::Closed),
     ] {
         let o = opts(nav, lp);
-        g.bench_function(name, |b| b.iter(|| black_box(run(&prep, &mission, &o, None, None).unwrap())));
+        g.bench_function(name, |b| {
+            b.iter(|| black_box(run(&prep, &mission, &o, None, None).unwrap()))
+        });
     }
     g.finish();
 }
 
 fn one_evaluation(c: &mut Criterion) {
     let prep = Prepared::new(SimConfig::default()).unwrap();
-    let trajectories: Vec<Trajectory> =
-        ["spiral", "zigzag", "lawnmower"].iter().map(|n| Trajectory::builtin(n).unwrap()).collect();
+    let trajectories: Vec<Trajectory> = ["spiral", "zigzag", "lawnmower"]
+        .iter()
+        .map(|n| Trajectory::builtin(n).unwrap())
+        .collect();
     let mut g = c.benchmark_group("evaluation_3_trajectories");
     g.sample_size(10);
-    for (name, nav) in [("sins_closed", Navigation::Sins), ("hmm_closed", Navigation::Hmm)] {
+    for (name, nav) in [
+        ("sins_closed", Navigation::Sins),
+        ("hmm_closed", Navigation::Hmm),
+    ] {
         let spec = BatchSpec {
             navigation: nav,
             loop_mode: LoopMode::Closed,
@@ -45,9 +58,17 @@ fn one_evaluation(c: &mut Criterion) {
             current: true,
             mismatch: true,
         };
-        let jobs: Vec<EvalJob> =
-            (0..3).map(|t| EvalJob { param_index: 0, params: [0.0; 5], trajectory: t, seed: 0 }).collect();
-        g.bench_function(name, |b| b.iter(|| black_box(evaluate_batch(&prep, &spec, &jobs, Some(1), None, None).unwrap())));
+        let jobs: Vec<EvalJob> = (0..3)
+            .map(|t| EvalJob {
+                param_index: 0,
+                params: [0.0; 5],
+                trajectory: t,
+                seed: 0,
+            })
+            .collect();
+        g.bench_function(name, |b| {
+            b.iter(|| black_box(evaluate_batch(&prep, &spec, &jobs, Some(1), None, None).unwrap()))
+        });
     }
     g.finish();
 }

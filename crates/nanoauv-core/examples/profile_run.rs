@@ -10,7 +10,12 @@ fn main() {
     let mission = Mission::Track(Trajectory::builtin("lawnmower").unwrap());
     let t0 = std::time::Instant::now();
     for seed in 0..n as u64 {
-        let o = RunOptions { navigation: nav, loop_mode: LoopMode::Closed, seed, ..RunOptions::default() };
+        let o = RunOptions {
+            navigation: nav,
+            loop_mode: LoopMode::Closed,
+            seed,
+            ..RunOptions::default()
+        };
         let s = run(&prep, &mission, &o, None, None).unwrap();
         println!(
             "seed {seed}: {:?} {:.2} m goal {} sim {:.0} s",

@@ -15,7 +15,11 @@ pub enum NanoauvError {
 
     /// A name (trajectory, filter, loop mode, ...) that is not known.
     #[error("unknown {kind} `{name}`; allowed: {allowed}")]
-    UnknownName { kind: String, name: String, allowed: String },
+    UnknownName {
+        kind: String,
+        name: String,
+        allowed: String,
+    },
 
     /// A configuration document could not be parsed (unknown key, wrong type).
     #[error("invalid config at `{path}`: {message}")]
@@ -37,7 +41,10 @@ pub enum NanoauvError {
 impl NanoauvError {
     /// Shorthand for [`NanoauvError::InvalidParameter`].
     pub fn param(name: impl Into<String>, message: impl Into<String>) -> Self {
-        NanoauvError::InvalidParameter { name: name.into(), message: message.into() }
+        NanoauvError::InvalidParameter {
+            name: name.into(),
+            message: message.into(),
+        }
     }
 }
 
@@ -58,7 +65,10 @@ pub fn check_range(name: &str, value: f64, lo: f64, hi: f64) -> Result<()> {
 /// Check that `value` is finite and strictly positive.
 pub fn check_positive(name: &str, value: f64) -> Result<()> {
     if !value.is_finite() || value <= 0.0 {
-        return Err(NanoauvError::param(name, format!("must be finite and > 0, got {value}")));
+        return Err(NanoauvError::param(
+            name,
+            format!("must be finite and > 0, got {value}"),
+        ));
     }
     Ok(())
 }
@@ -66,7 +76,10 @@ pub fn check_positive(name: &str, value: f64) -> Result<()> {
 /// Check that `value` is finite and not negative.
 pub fn check_nonnegative(name: &str, value: f64) -> Result<()> {
     if !value.is_finite() || value < 0.0 {
-        return Err(NanoauvError::param(name, format!("must be finite and >= 0, got {value}")));
+        return Err(NanoauvError::param(
+            name,
+            format!("must be finite and >= 0, got {value}"),
+        ));
     }
     Ok(())
 }

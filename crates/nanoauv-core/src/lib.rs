@@ -8,15 +8,15 @@
 //!
 //! Conventions: SI units, NED navigation frame, FRD body frame, q_b^n quaternions, ZYX Euler angles.
 
-pub mod error;
-pub mod math;
-pub mod vehicle;
 pub mod environment;
-pub mod sensors;
+pub mod error;
+pub mod eval;
 pub mod gnc;
+pub mod math;
 pub mod nav;
 pub mod scenario;
+pub mod sensors;
 pub mod sim;
-pub mod eval;
+pub mod vehicle;
 
 pub use error::{NanoauvError, Result};

@@ -13,7 +13,10 @@ fn truth_navigation_reaches_every_goal_with_small_tracking_error() {
     for name in builtin_names() {
         let mission = Mission::Track(Trajectory::builtin(name).unwrap());
         for seed in 0..10 {
-            let opts = RunOptions { seed, ..RunOptions::default() };
+            let opts = RunOptions {
+                seed,
+                ..RunOptions::default()
+            };
             let s = run(&prep, &mission, &opts, None, None).unwrap();
             println!(
                 "{name:10} seed {seed}: goal {} max {:.3} rms {:.3} t {:.0}/{:.0} final {:.2} crash {:?}",
@@ -21,7 +24,11 @@ fn truth_navigation_reaches_every_goal_with_small_tracking_error() {
             );
             assert!(!s.crashed, "{name} seed {seed}: {:?}", s.crash_reason);
             assert!(s.goal_reached, "{name} seed {seed}");
-            assert!(s.max_tracking_error_m < 1.0, "{name} seed {seed}: {}", s.max_tracking_error_m);
+            assert!(
+                s.max_tracking_error_m < 1.0,
+                "{name} seed {seed}: {}",
+                s.max_tracking_error_m
+            );
         }
     }
 }
@@ -31,8 +38,17 @@ fn nominal_durations_are_within_the_design_window() {
     let prep = prep();
     for name in builtin_names() {
         let mission = Mission::Track(Trajectory::builtin(name).unwrap());
-        let opts = RunOptions { noise: false, current: false, mismatch: false, ..RunOptions::default() };
+        let opts = RunOptions {
+            noise: false,
+            current: false,
+            mismatch: false,
+            ..RunOptions::default()
+        };
         let s = run(&prep, &mission, &opts, None, None).unwrap();
-        assert!((250.0..=400.0).contains(&s.nominal_duration_s), "{name}: {}", s.nominal_duration_s);
+        assert!(
+            (250.0..=400.0).contains(&s.nominal_duration_s),
+            "{name}: {}",
+            s.nominal_duration_s
+        );
     }
 }

@@ -11,7 +11,9 @@ use nanoauv_core::eval::{evaluate_batch, BatchSpec, EvalJob};
 use nanoauv_core::gnc::{DubinsPath, Pose2};
 use nanoauv_core::math::Vec3;
 use nanoauv_core::scenario::{builtin_names, Outage, Trajectory};
-use nanoauv_core::sim::{run, LoopMode, Mission, Navigation, Prepared, RunLog, RunOptions, RunSummary, SimConfig, Table};
+use nanoauv_core::sim::{
+    run, LoopMode, Mission, Navigation, Prepared, RunLog, RunOptions, RunSummary, SimConfig, Table,
+};
 use nanoauv_core::NanoauvError;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyReadonlyArray2};
@@ -20,8 +22,18 @@ use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-create_exception!(_core, NanoauvValueError, PyValueError, "Invalid input to nanoauv (names the parameter and the allowed range).");
-create_exception!(_core, ConfigError, NanoauvValueError, "A configuration document has an unknown key, a wrong type or a bad value.");
+create_exception!(
+    _core,
+    NanoauvValueError,
+    PyValueError,
+    "Invalid input to nanoauv (names the parameter and the allowed range)."
+);
+create_exception!(
+    _core,
+    ConfigError,
+    NanoauvValueError,
+    "A configuration document has an unknown key, a wrong type or a bad value."
+);
 
 /// The one conversion of core errors into Python exceptions.
 struct PyCoreError(NanoauvError);
@@ -47,7 +59,10 @@ type PyRes<T> = Result<T, PyCoreError>;
 /// Release the GIL, run `work` on a worker thread, and poll for Ctrl-C meanwhile: a pending
 /// signal sets the cancel flag, the core stops at its next check, and the signal's exception
 /// is raised. Core errors are converted by the one `From` impl.
-fn detached<T: Send>(py: Python<'_>, work: impl FnOnce(&AtomicBool) -> Result<T, NanoauvError> + Send) -> PyResult<T> {
+fn detached<T: Send>(
+    py: Python<'_>,
+    work: impl FnOnce(&AtomicBool) -> Result<T, NanoauvError> + Send,
+) -> PyResult<T> {
     let cancel = AtomicBool::new(false);
     let mut signal: Option<PyErr> = None;
     let out = py.detach(|| {
@@ -62,7 +77,9 @@ fn detached<T: Send>(py: Python<'_>, work: impl FnOnce(&AtomicBool) -> Result<T,
                     }
                 }
             }
-            handle.join().unwrap_or_else(|_| Err(NanoauvError::param("internal", "worker thread panicked")))
+            handle
+                .join()
+                .unwrap_or_else(|_| Err(NanoauvError::param("internal", "worker thread panicked")))
         })
     });
     if let Some(e) = signal {
@@ -79,21 +96,32 @@ fn parse_config(config_json: Option<&str>) -> PyRes<SimConfig> {
 }
 
 fn parse_outages(outages: &[(f64, f64)]) -> PyRes<Vec<Outage>> {
-    Ok(outages.iter().map(|&(s, d)| Outage::new(s, d)).collect::<Result<Vec<_>, _>>()?)
+    Ok(outages
+        .iter()
+        .map(|&(s, d)| Outage::new(s, d))
+        .collect::<Result<Vec<_>, _>>()?)
 }
 
 fn parse_params(params: Option<Vec<f64>>) -> PyRes<[f64; 5]> {
     match params {
         None => Ok([0.0; 5]),
         Some(v) if v.len() == 5 => Ok([v[0], v[1], v[2], v[3], v[4]]),
-        Some(v) => Err(NanoauvError::param("params", format!("must have 5 entries, got {}", v.len())).into()),
+        Some(v) => Err(NanoauvError::param(
+            "params",
+            format!("must have 5 entries, got {}", v.len()),
+        )
+        .into()),
     }
 }
 
 fn waypoints_from(arr: &PyReadonlyArray2<'_, f64>) -> PyRes<Vec<[f64; 3]>> {
     let a = arr.as_array();
     if a.ncols() != 3 {
-        return Err(NanoauvError::param("trajectory", format!("waypoint array must have shape (k, 3), got {:?}", a.shape())).into());
+        return Err(NanoauvError::param(
+            "trajectory",
+            format!("waypoint array must have shape (k, 3), got {:?}", a.shape()),
+        )
+        .into());
     }
     Ok(a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
 }
@@ -180,14 +208,29 @@ fn simulate<'py>(
     let mission = match (static_position, trajectory, waypoints) {
         (Some((n, e, d)), _, _) => Mission::Static {
             position: Vec3::new(n, e, d),
-            duration_s: duration_s.ok_or_else(|| PyCoreError(NanoauvError::param("duration_s", "is required for a static run")))?,
+            duration_s: duration_s.ok_or_else(|| {
+                PyCoreError(NanoauvError::param(
+                    "duration_s",
+                    "is required for a static run",
+                ))
+            })?,
         },
         (None, Some(name), None) => Mission::Track(Trajectory::builtin(name).map_err(PyCoreError)?),
         (None, None, Some(w)) => Mission::Track(
-            Trajectory::custom(&waypoints_from(&w)?, Vec3::new(0.0, 0.0, 10.0), 0.0, cfg.sim.min_depth, cfg.sim.max_depth)
-                .map_err(PyCoreError)?,
+            Trajectory::custom(
+                &waypoints_from(&w)?,
+                Vec3::new(0.0, 0.0, 10.0),
+                0.0,
+                cfg.sim.min_depth,
+                cfg.sim.max_depth,
+            )
+            .map_err(PyCoreError)?,
         ),
-        _ => return Err(NanoauvValueError::new_err("give exactly one of trajectory (a name) or waypoints (a (k, 3) array)")),
+        _ => {
+            return Err(NanoauvValueError::new_err(
+                "give exactly one of trajectory (a name) or waypoints (a (k, 3) array)",
+            ))
+        }
     };
     let (summary, log) = detached(py, move |cancel| {
         let prep = Prepared::new(cfg)?;
@@ -236,18 +279,34 @@ fn evaluate<'py>(
     let cfg = parse_config(config_json)?;
     let p = params.as_array();
     if p.ncols() != 5 {
-        return Err(NanoauvValueError::new_err(format!("params must have shape (m, 5), got {:?}", p.shape())));
+        return Err(NanoauvValueError::new_err(format!(
+            "params must have shape (m, 5), got {:?}",
+            p.shape()
+        )));
     }
     if job_param.len() != job_trajectory.len() || job_param.len() != job_seed.len() {
-        return Err(NanoauvValueError::new_err("job lists must have equal length"));
+        return Err(NanoauvValueError::new_err(
+            "job lists must have equal length",
+        ));
     }
-    let rows: Vec<[f64; 5]> = p.rows().into_iter().map(|r| [r[0], r[1], r[2], r[3], r[4]]).collect();
+    let rows: Vec<[f64; 5]> = p
+        .rows()
+        .into_iter()
+        .map(|r| [r[0], r[1], r[2], r[3], r[4]])
+        .collect();
     let mut names: Vec<String> = Vec::new();
     let mut trajs: Vec<Trajectory> = Vec::new();
     let mut jobs = Vec::with_capacity(job_param.len());
-    for ((&pi, tname), &seed) in job_param.iter().zip(job_trajectory.iter()).zip(job_seed.iter()) {
+    for ((&pi, tname), &seed) in job_param
+        .iter()
+        .zip(job_trajectory.iter())
+        .zip(job_seed.iter())
+    {
         if pi >= rows.len() {
-            return Err(NanoauvValueError::new_err(format!("job parameter index {pi} out of range (m = {})", rows.len())));
+            return Err(NanoauvValueError::new_err(format!(
+                "job parameter index {pi} out of range (m = {})",
+                rows.len()
+            )));
         }
         let ti = match names.iter().position(|n| n == tname) {
             Some(i) => i,
@@ -257,7 +316,12 @@ fn evaluate<'py>(
                 names.len() - 1
             }
         };
-        jobs.push(EvalJob { param_index: pi, params: rows[pi], trajectory: ti, seed });
+        jobs.push(EvalJob {
+            param_index: pi,
+            params: rows[pi],
+            trajectory: ti,
+            seed,
+        });
     }
     let spec = BatchSpec {
         navigation: Navigation::parse(navigation).map_err(PyCoreError)?,
@@ -276,22 +340,40 @@ fn evaluate<'py>(
     let out = PyDict::new(py);
     macro_rules! col {
         ($name:literal, $f:expr) => {
-            out.set_item($name, summaries.iter().map($f).collect::<Vec<_>>().into_pyarray(py))?;
+            out.set_item(
+                $name,
+                summaries
+                    .iter()
+                    .map($f)
+                    .collect::<Vec<_>>()
+                    .into_pyarray(py),
+            )?;
         };
     }
-    col!("rms_position_error_m", |s: &RunSummary| s.rms_position_error_m);
-    col!("rms_euler_error_deg", |s: &RunSummary| s.rms_euler_error_deg);
-    col!("max_tracking_error_m", |s: &RunSummary| s.max_tracking_error_m);
-    col!("rms_tracking_error_m", |s: &RunSummary| s.rms_tracking_error_m);
+    col!("rms_position_error_m", |s: &RunSummary| s
+        .rms_position_error_m);
+    col!("rms_euler_error_deg", |s: &RunSummary| s
+        .rms_euler_error_deg);
+    col!("max_tracking_error_m", |s: &RunSummary| s
+        .max_tracking_error_m);
+    col!("rms_tracking_error_m", |s: &RunSummary| s
+        .rms_tracking_error_m);
     col!("final_distance_m", |s: &RunSummary| s.final_distance_m);
     col!("goal_reached", |s: &RunSummary| s.goal_reached);
     col!("crashed", |s: &RunSummary| s.crashed);
     col!("sim_time_s", |s: &RunSummary| s.sim_time_s);
     col!("nominal_duration_s", |s: &RunSummary| s.nominal_duration_s);
     col!("samples", |s: &RunSummary| s.samples);
-    col!("sum_sq_position_error", |s: &RunSummary| s.sum_sq_position_error);
+    col!("sum_sq_position_error", |s: &RunSummary| s
+        .sum_sq_position_error);
     col!("sum_sq_euler_error", |s: &RunSummary| s.sum_sq_euler_error);
-    out.set_item("crash_reason", summaries.iter().map(|s| s.crash_reason.map(|c| c.as_str())).collect::<Vec<_>>())?;
+    out.set_item(
+        "crash_reason",
+        summaries
+            .iter()
+            .map(|s| s.crash_reason.map(|c| c.as_str()))
+            .collect::<Vec<_>>(),
+    )?;
     Ok(out)
 }
 
@@ -314,9 +396,15 @@ impl PyDubinsPath {
         self.inner.word().to_string()
     }
     /// Poses (n, e, psi) every `step` metres, including both ends: a (k, 3) array.
-    fn sample<'py>(&self, py: Python<'py>, step: f64) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    fn sample<'py>(
+        &self,
+        py: Python<'py>,
+        step: f64,
+    ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
         if !step.is_finite() || step <= 0.0 {
-            return Err(NanoauvValueError::new_err(format!("step must be finite and > 0 m, got {step}")));
+            return Err(NanoauvValueError::new_err(format!(
+                "step must be finite and > 0 m, got {step}"
+            )));
         }
         let poses = self.inner.sample(step);
         Ok(Array2::from_shape_fn((poses.len(), 3), |(i, j)| match j {
@@ -327,16 +415,34 @@ impl PyDubinsPath {
         .into_pyarray(py))
     }
     fn __repr__(&self) -> String {
-        format!("DubinsPath(word='{}', length={:.3})", self.inner.word(), self.inner.length())
+        format!(
+            "DubinsPath(word='{}', length={:.3})",
+            self.inner.word(),
+            self.inner.length()
+        )
     }
 }
 
 /// The shortest Dubins path from `start` to `goal` (each (n, e, psi)) with turning `radius` (m).
 #[pyfunction]
-fn dubins_path(start: (f64, f64, f64), goal: (f64, f64, f64), radius: f64) -> PyResult<PyDubinsPath> {
-    let s = Pose2 { n: start.0, e: start.1, psi: start.2 };
-    let g = Pose2 { n: goal.0, e: goal.1, psi: goal.2 };
-    Ok(PyDubinsPath { inner: DubinsPath::shortest(s, g, radius).map_err(PyCoreError)? })
+fn dubins_path(
+    start: (f64, f64, f64),
+    goal: (f64, f64, f64),
+    radius: f64,
+) -> PyResult<PyDubinsPath> {
+    let s = Pose2 {
+        n: start.0,
+        e: start.1,
+        psi: start.2,
+    };
+    let g = Pose2 {
+        n: goal.0,
+        e: goal.1,
+        psi: goal.2,
+    };
+    Ok(PyDubinsPath {
+        inner: DubinsPath::shortest(s, g, radius).map_err(PyCoreError)?,
+    })
 }
 
 #[pymodule]

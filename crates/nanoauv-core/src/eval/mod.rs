@@ -56,7 +56,10 @@ pub fn evaluate_batch(
 ) -> Result<Vec<RunSummary>> {
     for j in jobs {
         if j.trajectory >= spec.trajectories.len() {
-            return Err(NanoauvError::param("trajectory", format!("index {} out of range", j.trajectory)));
+            return Err(NanoauvError::param(
+                "trajectory",
+                format!("index {} out of range", j.trajectory),
+            ));
         }
     }
     let one = |j: &EvalJob| -> Result<RunSummary> {

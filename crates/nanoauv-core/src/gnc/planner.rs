@@ -196,8 +196,16 @@ impl WaypointPlanner {
             }
         };
         let here = (w[i].x, w[i].y);
-        let incoming = if i > 0 { dir((w[i - 1].x, w[i - 1].y), here) } else { dir((from_n, from_e), here) };
-        let outgoing = if i + 1 < w.len() { dir(here, (w[i + 1].x, w[i + 1].y)) } else { None };
+        let incoming = if i > 0 {
+            dir((w[i - 1].x, w[i - 1].y), here)
+        } else {
+            dir((from_n, from_e), here)
+        };
+        let outgoing = if i + 1 < w.len() {
+            dir(here, (w[i + 1].x, w[i + 1].y))
+        } else {
+            None
+        };
         match (incoming, outgoing) {
             // Bisector of the incoming and outgoing legs: the tangent of a smooth curve through
             // the waypoints, so a chain of waypoints on a circle is flown as (nearly) that circle

@@ -11,7 +11,7 @@
 //! assert!((back - e).norm() < 1e-12);
 //! ```
 
-use nalgebra::{SMatrix, SVector, UnitQuaternion, Quaternion};
+use nalgebra::{Quaternion, SMatrix, SVector, UnitQuaternion};
 
 /// 3-vector.
 pub type Vec3 = SVector<f64, 3>;
@@ -95,9 +95,15 @@ pub fn euler_rate_matrix(e: &Vec3) -> Option<Mat3> {
     }
     let tth = sth / cth;
     Some(Mat3::new(
-        1.0, sphi * tth, cphi * tth,
-        0.0, cphi, -sphi,
-        0.0, sphi / cth, cphi / cth,
+        1.0,
+        sphi * tth,
+        cphi * tth,
+        0.0,
+        cphi,
+        -sphi,
+        0.0,
+        sphi / cth,
+        cphi / cth,
     ))
 }
 
@@ -157,9 +163,39 @@ mod tests {
     fn rotation_matches_fossen_zyx() {
         // R_zyx = Rz(psi) Ry(theta) Rx(phi), Fossen 2011 eq. 2.18
         let (phi, theta, psi): (f64, f64, f64) = (0.3, -0.4, 1.2);
-        let rx = Mat3::new(1.0, 0.0, 0.0, 0.0, phi.cos(), -phi.sin(), 0.0, phi.sin(), phi.cos());
-        let ry = Mat3::new(theta.cos(), 0.0, theta.sin(), 0.0, 1.0, 0.0, -theta.sin(), 0.0, theta.cos());
-        let rz = Mat3::new(psi.cos(), -psi.sin(), 0.0, psi.sin(), psi.cos(), 0.0, 0.0, 0.0, 1.0);
+        let rx = Mat3::new(
+            1.0,
+            0.0,
+            0.0,
+            0.0,
+            phi.cos(),
+            -phi.sin(),
+            0.0,
+            phi.sin(),
+            phi.cos(),
+        );
+        let ry = Mat3::new(
+            theta.cos(),
+            0.0,
+            theta.sin(),
+            0.0,
+            1.0,
+            0.0,
+            -theta.sin(),
+            0.0,
+            theta.cos(),
+        );
+        let rz = Mat3::new(
+            psi.cos(),
+            -psi.sin(),
+            0.0,
+            psi.sin(),
+            psi.cos(),
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+        );
         let c = c_b_n(&quat_from_euler(&Vec3::new(phi, theta, psi)));
         assert!((c - rz * ry * rx).norm() < 1e-12);
     }

@@ -11,9 +11,9 @@ pub mod sins;
 pub mod ukf;
 
 pub use estimate::{Divergence, NavEstimate};
-pub use params::{apply_tuning_hmm, apply_tuning_sins, HmmParams, MahonyParams, SinsParams};
 pub use hmm::HmmUkf;
 pub use mahony::MahonyAhrs;
+pub use params::{apply_tuning_hmm, apply_tuning_sins, HmmParams, MahonyParams, SinsParams};
 pub use sins::{SinsState, SinsUkf};
 pub use ukf::{ManifoldState, Ukf, UkfParams};
 

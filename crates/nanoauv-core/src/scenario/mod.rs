@@ -25,7 +25,10 @@ impl Outage {
     /// Validate and build an outage window.
     pub fn new(start_s: f64, duration_s: f64) -> Result<Self> {
         if !start_s.is_finite() || start_s < 0.0 {
-            return Err(NanoauvError::param("outages", format!("start must be finite and >= 0 s, got {start_s}")));
+            return Err(NanoauvError::param(
+                "outages",
+                format!("start must be finite and >= 0 s, got {start_s}"),
+            ));
         }
         if !duration_s.is_finite() || duration_s < 0.0 {
             return Err(NanoauvError::param(
@@ -33,7 +36,10 @@ impl Outage {
                 format!("duration must be finite and >= 0 s, got {duration_s}"),
             ));
         }
-        Ok(Outage { start_s, duration_s })
+        Ok(Outage {
+            start_s,
+            duration_s,
+        })
     }
 
     /// True if `t` lies inside the window.

@@ -92,18 +92,33 @@ impl Trajectory {
 
     /// A user trajectory from NED waypoints; the vehicle starts at `start_n` heading `start_psi`.
     /// Every coordinate must be finite and every depth inside `[min_depth, max_depth]`.
-    pub fn custom(waypoints: &[[f64; 3]], start_n: Vec3, start_psi: f64, min_depth: f64, max_depth: f64) -> Result<Self> {
+    pub fn custom(
+        waypoints: &[[f64; 3]],
+        start_n: Vec3,
+        start_psi: f64,
+        min_depth: f64,
+        max_depth: f64,
+    ) -> Result<Self> {
         if waypoints.is_empty() {
-            return Err(NanoauvError::param("trajectory", "needs at least one waypoint (array of shape (k, 3), k >= 1)"));
+            return Err(NanoauvError::param(
+                "trajectory",
+                "needs at least one waypoint (array of shape (k, 3), k >= 1)",
+            ));
         }
         for (i, w) in waypoints.iter().enumerate() {
             if w.iter().any(|x| !x.is_finite()) {
-                return Err(NanoauvError::param("trajectory", format!("waypoint {i} is not finite: {w:?}")));
+                return Err(NanoauvError::param(
+                    "trajectory",
+                    format!("waypoint {i} is not finite: {w:?}"),
+                ));
             }
             if w[2] < min_depth || w[2] > max_depth {
                 return Err(NanoauvError::param(
                     "trajectory",
-                    format!("waypoint {i} depth {} m outside the envelope [{min_depth}, {max_depth}] m", w[2]),
+                    format!(
+                        "waypoint {i} depth {} m outside the envelope [{min_depth}, {max_depth}] m",
+                        w[2]
+                    ),
                 ));
             }
         }
@@ -112,7 +127,10 @@ impl Trajectory {
             id: 0,
             start_n,
             start_psi,
-            waypoints: waypoints.iter().map(|w| Vec3::new(w[0], w[1], w[2])).collect(),
+            waypoints: waypoints
+                .iter()
+                .map(|w| Vec3::new(w[0], w[1], w[2]))
+                .collect(),
         })
     }
 
@@ -133,7 +151,10 @@ mod tests {
             assert_eq!(t.start_n, Vec3::new(0.0, 0.0, 10.0));
             assert!(t.waypoints.len() >= 5);
         }
-        assert!(matches!(Trajectory::builtin("circle"), Err(NanoauvError::UnknownName { .. })));
+        assert!(matches!(
+            Trajectory::builtin("circle"),
+            Err(NanoauvError::UnknownName { .. })
+        ));
     }
 
     #[test]

@@ -56,13 +56,34 @@ impl SimParams {
     /// Validate, naming the field.
     pub fn validate(&self, prefix: &str) -> Result<()> {
         check_range(&format!("{prefix}.dt"), self.dt, 1e-4, 0.1)?;
-        check_range(&format!("{prefix}.initial_speed"), self.initial_speed, 0.0, 3.0)?;
+        check_range(
+            &format!("{prefix}.initial_speed"),
+            self.initial_speed,
+            0.0,
+            3.0,
+        )?;
         check_range(&format!("{prefix}.min_depth"), self.min_depth, 0.0, 1000.0)?;
-        check_range(&format!("{prefix}.max_depth"), self.max_depth, self.min_depth + 1.0, 10000.0)?;
-        check_range(&format!("{prefix}.timeout_factor"), self.timeout_factor, 1.0, 100.0)?;
-        check_positive(&format!("{prefix}.max_estimate_error"), self.max_estimate_error)?;
+        check_range(
+            &format!("{prefix}.max_depth"),
+            self.max_depth,
+            self.min_depth + 1.0,
+            10000.0,
+        )?;
+        check_range(
+            &format!("{prefix}.timeout_factor"),
+            self.timeout_factor,
+            1.0,
+            100.0,
+        )?;
+        check_positive(
+            &format!("{prefix}.max_estimate_error"),
+            self.max_estimate_error,
+        )?;
         if self.log_every == 0 {
-            return Err(NanoauvError::param(format!("{prefix}.log_every"), "must be >= 1"));
+            return Err(NanoauvError::param(
+                format!("{prefix}.log_every"),
+                "must be >= 1",
+            ));
         }
         Ok(())
     }
@@ -127,7 +148,9 @@ impl SimConfig {
             if !(rate > 0.0) || (every - every.round()).abs() > 1e-6 || every.round() < 1.0 {
                 return Err(NanoauvError::param(
                     name,
-                    format!("must divide the simulation rate 1/sim.dt = {steps_per_s} Hz, got {rate}"),
+                    format!(
+                        "must divide the simulation rate 1/sim.dt = {steps_per_s} Hz, got {rate}"
+                    ),
                 ));
             }
         }
@@ -137,10 +160,11 @@ impl SimConfig {
     /// Parse a JSON document (partial documents are merged over the defaults) and validate it.
     pub fn from_json(text: &str) -> Result<Self> {
         let de = &mut serde_json::Deserializer::from_str(text);
-        let cfg: SimConfig = serde_path_to_error::deserialize(de).map_err(|e| NanoauvError::Config {
-            path: e.path().to_string(),
-            message: e.inner().to_string(),
-        })?;
+        let cfg: SimConfig =
+            serde_path_to_error::deserialize(de).map_err(|e| NanoauvError::Config {
+                path: e.path().to_string(),
+                message: e.inner().to_string(),
+            })?;
         cfg.validate()?;
         Ok(cfg)
     }

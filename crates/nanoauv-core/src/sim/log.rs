@@ -12,7 +12,10 @@ pub struct Table {
 impl Table {
     /// An empty table with the given columns.
     pub fn new(columns: &'static [&'static str]) -> Self {
-        Table { columns, data: Vec::new() }
+        Table {
+            columns,
+            data: Vec::new(),
+        }
     }
 
     /// Append one row (must have `columns.len()` values).
@@ -34,7 +37,22 @@ impl Table {
 
 /// Column names of the truth table.
 pub const TRUTH_COLUMNS: &[&str] = &[
-    "t", "n", "e", "d", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r", "current_n", "current_e", "current_d",
+    "t",
+    "n",
+    "e",
+    "d",
+    "phi",
+    "theta",
+    "psi",
+    "u",
+    "v",
+    "w",
+    "p",
+    "q",
+    "r",
+    "current_n",
+    "current_e",
+    "current_d",
 ];
 /// Column names of the estimate table (the truth table's first ten).
 pub const ESTIMATE_COLUMNS: &[&str] = &["t", "n", "e", "d", "phi", "theta", "psi", "u", "v", "w"];
@@ -50,12 +68,32 @@ pub const DEPTH_COLUMNS: &[&str] = &["t", "pressure"];
 pub const USBL_COLUMNS: &[&str] = &["t", "n", "e", "d"];
 /// Column names of the control table: actuator commands and the guidance references.
 pub const CONTROL_COLUMNS: &[&str] = &[
-    "t", "thrust_port", "thrust_starboard", "thrust_vertical", "buoyancy", "mass_x", "u_d", "theta_d", "psi_d",
-    "cross_track", "vertical_error",
+    "t",
+    "thrust_port",
+    "thrust_starboard",
+    "thrust_vertical",
+    "buoyancy",
+    "mass_x",
+    "u_d",
+    "theta_d",
+    "psi_d",
+    "cross_track",
+    "vertical_error",
 ];
 /// Column names of the covariance table: standard deviation of every estimated state.
 pub const COVARIANCE_COLUMNS: &[&str] = &[
-    "t", "std_n", "std_e", "std_d", "std_phi", "std_theta", "std_psi", "std_u", "std_v", "std_w", "std_p", "std_q",
+    "t",
+    "std_n",
+    "std_e",
+    "std_d",
+    "std_phi",
+    "std_theta",
+    "std_psi",
+    "std_u",
+    "std_v",
+    "std_w",
+    "std_p",
+    "std_q",
     "std_r",
 ];
 

@@ -16,7 +16,9 @@ use nalgebra::SVector;
 use crate::environment::WaterCurrent;
 use crate::error::{NanoauvError, Result};
 use crate::gnc::{AlosGuidance, LqrController, Pose2, WaypointPlanner};
-use crate::math::{c_b_n, euler_from_quat, euler_rate_matrix, quat_from_euler, wrap_pi, Vec3, Vec6};
+use crate::math::{
+    c_b_n, euler_from_quat, euler_rate_matrix, quat_from_euler, wrap_pi, Vec3, Vec6,
+};
 use crate::nav::params::{apply_tuning_hmm, apply_tuning_sins};
 use crate::nav::{Divergence, HmmUkf, MahonyAhrs, NavEstimate, SinsUkf};
 use crate::scenario::{in_outage, stream_rng, Outage, Stream, Trajectory};
@@ -24,7 +26,9 @@ use crate::sensors::{DepthSensor, Imu, Magnetometer, UsblModel};
 use crate::sim::config::SimConfig;
 use crate::sim::log::RunLog;
 use crate::sim::metrics::{CrashReason, MetricAccumulator, RunSummary};
-use crate::vehicle::{step_rk4, thrust_to_tau, Actuators, Hydrodynamics, Mismatch, RigidBodyState, Trim};
+use crate::vehicle::{
+    step_rk4, thrust_to_tau, Actuators, Hydrodynamics, Mismatch, RigidBodyState, Trim,
+};
 
 /// Which navigation solution feeds the controller (closed loop) or runs alongside (open loop).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -44,7 +48,11 @@ impl Navigation {
             "truth" => Ok(Navigation::Truth),
             "sins" => Ok(Navigation::Sins),
             "hmm" => Ok(Navigation::Hmm),
-            _ => Err(NanoauvError::UnknownName { kind: "navigation".into(), name: name.into(), allowed: "truth, sins, hmm".into() }),
+            _ => Err(NanoauvError::UnknownName {
+                kind: "navigation".into(),
+                name: name.into(),
+                allowed: "truth, sins, hmm".into(),
+            }),
         }
     }
 }
@@ -64,7 +72,11 @@ impl LoopMode {
         match name {
             "closed" => Ok(LoopMode::Closed),
             "open" => Ok(LoopMode::Open),
-            _ => Err(NanoauvError::UnknownName { kind: "loop".into(), name: name.into(), allowed: "closed, open".into() }),
+            _ => Err(NanoauvError::UnknownName {
+                kind: "loop".into(),
+                name: name.into(),
+                allowed: "closed, open".into(),
+            }),
         }
     }
 }
@@ -112,7 +124,10 @@ impl Default for RunOptions {
             navigation: Navigation::Truth,
             loop_mode: LoopMode::Closed,
             seed: 0,
-            outages: vec![Outage { start_s: 120.0, duration_s: 30.0 }],
+            outages: vec![Outage {
+                start_s: 120.0,
+                duration_s: 30.0,
+            }],
             noise: true,
             current: true,
             mismatch: true,
@@ -127,12 +142,18 @@ impl RunOptions {
     pub fn validate(&self) -> Result<()> {
         for (i, a) in self.params.iter().enumerate() {
             if !a.is_finite() || a.abs() > 10.0 {
-                return Err(NanoauvError::param("params", format!("a{} must be finite with |a| <= 10, got {a}", i + 1)));
+                return Err(NanoauvError::param(
+                    "params",
+                    format!("a{} must be finite with |a| <= 10, got {a}", i + 1),
+                ));
             }
         }
         if let Some(d) = self.duration_s {
             if !d.is_finite() || d <= 0.0 {
-                return Err(NanoauvError::param("duration_s", format!("must be finite and > 0 s, got {d}")));
+                return Err(NanoauvError::param(
+                    "duration_s",
+                    format!("must be finite and > 0 s, got {d}"),
+                ));
             }
         }
         Ok(())
@@ -151,13 +172,26 @@ pub struct Prepared {
 }
 
 /// The 9-state model used for LQR design: x = [nu (6); Euler angles (3)], u = thrusts (N).
-fn lqr_model(h: &Hydrodynamics, cfg: &SimConfig, x: &SVector<f64, 9>, u: &SVector<f64, 3>) -> SVector<f64, 9> {
+fn lqr_model(
+    h: &Hydrodynamics,
+    cfg: &SimConfig,
+    x: &SVector<f64, 9>,
+    u: &SVector<f64, 3>,
+) -> SVector<f64, 9> {
     let nu = Vec6::new(x[0], x[1], x[2], x[3], x[4], x[5]);
     let e = Vec3::new(x[6], x[7], x[8]);
     let q = quat_from_euler(&e);
     let tau = thrust_to_tau(&cfg.vehicle, &[u[0], u[1], u[2]]);
-    let nu_dot = h.nu_dot(&nu, &q, &tau, &Trim::default(), &Vec3::zeros(), &Vec3::zeros());
-    let e_dot = euler_rate_matrix(&e).unwrap_or_else(crate::math::Mat3::identity) * Vec3::new(nu[3], nu[4], nu[5]);
+    let nu_dot = h.nu_dot(
+        &nu,
+        &q,
+        &tau,
+        &Trim::default(),
+        &Vec3::zeros(),
+        &Vec3::zeros(),
+    );
+    let e_dot = euler_rate_matrix(&e).unwrap_or_else(crate::math::Mat3::identity)
+        * Vec3::new(nu[3], nu[4], nu[5]);
     let mut out = SVector::<f64, 9>::zeros();
     out.fixed_rows_mut::<6>(0).copy_from(&nu_dot);
     out.fixed_rows_mut::<3>(6).copy_from(&e_dot);
@@ -179,16 +213,24 @@ impl Prepared {
             du[j] = 1.0;
             b.set_column(j, &(lqr_model(&nominal, &config, &x0, &du) - f0));
         }
-        let u0 = -(b.transpose() * b)
-            .try_inverse()
-            .ok_or_else(|| NanoauvError::param("vehicle.thrusters", "thrusters cannot produce surge force"))?
-            * b.transpose()
+        let u0 = -(b.transpose() * b).try_inverse().ok_or_else(|| {
+            NanoauvError::param("vehicle.thrusters", "thrusters cannot produce surge force")
+        })? * b.transpose()
             * f0;
         // The controller saturates exactly where the vehicle's thrusters do.
         let mut lqr_params = config.lqr.clone();
         lqr_params.max_thrust_n = config.vehicle.thrusters.limits();
-        let lqr = LqrController::design(&lqr_params, |x, u| lqr_model(&nominal, &config, x, u), &x0, &u0)?;
-        Ok(Prepared { config, nominal, lqr })
+        let lqr = LqrController::design(
+            &lqr_params,
+            |x, u| lqr_model(&nominal, &config, x, u),
+            &x0,
+            &u0,
+        )?;
+        Ok(Prepared {
+            config,
+            nominal,
+            lqr,
+        })
     }
 }
 
@@ -200,7 +242,11 @@ enum Navigator {
 
 #[inline]
 fn truth_estimate(s: &RigidBodyState) -> NavEstimate {
-    NavEstimate { pos_n: s.pos_n, q: s.q, nu: s.nu }
+    NavEstimate {
+        pos_n: s.pos_n,
+        q: s.q,
+        nu: s.nu,
+    }
 }
 
 /// Simulate one mission. `log`, when given, receives every table; `cancel` stops the run early
@@ -217,9 +263,15 @@ pub fn run(
     let dt = cfg.sim.dt;
     let (traj_id, start_n, start_psi, is_static) = match mission {
         Mission::Track(t) => (t.id, t.start_n, t.start_psi, false),
-        Mission::Static { position, duration_s } => {
+        Mission::Static {
+            position,
+            duration_s,
+        } => {
             if !duration_s.is_finite() || *duration_s <= 0.0 {
-                return Err(NanoauvError::param("duration_s", format!("must be finite and > 0 s, got {duration_s}")));
+                return Err(NanoauvError::param(
+                    "duration_s",
+                    format!("must be finite and > 0 s, got {duration_s}"),
+                ));
             }
             if position.iter().any(|x| !x.is_finite()) {
                 return Err(NanoauvError::param("position", "must be finite"));
@@ -231,20 +283,29 @@ pub fn run(
 
     // World.
     let mismatch = if opts.mismatch {
-        Mismatch::sample(&mut stream_rng(seed, traj_id, Stream::Mismatch), cfg.vehicle.mismatch_range)
+        Mismatch::sample(
+            &mut stream_rng(seed, traj_id, Stream::Mismatch),
+            cfg.vehicle.mismatch_range,
+        )
     } else {
         Mismatch::nominal()
     };
     let truth_model = Hydrodynamics::new(&cfg.vehicle, &mismatch)?;
     let mut current_params = cfg.current.clone();
     current_params.enabled = current_params.enabled && opts.current && !is_static;
-    let mut current = WaterCurrent::new(&current_params, stream_rng(seed, traj_id, Stream::Current));
+    let mut current =
+        WaterCurrent::new(&current_params, stream_rng(seed, traj_id, Stream::Current));
     let field_n = Vec3::from(cfg.magnetic_field.field_n);
 
     // Sensors.
     let noise = opts.noise;
     let mut imu = Imu::new(&cfg.imu, stream_rng(seed, traj_id, Stream::Imu), noise);
-    let mut mag = Magnetometer::new(&cfg.magnetometer, field_n, stream_rng(seed, traj_id, Stream::Magnetometer), noise);
+    let mut mag = Magnetometer::new(
+        &cfg.magnetometer,
+        field_n,
+        stream_rng(seed, traj_id, Stream::Magnetometer),
+        noise,
+    );
     let mut depth = DepthSensor::new(&cfg.depth, stream_rng(seed, traj_id, Stream::Depth), noise);
     let mut usbl = UsblModel::new(&cfg.usbl, stream_rng(seed, traj_id, Stream::Usbl), noise)?;
     let every_imu = cfg.steps_every(cfg.imu.rate_hz);
@@ -254,7 +315,11 @@ pub fn run(
     let dt_imu = dt * every_imu as f64;
 
     // Initial truth.
-    let speed0 = if is_static { 0.0 } else { cfg.sim.initial_speed };
+    let speed0 = if is_static {
+        0.0
+    } else {
+        cfg.sim.initial_speed
+    };
     let mut state = RigidBodyState {
         pos_n: start_n,
         q: quat_from_euler(&Vec3::new(0.0, 0.0, start_psi)),
@@ -265,9 +330,17 @@ pub fn run(
         // Missions start in trimmed cruise: thrusters at the LQR's operating-point thrust,
         // buoyancy engine neutral, movable mass level (no start-up deceleration transient).
         let u0 = prep.lqr.u0();
-        let speed_ratio = if cfg.planner.cruise_speed > 0.0 { speed0 / cfg.planner.cruise_speed } else { 0.0 };
+        let speed_ratio = if cfg.planner.cruise_speed > 0.0 {
+            speed0 / cfg.planner.cruise_speed
+        } else {
+            0.0
+        };
         actuators.set_state(
-            &[u0[0] * speed_ratio, u0[1] * speed_ratio, u0[2] * speed_ratio],
+            &[
+                u0[0] * speed_ratio,
+                u0[1] * speed_ratio,
+                u0[2] * speed_ratio,
+            ],
             prep.nominal.weight() - prep.nominal.buoyancy(),
             prep.nominal.mass_x_for_pitch(0.0),
         );
@@ -279,12 +352,26 @@ pub fn run(
         Navigation::Truth => Navigator::Truth,
         Navigation::Sins => {
             let p = apply_tuning_sins(&cfg.sins, &opts.params)?;
-            Navigator::Sins(Box::new(SinsUkf::new(&p, &init, field_n, cfg.depth.k_p, cfg.depth.p0, dt_imu)?))
+            Navigator::Sins(Box::new(SinsUkf::new(
+                &p,
+                &init,
+                field_n,
+                cfg.depth.k_p,
+                cfg.depth.p0,
+                dt_imu,
+            )?))
         }
         Navigation::Hmm => {
             let p = apply_tuning_hmm(&cfg.hmm, &opts.params)?;
             let ahrs = MahonyAhrs::new(&p.mahony, init.q, field_n)?;
-            let f = HmmUkf::new(&p, prep.nominal.clone(), &init, cfg.depth.k_p, cfg.depth.p0, dt_imu)?;
+            let f = HmmUkf::new(
+                &p,
+                prep.nominal.clone(),
+                &init,
+                cfg.depth.k_p,
+                cfg.depth.p0,
+                dt_imu,
+            )?;
             Navigator::Hmm(Box::new(f), Box::new(ahrs))
         }
     };
@@ -297,7 +384,13 @@ pub fn run(
         Mission::Static { .. } => None,
     };
     let nominal_duration = match (&planner, mission) {
-        (Some(p), _) => p.nominal_length(Pose2 { n: start_n.x, e: start_n.y, psi: start_psi })? / cfg.planner.cruise_speed,
+        (Some(p), _) => {
+            p.nominal_length(Pose2 {
+                n: start_n.x,
+                e: start_n.y,
+                psi: start_psi,
+            })? / cfg.planner.cruise_speed
+        }
         (None, Mission::Static { duration_s, .. }) => *duration_s,
         _ => unreachable!(),
     };
@@ -341,7 +434,11 @@ pub fn run(
         let trim = actuators.trim();
 
         // 1-2. Truth accelerations and sensors.
-        let nu_dot = if is_static { Vec6::zeros() } else { truth_model.nu_dot(&state.nu, &state.q, &tau, &trim, &cur_n, &cur_dot_n) };
+        let nu_dot = if is_static {
+            Vec6::zeros()
+        } else {
+            truth_model.nu_dot(&state.nu, &state.q, &tau, &trim, &cur_n, &cur_dot_n)
+        };
         let v_b = Vec3::new(state.nu[0], state.nu[1], state.nu[2]);
         let w_b = Vec3::new(state.nu[3], state.nu[4], state.nu[5]);
         let c_nb = c_b_n(&state.q).transpose();
@@ -356,8 +453,16 @@ pub fn run(
         if mag_now {
             mag_m = mag.measure(&state.q, dt * every_mag as f64);
         }
-        let pressure = if k % every_depth == 0 { Some(depth.measure(state.pos_n.z)) } else { None };
-        let fix = if k % every_usbl == 0 && !in_outage(&opts.outages, t) { usbl.measure(&state.pos_n, &state.q) } else { None };
+        let pressure = if k % every_depth == 0 {
+            Some(depth.measure(state.pos_n.z))
+        } else {
+            None
+        };
+        let fix = if k % every_usbl == 0 && !in_outage(&opts.outages, t) {
+            usbl.measure(&state.pos_n, &state.q)
+        } else {
+            None
+        };
 
         // 3a. Navigation, measurement updates at t (the filter state has been predicted to t).
         let mut divergence: Option<Divergence> = None;
@@ -439,19 +544,42 @@ pub fn run(
             if r.finished {
                 finished = true;
             }
-            let speed = (ctrl.nu[0] * ctrl.nu[0] + ctrl.nu[1] * ctrl.nu[1]).sqrt().max(0.05);
+            let speed = (ctrl.nu[0] * ctrl.nu[0] + ctrl.nu[1] * ctrl.nu[1])
+                .sqrt()
+                .max(0.05);
             let psi_d = alos.heading(r.path_angle, r.cross_track, speed, dt);
             let theta_d = alos.pitch(r.path_pitch, r.vertical_error, speed, dt);
             let x9 = SVector::<f64, 9>::from_column_slice(&[
-                ctrl.nu[0], ctrl.nu[1], ctrl.nu[2], ctrl.nu[3], ctrl.nu[4], ctrl.nu[5], ctrl_euler.x, ctrl_euler.y, ctrl_euler.z,
+                ctrl.nu[0],
+                ctrl.nu[1],
+                ctrl.nu[2],
+                ctrl.nu[3],
+                ctrl.nu[4],
+                ctrl.nu[5],
+                ctrl_euler.x,
+                ctrl_euler.y,
+                ctrl_euler.z,
             ]);
-            let thrust = lqr.command_with_yaw_rate(&x9, r.speed, theta_d, psi_d, r.speed * r.curvature, dt);
+            let thrust =
+                lqr.command_with_yaw_rate(&x9, r.speed, theta_d, psi_d, r.speed * r.curvature, dt);
             // Feed-forward: buoyancy engine cancels the nominal net weight, movable mass trims the
             // desired pitch statically (paper section 4.3: strictly feed-forward).
             let buoyancy_cmd = prep.nominal.weight() - prep.nominal.buoyancy();
             let mass_cmd = prep.nominal.mass_x_for_pitch(theta_d);
             actuators.step(&thrust, buoyancy_cmd, mass_cmd, dt);
-            cmd_row = [t, thrust[0], thrust[1], thrust[2], buoyancy_cmd, mass_cmd, r.speed, theta_d, psi_d, r.cross_track, r.vertical_error];
+            cmd_row = [
+                t,
+                thrust[0],
+                thrust[1],
+                thrust[2],
+                buoyancy_cmd,
+                mass_cmd,
+                r.speed,
+                theta_d,
+                psi_d,
+                r.cross_track,
+                r.vertical_error,
+            ];
 
             let (dist, closest, heading) = planner.distance_to_path(&state.pos_n, &mut metric_hint);
             tracking_error = dist;
@@ -463,11 +591,36 @@ pub fn run(
         if logging {
             if let Some(l) = log.as_deref_mut() {
                 l.truth.push(&[
-                    t, state.pos_n.x, state.pos_n.y, state.pos_n.z, true_euler.x, true_euler.y, true_euler.z, state.nu[0],
-                    state.nu[1], state.nu[2], state.nu[3], state.nu[4], state.nu[5], cur_n.x, cur_n.y, cur_n.z,
+                    t,
+                    state.pos_n.x,
+                    state.pos_n.y,
+                    state.pos_n.z,
+                    true_euler.x,
+                    true_euler.y,
+                    true_euler.z,
+                    state.nu[0],
+                    state.nu[1],
+                    state.nu[2],
+                    state.nu[3],
+                    state.nu[4],
+                    state.nu[5],
+                    cur_n.x,
+                    cur_n.y,
+                    cur_n.z,
                 ]);
                 let ee = euler_from_quat(&est.q);
-                l.estimate.push(&[t, est.pos_n.x, est.pos_n.y, est.pos_n.z, ee.x, ee.y, ee.z, est.nu[0], est.nu[1], est.nu[2]]);
+                l.estimate.push(&[
+                    t,
+                    est.pos_n.x,
+                    est.pos_n.y,
+                    est.pos_n.z,
+                    ee.x,
+                    ee.y,
+                    ee.z,
+                    est.nu[0],
+                    est.nu[1],
+                    est.nu[2],
+                ]);
                 let mut cov = [0.0f64; 13];
                 cov[0] = t;
                 cov[1..].copy_from_slice(&est_std);
@@ -478,7 +631,8 @@ pub fn run(
         }
         if let Some(l) = log.as_deref_mut() {
             if imu_now {
-                l.imu.push(&[t, imu_f.x, imu_f.y, imu_f.z, imu_w.x, imu_w.y, imu_w.z]);
+                l.imu
+                    .push(&[t, imu_f.x, imu_f.y, imu_f.z, imu_w.x, imu_w.y, imu_w.z]);
             }
             if mag_now {
                 l.mag.push(&[t, mag_m.x, mag_m.y, mag_m.z]);
@@ -526,9 +680,14 @@ pub fn run(
                 Divergence::NotPositiveDefinite => CrashReason::CovarianceNotPositiveDefinite,
             });
         } else if !matches!(nav, Navigator::Truth)
-            && (!est.pos_n.iter().all(|x| x.is_finite()) || (est.pos_n - state.pos_n).norm() > cfg.sim.max_estimate_error)
+            && (!est.pos_n.iter().all(|x| x.is_finite())
+                || (est.pos_n - state.pos_n).norm() > cfg.sim.max_estimate_error)
         {
-            crash = Some(if est.pos_n.iter().all(|x| x.is_finite()) { CrashReason::EstimateDiverged } else { CrashReason::NonFiniteState });
+            crash = Some(if est.pos_n.iter().all(|x| x.is_finite()) {
+                CrashReason::EstimateDiverged
+            } else {
+                CrashReason::NonFiniteState
+            });
         } else if !is_static && state.pos_n.z < cfg.sim.min_depth {
             crash = Some(CrashReason::TooShallow);
         } else if !is_static && state.pos_n.z > cfg.sim.max_depth {
@@ -542,8 +701,21 @@ pub fn run(
         if !is_static {
             let tau_next = actuators.tau();
             let trim_next = actuators.trim();
-            state = step_rk4(&truth_model, &state, &tau_next, &trim_next, &cur_n, &cur_dot_n, dt);
-            if !state.pos_n.iter().chain(state.nu.iter()).all(|x| x.is_finite()) {
+            state = step_rk4(
+                &truth_model,
+                &state,
+                &tau_next,
+                &trim_next,
+                &cur_n,
+                &cur_dot_n,
+                dt,
+            );
+            if !state
+                .pos_n
+                .iter()
+                .chain(state.nu.iter())
+                .all(|x| x.is_finite())
+            {
                 crash = Some(CrashReason::NonFiniteTruth);
                 break;
             }
@@ -561,7 +733,8 @@ pub fn run(
     }
 
     let final_distance = (state.pos_n - final_wp).norm();
-    let goal_reached = !is_static && crash.is_none() && finished && final_distance <= cfg.planner.goal_radius;
+    let goal_reached =
+        !is_static && crash.is_none() && finished && final_distance <= cfg.planner.goal_radius;
     Ok(RunSummary {
         goal_reached,
         final_distance_m: final_distance,
