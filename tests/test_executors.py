@@ -53,7 +53,7 @@ def test_dask_study_identical(dask_ex, tmp_path):
     from nanoauv.cli import study_evaluator
 
     traj = ["lawnmower"]
-    seeds = study.derive_seeds(0, len(traj))
+    seeds = None  # the objective default, as every study uses
     kw = dict(optimizer="bo", filter="sins", loop="open", budget=3, seed=0, trajectories=traj, seeds=seeds,
               outages=list(nanoauv.DEFAULT_OUTAGES), batch_size=1, progress=False)
     a = study.run_study(db=str(tmp_path / "a.db"), **kw)  # the study's own in-process evaluator

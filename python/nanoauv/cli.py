@@ -354,10 +354,11 @@ def study_evaluator(*, filter: str, loop: str, trajectories: Sequence[str], seed
     return evaluate
 
 
-def _study_seeds(seed: int, trajectories: Sequence[str]) -> list[int]:
-    from .study import derive_seeds
-
-    return derive_seeds(seed, len(list(trajectories)))
+def _study_seeds(seed: int, trajectories: Sequence[str]) -> None:
+    """Simulation seeds of a study: None = the objective's default (seed 0 on every trajectory,
+    independent streams per trajectory), the same for every optimiser run, so all runs tune the
+    same objective function (common random numbers, as in the paper)."""
+    return None
 
 
 def _run_study(**kw):
