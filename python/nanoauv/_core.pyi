@@ -1,15 +1,18 @@
 """Stubs of the native module ``nanoauv._core`` (checked by ``mypy.stubtest``)."""
 
-from typing import Any, Optional
+from typing import Any, Optional, final
 
 import numpy as np
 import numpy.typing as npt
+from typing_extensions import disjoint_base
 
 __version__: str
 
 class NanoauvValueError(ValueError): ...
 class ConfigError(NanoauvValueError): ...
 
+@final
+@disjoint_base
 class DubinsPath:
     @property
     def length(self) -> float: ...
