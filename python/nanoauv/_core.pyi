@@ -4,7 +4,6 @@ from typing import Any, Optional, final
 
 import numpy as np
 import numpy.typing as npt
-from typing_extensions import disjoint_base
 
 __version__: str
 
@@ -12,7 +11,6 @@ class NanoauvValueError(ValueError): ...
 class ConfigError(NanoauvValueError): ...
 
 @final
-@disjoint_base
 class DubinsPath:
     @property
     def length(self) -> float: ...
