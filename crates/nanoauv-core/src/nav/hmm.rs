@@ -251,7 +251,9 @@ impl HmmUkf {
                 e_ref.z + wrap_pi(e.z - e_ref.z),
             )
         };
-        self.ukf.update(h, euler_meas, &self.r_ahrs, euler_residual)
+        // h depends only on the attitude block (tangent rows 9..12)
+        self.ukf
+            .update_leading(IATT + 3, h, euler_meas, &self.r_ahrs, euler_residual)
     }
 
     /// Depth-sensor update with the absolute pressure `p_pa` (Pa): `h = k_p d + p0`. Returns the
@@ -264,7 +266,10 @@ impl HmmUkf {
         let h = move |x: &HmmState| SVector::<f64, 1>::new(k_p * x.pos_n.z + p0);
         let z = SVector::<f64, 1>::new(p_pa);
         let r = self.r_press;
-        self.ukf.update(h, &z, &r, |a, b| a - b).map(|v| v[0])
+        // h depends only on the position block (tangent rows 6..9)
+        self.ukf
+            .update_leading(IATT, h, &z, &r, |a, b| a - b)
+            .map(|v| v[0])
     }
 
     /// USBL update with the NED position fix `fix_n` (m) and the range-dependent accuracy
@@ -280,7 +285,7 @@ impl HmmUkf {
         let s = self.usbl_std * std_m;
         let r = SMatrix::<f64, 3, 3>::identity() * (s * s);
         self.ukf
-            .update(|x: &HmmState| x.pos_n, fix_n, &r, |a, b| a - b)
+            .update_leading(IATT, |x: &HmmState| x.pos_n, fix_n, &r, |a, b| a - b)
     }
 
     /// Current estimate (position, attitude, generalised velocity).

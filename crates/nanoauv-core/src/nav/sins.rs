@@ -251,7 +251,9 @@ impl SinsUkf {
     /// Magnetometer update (paper eq. 15): `m_b` in tesla, body frame. Returns the innovation.
     pub fn update_mag(&mut self, m_b: &Vec3) -> std::result::Result<Vec3, Divergence> {
         let field = self.field_n;
-        self.ukf.update(
+        // h depends only on the attitude block (tangent rows 6..9)
+        self.ukf.update_leading(
+            9,
             |x| x.q.inverse_transform_vector(&field),
             m_b,
             &self.r_mag,
@@ -265,7 +267,9 @@ impl SinsUkf {
         let (k_p, p0) = (self.k_p, self.p0);
         let z = SVector::<f64, 1>::new(p_pa);
         let r = SMatrix::<f64, 1, 1>::new(self.r_depth);
-        let nu = self.ukf.update(
+        // h depends only on the position block (tangent rows 3..6)
+        let nu = self.ukf.update_leading(
+            6,
             |x| SVector::<f64, 1>::new(k_p * x.pos_n.z + p0),
             &z,
             &r,
@@ -287,7 +291,7 @@ impl SinsUkf {
             return Err(Divergence::NonFinite);
         }
         let r = Mat3::identity() * (s * s);
-        self.ukf.update(|x| x.pos_n, fix_n, &r, sub_residual)
+        self.ukf.update_leading(6, |x| x.pos_n, fix_n, &r, sub_residual)
     }
 
     /// Current estimate; the angular rate is `w - b_g` of the last IMU sample (paper).
@@ -598,6 +602,41 @@ mod tests {
         let mut bad = p.clone();
         bad.ukf.alpha = -1.0;
         assert!(SinsUkf::new(&bad, &init, field(), K_P, P0, 0.01).is_err());
+    }
+
+    #[test]
+    fn leading_support_updates_equal_full_updates() {
+        let c = Circle {
+            u: 0.5,
+            radius: 10.0,
+            depth: 10.0,
+            psi0: 0.0,
+            phi: 0.1,
+            theta: 0.2,
+        };
+        let mut filt = make_filter(&c);
+        for k in 0..200 {
+            let t = k as f64 * 0.01;
+            filt.predict(&c.f_b(t), &c.w_b()).unwrap();
+            filt.update_mag(&c.q(t + 0.01).inverse_transform_vector(&field()))
+                .unwrap();
+        }
+        let m = c.q(2.0).inverse_transform_vector(&field()) * 1.01;
+        let field = field();
+        let mut full = filt.ukf.clone();
+        let nu_full = full
+            .update(|x| x.q.inverse_transform_vector(&field), &m, &filt.r_mag, sub_residual)
+            .unwrap();
+        let nu = filt.update_mag(&m).unwrap();
+        assert_eq!(nu, nu_full);
+        assert_eq!(filt.ukf.p, full.p);
+        assert_eq!(filt.ukf.x, full.x);
+        let fix = c.pos(2.0) + Vec3::new(0.3, -0.2, 0.1);
+        let r = Mat3::identity() * (filt.usbl_std_m * 0.2).powi(2);
+        full.update(|x| x.pos_n, &fix, &r, sub_residual).unwrap();
+        filt.update_usbl(&fix, 0.2).unwrap();
+        assert_eq!(filt.ukf.p, full.p);
+        assert_eq!(filt.ukf.x, full.x);
     }
 
     #[test]

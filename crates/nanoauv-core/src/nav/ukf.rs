@@ -271,6 +271,70 @@ fn symmetrise<const N: usize>(p: &mut SMatrix<f64, N, N>) {
     }
 }
 
+/// Lower Cholesky factor `L` of `s * (P + P^T) / 2` (so `L L^T = s sym(P)`), or `None` if that
+/// matrix is not positive definite. Column-oriented (left-looking) loop over fixed-size storage:
+/// the inner loops are contiguous column axpys, no temporaries, no copies of `P`.
+#[inline]
+pub fn chol_lower_scaled<const N: usize>(p: &SMatrix<f64, N, N>, s: f64) -> Option<SMatrix<f64, N, N>> {
+    let mut l = SMatrix::<f64, N, N>::zeros();
+    let mut col = [0.0f64; N];
+    for j in 0..N {
+        col[j] = p[(j, j)] * s;
+        for i in (j + 1)..N {
+            col[i] = 0.5 * (p[(i, j)] + p[(j, i)]) * s;
+        }
+        for k in 0..j {
+            let ljk = l[(j, k)];
+            if ljk != 0.0 {
+                let lk = l.column(k);
+                for i in j..N {
+                    col[i] -= lk[i] * ljk;
+                }
+            }
+        }
+        let d = col[j];
+        if !(d > 0.0) {
+            return None;
+        }
+        let ljj = d.sqrt();
+        l[(j, j)] = ljj;
+        let inv = 1.0 / ljj;
+        for i in (j + 1)..N {
+            l[(i, j)] = col[i] * inv;
+        }
+    }
+    Some(l)
+}
+
+/// `acc += sum_k a_k a_k^T` over the columns `a_k` of `d`, lower triangle only (the upper
+/// triangle of `acc` is not touched). Column `j` of the result is accumulated in registers.
+#[inline]
+fn add_outer_lower<const N: usize, const K: usize>(acc: &mut SMatrix<f64, N, N>, d: &SMatrix<f64, N, K>) {
+    for j in 0..N {
+        let mut col = [0.0f64; N];
+        for k in 0..K {
+            let dk = d.column(k);
+            let a = dk[j];
+            for i in j..N {
+                col[i] += dk[i] * a;
+            }
+        }
+        for i in j..N {
+            acc[(i, j)] += col[i];
+        }
+    }
+}
+
+/// Copy the lower triangle onto the upper one.
+#[inline]
+fn mirror_lower<const N: usize>(p: &mut SMatrix<f64, N, N>) {
+    for j in 0..N {
+        for i in (j + 1)..N {
+            p[(j, i)] = p[(i, j)];
+        }
+    }
+}
+
 impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
     /// New filter at `x0` with covariance `p0` (must be finite and symmetric positive definite).
     pub fn new(x0: S, p0: SMatrix<f64, N, N>, params: &UkfParams) -> Result<Self> {
@@ -289,17 +353,14 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         Ok(Ukf { x: x0, p: p0, w })
     }
 
-    /// Columns of `chol((N + lambda) P)`, i.e. the sigma-point offsets.
+    /// Columns of `chol((N + lambda) P)`, i.e. the sigma-point offsets (lower-triangular
+    /// factor of the symmetrised, scaled `P`; see [`chol_lower_scaled`]).
+    #[inline]
     fn sigma_offsets(&self) -> std::result::Result<SMatrix<f64, N, N>, Divergence> {
         if !all_finite(&self.p) || !self.x.is_finite() {
             return Err(Divergence::NonFinite);
         }
-        let mut sp = self.p * (self.w.gamma * self.w.gamma);
-        symmetrise(&mut sp);
-        match Cholesky::new(sp) {
-            Some(c) => Ok(c.unpack()),
-            None => Err(Divergence::NotPositiveDefinite),
-        }
+        chol_lower_scaled(&self.p, self.w.gamma * self.w.gamma).ok_or(Divergence::NotPositiveDefinite)
     }
 
     /// Check that the state is finite and `P` is positive definite.
@@ -323,11 +384,9 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         let mut dp = SMatrix::<f64, N, N>::zeros();
         let mut dm = SMatrix::<f64, N, N>::zeros();
         for j in 0..N {
-            let c: SVector<f64, N> = l.column(j).into_owned();
-            let yp = f(&self.x.retract(&c));
-            let ym = f(&self.x.retract(&(-c)));
-            dp.set_column(j, &y0.local(&yp));
-            dm.set_column(j, &y0.local(&ym));
+            let c: SVector<f64, N> = l.column(j).into();
+            dp.set_column(j, &y0.local(&f(&self.x.retract(&c))));
+            dm.set_column(j, &y0.local(&f(&self.x.retract(&(-c)))));
         }
         if !all_finite(&dp) || !all_finite(&dm) {
             return Err(Divergence::NonFinite);
@@ -347,8 +406,8 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
                 let e0 = mean.local(&y0);
                 let mut acc = SVector::<f64, N>::zeros();
                 for j in 0..N {
-                    acc += mean.local(&y0.retract(&dp.column(j).into_owned())) - e0;
-                    acc += mean.local(&y0.retract(&dm.column(j).into_owned())) - e0;
+                    acc += mean.local(&y0.retract(&dp.column(j).into())) - e0;
+                    acc += mean.local(&y0.retract(&dm.column(j).into())) - e0;
                 }
                 let delta = e0 + acc * wi;
                 mean = mean.retract(&delta);
@@ -357,30 +416,34 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
                 }
             }
         }
-        // covariance in the tangent space of the mean, relative to point 0
+        // covariance in the tangent space of the mean, relative to point 0 (lower triangle)
         let mut p = SMatrix::<f64, N, N>::zeros();
-        let mut d_bar2 = SVector::<f64, N>::zeros();
-        if exact {
-            for j in 0..N {
-                let a = dp.column(j);
-                let b = dm.column(j);
-                p += a * a.transpose() + b * b.transpose();
-                d_bar2 += a + b;
-            }
+        let d_bar2 = if exact {
+            add_outer_lower(&mut p, &dp);
+            add_outer_lower(&mut p, &dm);
+            d_bar
         } else {
             let e0 = mean.local(&y0);
+            let mut d_bar2 = SVector::<f64, N>::zeros();
             for j in 0..N {
-                let a = mean.local(&y0.retract(&dp.column(j).into_owned())) - e0;
-                let b = mean.local(&y0.retract(&dm.column(j).into_owned())) - e0;
-                p += a * a.transpose() + b * b.transpose();
+                let a = mean.local(&y0.retract(&dp.column(j).into())) - e0;
+                let b = mean.local(&y0.retract(&dm.column(j).into())) - e0;
+                dp.set_column(j, &a);
+                dm.set_column(j, &b);
                 d_bar2 += a + b;
             }
+            add_outer_lower(&mut p, &dp);
+            add_outer_lower(&mut p, &dm);
+            d_bar2 * wi
+        };
+        let c0 = self.w.c0;
+        for j in 0..N {
+            let dj = d_bar2[j] * c0;
+            for i in j..N {
+                p[(i, j)] = p[(i, j)] * wi + d_bar2[i] * dj + 0.5 * (q[(i, j)] + q[(j, i)]);
+            }
         }
-        d_bar2 *= wi;
-        p *= wi;
-        p += d_bar2 * d_bar2.transpose() * self.w.c0;
-        p += q;
-        symmetrise(&mut p);
+        mirror_lower(&mut p);
         if !mean.is_finite() || !all_finite(&p) {
             return Err(Divergence::NonFinite);
         }
@@ -399,6 +462,23 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         r: &SMatrix<f64, M, M>,
         residual: impl Fn(&SVector<f64, M>, &SVector<f64, M>) -> SVector<f64, M>,
     ) -> std::result::Result<SVector<f64, M>, Divergence> {
+        self.update_leading(N, h, z, r, residual)
+    }
+
+    /// [`Ukf::update`] for a measurement model that depends only on the leading `support`
+    /// tangent coordinates: `h(x (+) dx)` must not depend on `dx[support..]` (e.g. a
+    /// magnetometer only sees the attitude block). Because the sigma-point offsets are the
+    /// columns of the LOWER-triangular Cholesky factor, columns `j >= support` have zeros in
+    /// rows `0..support`: their sigma points predict exactly `h(x)`, contribute exactly zero to
+    /// every sum and are skipped. The result is identical to [`Ukf::update`].
+    pub fn update_leading<const M: usize>(
+        &mut self,
+        support: usize,
+        h: impl Fn(&S) -> SVector<f64, M>,
+        z: &SVector<f64, M>,
+        r: &SMatrix<f64, M, M>,
+        residual: impl Fn(&SVector<f64, M>, &SVector<f64, M>) -> SVector<f64, M>,
+    ) -> std::result::Result<SVector<f64, M>, Divergence> {
         if !all_finite(z) || !all_finite(r) {
             return Err(Divergence::NonFinite);
         }
@@ -407,25 +487,27 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         if !all_finite(&z0) {
             return Err(Divergence::NonFinite);
         }
+        let ncols = support.min(N);
         let wi = self.w.wi;
         let mut dz_bar = SVector::<f64, M>::zeros();
         let mut szz = SMatrix::<f64, M, M>::zeros();
-        let mut pxz = SMatrix::<f64, N, M>::zeros();
-        for j in 0..N {
-            let c: SVector<f64, N> = l.column(j).into_owned();
+        // (a_j - b_j) as rows: pxz = L * diff
+        let mut diff = SMatrix::<f64, N, M>::zeros();
+        for j in 0..ncols {
+            let c: SVector<f64, N> = l.column(j).into();
             let a = residual(&h(&self.x.retract(&c)), &z0);
             let b = residual(&h(&self.x.retract(&(-c))), &z0);
             szz += a * a.transpose() + b * b.transpose();
             dz_bar += a + b;
             // state deviations are exactly +-c about x (their weighted mean is 0), so the
             // d_bar terms cancel in the cross covariance
-            pxz += c * (a - b).transpose();
+            diff.set_row(j, &(a - b).transpose());
         }
         dz_bar *= wi;
         szz *= wi;
         szz += dz_bar * dz_bar.transpose() * self.w.c0;
         szz += r;
-        pxz *= wi;
+        let pxz: SMatrix<f64, N, M> = (l * diff) * wi;
         symmetrise(&mut szz);
         if !all_finite(&szz) || !all_finite(&pxz) {
             return Err(Divergence::NonFinite);
@@ -437,10 +519,20 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         }
         let chol = Cholesky::new(szz).ok_or(Divergence::NotPositiveDefinite)?;
         // K = Pxz S^-1  <=>  K^T = S^-1 Pxz^T
-        let k: SMatrix<f64, N, M> = chol.solve(&pxz.transpose()).transpose();
-        let x_new = self.x.retract(&(k * nu));
-        let mut p_new = self.p - k * szz * k.transpose();
-        symmetrise(&mut p_new);
+        let kt: SMatrix<f64, M, N> = chol.solve(&pxz.transpose());
+        let x_new = self.x.retract(&(kt.transpose() * nu));
+        // P - K S K^T = P - Pxz K^T (lower triangle, mirrored)
+        let mut p_new = self.p;
+        for j in 0..N {
+            for i in j..N {
+                let mut v = 0.0;
+                for m in 0..M {
+                    v += pxz[(i, m)] * kt[(m, j)];
+                }
+                p_new[(i, j)] = 0.5 * (self.p[(i, j)] + self.p[(j, i)]) - v;
+            }
+        }
+        mirror_lower(&mut p_new);
         if !x_new.is_finite() || !all_finite(&p_new) {
             return Err(Divergence::NonFinite);
         }
