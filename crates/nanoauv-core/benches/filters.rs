@@ -8,13 +8,64 @@
 //! * `hmm/predict`, `hmm/update_ahrs`, `hmm/step`, `hmm/cycle_1s` likewise.
 //!
 //! Single-update benches start from a clone of a filter that has run for 10 s (setup not timed).
+//!
+//! The machine is shared: times are THREAD CPU time (`CLOCK_THREAD_CPUTIME_ID`), not wall time,
+//! so that other processes competing for the cores do not inflate them (cache and frequency
+//! effects remain).
 
 use std::hint::black_box;
 
+use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use nanoauv_core::math::{euler_from_quat, quat_from_euler, Quat, Vec3, Vec6};
 use nanoauv_core::nav::{HmmParams, HmmUkf, NavEstimate, SinsParams, SinsUkf};
 use nanoauv_core::vehicle::{Hydrodynamics, Mismatch, Trim, VehicleParams};
+
+/// Thread CPU time in ns (Linux `clock_gettime(CLOCK_THREAD_CPUTIME_ID)`).
+pub struct CpuTime;
+
+#[repr(C)]
+struct Timespec {
+    tv_sec: i64,
+    tv_nsec: i64,
+}
+
+extern "C" {
+    fn clock_gettime(clk: i32, ts: *mut Timespec) -> i32;
+}
+
+fn thread_cpu_ns() -> u64 {
+    const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
+    let mut ts = Timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: valid pointer to a properly laid out timespec (64-bit Linux)
+    unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+static WALL: WallTime = WallTime;
+
+impl Measurement for CpuTime {
+    type Intermediate = u64;
+    type Value = u64;
+    fn start(&self) -> u64 {
+        thread_cpu_ns()
+    }
+    fn end(&self, i: u64) -> u64 {
+        thread_cpu_ns() - i
+    }
+    fn add(&self, a: &u64, b: &u64) -> u64 {
+        a + b
+    }
+    fn zero(&self) -> u64 {
+        0
+    }
+    fn to_f64(&self, v: &u64) -> f64 {
+        *v as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        WALL.formatter()
+    }
+}
 
 const DT: f64 = 0.01;
 const G: f64 = 9.81;
@@ -116,7 +167,7 @@ fn hmm_step(f: &mut HmmUkf, c: &mut Cruise, k: usize) {
     }
 }
 
-fn sins(cr: &mut Criterion) {
+fn sins(cr: &mut Criterion<CpuTime>) {
     let mut g = cr.benchmark_group("sins");
     let (f0, c0) = sins_filter(10);
     let (fb, wb) = c0.imu();
@@ -152,7 +203,7 @@ fn sins(cr: &mut Criterion) {
     g.finish();
 }
 
-fn hmm(cr: &mut Criterion) {
+fn hmm(cr: &mut Criterion<CpuTime>) {
     let mut g = cr.benchmark_group("hmm");
     let (f0, c0) = hmm_filter(10);
     let (tau, trim) = hmm_inputs();
@@ -188,5 +239,9 @@ fn hmm(cr: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, sins, hmm);
+criterion_group! {
+    name = benches;
+    config = Criterion::default().with_measurement(CpuTime);
+    targets = sins, hmm
+}
 criterion_main!(benches);

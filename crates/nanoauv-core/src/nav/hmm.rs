@@ -50,10 +50,10 @@ use nalgebra::{SMatrix, SVector, Vector2};
 
 use super::estimate::{Divergence, NavEstimate};
 use super::params::HmmParams;
-use super::ukf::{quat_local, quat_retract, ManifoldState, Ukf};
+use super::ukf::{quat_exp, quat_local, quat_retract, ManifoldState, Ukf};
 use crate::error::{check_positive, NanoauvError, Result};
 use crate::math::{
-    c_b_n, euler_from_quat, euler_rate_matrix, quat_integrate, wrap_pi, Quat, Vec3, Vec6,
+    euler_from_quat, euler_rate_matrix, wrap_pi, Quat, Vec3, Vec6,
 };
 use crate::vehicle::{Hydrodynamics, Trim};
 
@@ -109,6 +109,17 @@ impl ManifoldState<HMM_DIM> for HmmState {
             .copy_from(&(other.current_ne - self.current_ne));
         d
     }
+
+    #[inline]
+    fn is_finite(&self) -> bool {
+        // branch-free: v - v is 0 for finite v, NaN otherwise (no quaternion log)
+        let q = self.q.quaternion();
+        let mut t = (q.w - q.w) + (q.i - q.i) + (q.j - q.j) + (q.k - q.k);
+        for v in self.nu.iter().chain(self.pos_n.iter()).chain(self.current_ne.iter()) {
+            t += v - v;
+        }
+        t == 0.0
+    }
 }
 
 /// Explicit-Euler HMM prediction of one state (paper eq. 13), free function so that the UKF
@@ -121,8 +132,9 @@ fn hmm_step(hydro: &Hydrodynamics, x: &HmmState, tau: &Vec6, trim: &Trim, dt: f6
     let nu2 = Vec3::new(x.nu[3], x.nu[4], x.nu[5]);
     HmmState {
         nu: x.nu + dt * nu_dot,
-        pos_n: x.pos_n + dt * (c_b_n(&x.q) * nu1),
-        q: quat_integrate(&x.q, &nu2, dt),
+        pos_n: x.pos_n + dt * x.q.transform_vector(&nu1),
+        // = quat_integrate(q, nu2, dt) (q (x) exp(nu2 dt)) with the trig-free small-angle exp
+        q: x.q * quat_exp(&(nu2 * dt)),
         current_ne: x.current_ne,
     }
 }

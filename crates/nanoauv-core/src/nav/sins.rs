@@ -41,7 +41,7 @@ use crate::math::{c_b_n, euler_from_quat, euler_rate_matrix, skew, Mat3, Quat, V
 
 use super::estimate::{Divergence, NavEstimate};
 use super::params::SinsParams;
-use super::ukf::{quat_local, quat_retract, sub_residual, ManifoldState, Ukf};
+use super::ukf::{quat_exp, quat_local, quat_retract, sub_residual, ManifoldState, Ukf};
 
 /// Tangent dimension of the SINS state.
 pub const SINS_DIM: usize = 15;
@@ -104,26 +104,40 @@ impl ManifoldState<SINS_DIM> for SinsState {
 
     #[inline]
     fn is_finite(&self) -> bool {
+        // branch-free: v - v is 0 for finite v, NaN otherwise
         let q = self.q.quaternion();
-        self.nu1.iter().all(|v| v.is_finite())
-            && self.pos_n.iter().all(|v| v.is_finite())
-            && q.coords.iter().all(|v| v.is_finite())
-            && self.b_a.iter().all(|v| v.is_finite())
-            && self.b_g.iter().all(|v| v.is_finite())
+        let z = |v: &Vec3| (v.x - v.x) + (v.y - v.y) + (v.z - v.z);
+        let t = z(&self.nu1)
+            + z(&self.pos_n)
+            + z(&self.b_a)
+            + z(&self.b_g)
+            + ((q.w - q.w) + (q.i - q.i) + (q.j - q.j) + (q.k - q.k));
+        t == 0.0
     }
 }
 
 /// Strapdown process model `x_{k+1} = x_k + dt f(x_k, u_k)` (explicit Euler, attitude by the
 /// exponential map); see the module documentation.
+///
+/// Evaluated per sigma point (31 times per step), so the gravity term `C_n^b [0, 0, g]` is the
+/// third row of `C_b^n` times `g` (no full rotation) and the attitude increment uses the
+/// trig-free small-angle path of [`quat_exp`].
 #[inline]
 pub fn sins_propagate(x: &SinsState, f_b: &Vec3, w_b: &Vec3, g: f64, dt: f64) -> SinsState {
     let w = w_b - x.b_g;
     let a = f_b - x.b_a;
-    let g_b = x.q.inverse_transform_vector(&Vec3::new(0.0, 0.0, g));
+    let qq = x.q.quaternion();
+    let (qw, qx, qy, qz) = (qq.w, qq.i, qq.j, qq.k);
+    // C_n^b e_z = third row of C_b^n
+    let g_b = Vec3::new(
+        2.0 * (qx * qz - qw * qy),
+        2.0 * (qy * qz + qw * qx),
+        qw * qw - qx * qx - qy * qy + qz * qz,
+    ) * g;
     SinsState {
         nu1: x.nu1 + (a + g_b - w.cross(&x.nu1)) * dt,
         pos_n: x.pos_n + x.q.transform_vector(&x.nu1) * dt,
-        q: quat_retract(&x.q, &(w * dt)),
+        q: x.q * quat_exp(&(w * dt)),
         b_a: x.b_a,
         b_g: x.b_g,
     }

@@ -129,39 +129,73 @@ pub fn quat_local(q: &Quat, other: &Quat) -> Vec3 {
 }
 
 /// Exponential map rotation vector -> unit quaternion.
+///
+/// For `|v| < 0.5` rad (every sigma-point offset and IMU increment in practice) `cos(|v|/2)` and
+/// `sin(|v|/2)/|v|` are evaluated as their Taylor polynomials in `|v|^2` (truncation error
+/// below 1e-19, i.e. exact to rounding; no `sqrt`, `sin`, `cos`); larger angles use libm.
 #[inline]
 pub fn quat_exp(v: &Vec3) -> Quat {
-    let angle = v.norm();
-    let half = 0.5 * angle;
-    // sin(half)/angle, with the series near 0 (also maps a zero vector to the identity)
-    let s = if angle < 1e-8 {
-        0.5 - angle * angle / 48.0
+    let a2 = v.x * v.x + v.y * v.y + v.z * v.z;
+    let (c, s) = if a2 < 0.25 {
+        // h = |v|/2, h2 = h^2 <= 1/16: cos h = sum (-h2)^k/(2k)!, sin(h)/h = sum (-h2)^k/(2k+1)!,
+        // through k = 6 (next terms: h^14/14! < 5e-20, h^14/15! < 3e-21)
+        let h2 = 0.25 * a2;
+        let c = 1.0
+            - h2 * (1.0 / 2.0)
+                * (1.0
+                    - h2 * (1.0 / 12.0)
+                        * (1.0
+                            - h2 * (1.0 / 30.0)
+                                * (1.0
+                                    - h2 * (1.0 / 56.0)
+                                        * (1.0 - h2 * (1.0 / 90.0) * (1.0 - h2 * (1.0 / 132.0))))));
+        let sinc = 1.0
+            - h2 * (1.0 / 6.0)
+                * (1.0
+                    - h2 * (1.0 / 20.0)
+                        * (1.0
+                            - h2 * (1.0 / 42.0)
+                                * (1.0
+                                    - h2 * (1.0 / 72.0)
+                                        * (1.0 - h2 * (1.0 / 110.0) * (1.0 - h2 * (1.0 / 156.0))))));
+        (c, 0.5 * sinc)
     } else {
-        half.sin() / angle
+        let angle = a2.sqrt();
+        let half = 0.5 * angle;
+        (half.cos(), half.sin() / angle)
     };
-    Quat::new_unchecked(nalgebra::Quaternion::new(
-        half.cos(),
-        s * v.x,
-        s * v.y,
-        s * v.z,
-    ))
+    Quat::new_unchecked(nalgebra::Quaternion::new(c, s * v.x, s * v.y, s * v.z))
 }
 
 /// Logarithm map unit quaternion -> rotation vector, accurate for small angles (uses
 /// `atan2(|v|, |w|)` rather than `acos(w)`, which loses half the digits near identity) and
 /// resolving the double cover to the shortest rotation.
+///
+/// For `t = |v|/|w| < 0.15` (angle < 0.3 rad) `2 atan(t)/(t |w|)` is evaluated as the series
+/// `(2/|w|) sum (-t^2)^k/(2k+1)` through k = 9 (truncation < 2e-18, exact to rounding; no
+/// `sqrt`, `atan2`); larger angles use libm.
 #[inline]
 pub fn quat_log(q: &Quat) -> Vec3 {
     let (w, v) = if q.w < 0.0 {
-        (-q.w, -q.vector().into_owned())
+        (-q.w, -q.vector())
     } else {
-        (q.w, q.vector().into_owned())
+        (q.w, q.vector().into())
     };
-    let vn = v.norm();
-    if vn < 1e-12 {
-        // angle = 2 vn / w to first order
-        return v * (2.0 / w.max(f64::MIN_POSITIVE));
+    let vn2 = v.x * v.x + v.y * v.y + v.z * v.z;
+    if vn2 < 0.0225 * w * w {
+        let inv_w = 1.0 / w;
+        let t2 = vn2 * inv_w * inv_w;
+        let series = 1.0
+            - t2 * (1.0 / 3.0
+                - t2 * (1.0 / 5.0
+                    - t2 * (1.0 / 7.0
+                        - t2 * (1.0 / 9.0
+                            - t2 * (1.0 / 11.0
+                                - t2 * (1.0 / 13.0
+                                    - t2 * (1.0 / 15.0 - t2 * (1.0 / 17.0 - t2 * (1.0 / 19.0)))))))));
+        return v * (2.0 * inv_w * series);
     }
+    let vn = vn2.sqrt();
     let angle = 2.0 * vn.atan2(w);
     v * (angle / vn)
 }
@@ -255,9 +289,23 @@ pub struct Ukf<S: ManifoldState<N>, const N: usize> {
     pub w: UtWeights,
 }
 
+/// True if every entry is finite. Branch-free over the contiguous storage (vectorises):
+/// `v - v` is exactly 0 for finite `v` and NaN for +-inf / NaN, so the sum is 0 iff all are finite.
 #[inline]
 fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
-    m.iter().all(|v| v.is_finite())
+    let mut acc = [0.0f64; 4];
+    let s = m.as_slice();
+    let mut chunks = s.chunks_exact(4);
+    for c in &mut chunks {
+        for k in 0..4 {
+            acc[k] += c[k] - c[k];
+        }
+    }
+    let mut t = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for v in chunks.remainder() {
+        t += v - v;
+    }
+    t == 0.0
 }
 
 #[inline]
@@ -272,24 +320,22 @@ fn symmetrise<const N: usize>(p: &mut SMatrix<f64, N, N>) {
 }
 
 /// Lower Cholesky factor `L` of `s * (P + P^T) / 2` (so `L L^T = s sym(P)`), or `None` if that
-/// matrix is not positive definite. Column-oriented (left-looking) loop over fixed-size storage:
-/// the inner loops are contiguous column axpys, no temporaries, no copies of `P`.
+/// matrix is not positive definite. Left-looking column loop over fixed-size storage: every
+/// inner loop runs over a whole column (fixed length, so it unrolls and vectorises; the entries
+/// above the diagonal are computed and discarded), no copies of `P`.
 #[inline]
 pub fn chol_lower_scaled<const N: usize>(p: &SMatrix<f64, N, N>, s: f64) -> Option<SMatrix<f64, N, N>> {
     let mut l = SMatrix::<f64, N, N>::zeros();
-    let mut col = [0.0f64; N];
     for j in 0..N {
-        col[j] = p[(j, j)] * s;
-        for i in (j + 1)..N {
-            col[i] = 0.5 * (p[(i, j)] + p[(j, i)]) * s;
+        let mut col = [0.0f64; N];
+        for (i, c) in col.iter_mut().enumerate() {
+            *c = 0.5 * (p[(i, j)] + p[(j, i)]) * s;
         }
         for k in 0..j {
             let ljk = l[(j, k)];
-            if ljk != 0.0 {
-                let lk = l.column(k);
-                for i in j..N {
-                    col[i] -= lk[i] * ljk;
-                }
+            let lk: [f64; N] = l.as_slice()[k * N..(k + 1) * N].try_into().unwrap_or([0.0; N]);
+            for i in 0..N {
+                col[i] -= lk[i] * ljk;
             }
         }
         let d = col[j];
@@ -297,8 +343,8 @@ pub fn chol_lower_scaled<const N: usize>(p: &SMatrix<f64, N, N>, s: f64) -> Opti
             return None;
         }
         let ljj = d.sqrt();
-        l[(j, j)] = ljj;
         let inv = 1.0 / ljj;
+        l[(j, j)] = ljj;
         for i in (j + 1)..N {
             l[(i, j)] = col[i] * inv;
         }
@@ -306,22 +352,36 @@ pub fn chol_lower_scaled<const N: usize>(p: &SMatrix<f64, N, N>, s: f64) -> Opti
     Some(l)
 }
 
-/// `acc += sum_k a_k a_k^T` over the columns `a_k` of `d`, lower triangle only (the upper
-/// triangle of `acc` is not touched). Column `j` of the result is accumulated in registers.
+/// `acc += sum_k a_k a_k^T` over the columns `a_k` of `d` (lower triangle written; the upper
+/// triangle of `acc` is left for [`mirror_lower`]). Two result columns at a time are
+/// accumulated in registers, from the even row at or above the diagonal (so ~half the
+/// multiply-adds of the full product) with contiguous column loads.
 #[inline]
 fn add_outer_lower<const N: usize, const K: usize>(acc: &mut SMatrix<f64, N, N>, d: &SMatrix<f64, N, K>) {
-    for j in 0..N {
-        let mut col = [0.0f64; N];
+    let ds = d.as_slice();
+    let mut j = 0;
+    while j < N {
+        let two = j + 1 < N;
+        let mut c0 = [0.0f64; N];
+        let mut c1 = [0.0f64; N];
         for k in 0..K {
-            let dk = d.column(k);
-            let a = dk[j];
+            let dk = &ds[k * N..(k + 1) * N];
+            let a0 = dk[j];
+            let a1 = if two { dk[j + 1] } else { 0.0 };
             for i in j..N {
-                col[i] += dk[i] * a;
+                c0[i] += dk[i] * a0;
+                c1[i] += dk[i] * a1;
             }
         }
         for i in j..N {
-            acc[(i, j)] += col[i];
+            acc[(i, j)] += c0[i];
         }
+        if two {
+            for i in (j + 1)..N {
+                acc[(i, j + 1)] += c1[i];
+            }
+        }
+        j += 2;
     }
 }
 
@@ -775,6 +835,36 @@ mod tests {
             // double cover
             let neg = Quat::new_unchecked(-quat_exp(&v).into_inner());
             assert!((quat_log(&neg) - v).norm() <= 1e-15 + 1e-14 * a);
+        }
+    }
+
+    #[test]
+    fn series_exp_log_match_libm_to_rounding() {
+        // reference: the closed forms with libm, across the series/libm switch points
+        let exp_ref = |v: &Vec3| {
+            let a = v.norm();
+            let s = if a == 0.0 { 0.5 } else { (0.5 * a).sin() / a };
+            nalgebra::Quaternion::new((0.5 * a).cos(), s * v.x, s * v.y, s * v.z)
+        };
+        let log_ref = |q: &Quat| {
+            let (w, v) = if q.w < 0.0 { (-q.w, -q.vector()) } else { (q.w, q.vector().into()) };
+            let vn = v.norm();
+            if vn == 0.0 {
+                Vec3::zeros()
+            } else {
+                v * (2.0 * vn.atan2(w) / vn)
+            }
+        };
+        let dir = Vec3::new(0.3, -0.8, 0.52).normalize();
+        for i in 0..=400 {
+            let a = 0.6 * i as f64 / 400.0;
+            let v = dir * a;
+            let q = quat_exp(&v);
+            let e = (q.into_inner().coords - exp_ref(&v).coords).abs().max();
+            assert!(e <= 4e-16, "exp {a}: {e:e}");
+            let l = quat_log(&q);
+            let lr = log_ref(&q);
+            assert!((l - lr).norm() <= 4e-16 * (1.0 + a), "log {a}: {:e}", (l - lr).norm());
         }
     }
 
