@@ -385,6 +385,65 @@ fn add_outer_lower<const N: usize, const K: usize>(acc: &mut SMatrix<f64, N, N>,
     }
 }
 
+/// Largest dimension handled by the register-tiled [`add_outer_lower2`] kernel.
+const TILE_MAX: usize = 16;
+
+/// `acc += sum_k (a_k a_k^T + b_k b_k^T)` over the columns of `a` and `b` (lower triangle; the
+/// upper triangle is left for [`mirror_lower`]). For `N <= 16` the columns are copied into
+/// zero-padded 16-row arrays and the lower triangle is covered by 4x2 tiles whose eight sums
+/// live in registers across the whole k loop (about 1.25x the multiply-adds of the exact
+/// triangle, none of the load/store traffic of a column axpy).
+#[inline]
+fn add_outer_lower2<const N: usize>(
+    acc: &mut SMatrix<f64, N, N>,
+    a: &SMatrix<f64, N, N>,
+    b: &SMatrix<f64, N, N>,
+) {
+    if N > TILE_MAX {
+        add_outer_lower(acc, a);
+        add_outer_lower(acc, b);
+        return;
+    }
+    let mut pa = [[0.0f64; TILE_MAX]; N];
+    let mut pb = [[0.0f64; TILE_MAX]; N];
+    let (sa, sb) = (a.as_slice(), b.as_slice());
+    for k in 0..N {
+        pa[k][..N].copy_from_slice(&sa[k * N..(k + 1) * N]);
+        pb[k][..N].copy_from_slice(&sb[k * N..(k + 1) * N]);
+    }
+    let mut jb = 0;
+    while jb < N {
+        let mut ib = jb & !3;
+        while ib < N {
+            let mut s0 = [0.0f64; 4];
+            let mut s1 = [0.0f64; 4];
+            for cols in [&pa, &pb] {
+                for c in cols.iter() {
+                    let x: &[f64; 4] = c[ib..ib + 4].try_into().unwrap_or(&[0.0; 4]);
+                    let (y0, y1) = (c[jb], c[jb + 1]);
+                    for r in 0..4 {
+                        s0[r] += x[r] * y0;
+                        s1[r] += x[r] * y1;
+                    }
+                }
+            }
+            for r in 0..4 {
+                let i = ib + r;
+                if i < N {
+                    if i >= jb {
+                        acc[(i, jb)] += s0[r];
+                    }
+                    if i > jb && jb + 1 < N {
+                        acc[(i, jb + 1)] += s1[r];
+                    }
+                }
+            }
+            ib += 4;
+        }
+        jb += 2;
+    }
+}
+
 /// Copy the lower triangle onto the upper one.
 #[inline]
 fn mirror_lower<const N: usize>(p: &mut SMatrix<f64, N, N>) {
@@ -479,8 +538,7 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         // covariance in the tangent space of the mean, relative to point 0 (lower triangle)
         let mut p = SMatrix::<f64, N, N>::zeros();
         let d_bar2 = if exact {
-            add_outer_lower(&mut p, &dp);
-            add_outer_lower(&mut p, &dm);
+            add_outer_lower2(&mut p, &dp, &dm);
             d_bar
         } else {
             let e0 = mean.local(&y0);
@@ -492,8 +550,7 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
                 dm.set_column(j, &b);
                 d_bar2 += a + b;
             }
-            add_outer_lower(&mut p, &dp);
-            add_outer_lower(&mut p, &dm);
+            add_outer_lower2(&mut p, &dp, &dm);
             d_bar2 * wi
         };
         let c0 = self.w.c0;
