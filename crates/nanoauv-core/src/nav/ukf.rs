@@ -176,10 +176,11 @@ pub fn quat_exp(v: &Vec3) -> Quat {
 /// `sqrt`, `atan2`); larger angles use libm.
 #[inline]
 pub fn quat_log(q: &Quat) -> Vec3 {
-    let (w, v) = if q.w < 0.0 {
-        (-q.w, -q.vector())
+    let qq = q.quaternion();
+    let (w, v) = if qq.w < 0.0 {
+        (-qq.w, Vec3::new(-qq.i, -qq.j, -qq.k))
     } else {
-        (q.w, q.vector().into())
+        (qq.w, Vec3::new(qq.i, qq.j, qq.k))
     };
     let vn2 = v.x * v.x + v.y * v.y + v.z * v.z;
     if vn2 < 0.0225 * w * w {
@@ -444,6 +445,15 @@ fn add_outer_lower2<const N: usize>(
     }
 }
 
+/// Column `j` as an owned vector (plain slice copy; nalgebra's view-to-owned conversion goes
+/// through an element iterator).
+#[inline]
+fn col_of<const N: usize>(m: &SMatrix<f64, N, N>, j: usize) -> SVector<f64, N> {
+    let mut c = SVector::<f64, N>::zeros();
+    c.as_mut_slice().copy_from_slice(&m.as_slice()[j * N..(j + 1) * N]);
+    c
+}
+
 /// Copy the lower triangle onto the upper one.
 #[inline]
 fn mirror_lower<const N: usize>(p: &mut SMatrix<f64, N, N>) {
@@ -503,7 +513,7 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         let mut dp = SMatrix::<f64, N, N>::zeros();
         let mut dm = SMatrix::<f64, N, N>::zeros();
         for j in 0..N {
-            let c: SVector<f64, N> = l.column(j).into();
+            let c = col_of(&l, j);
             dp.set_column(j, &y0.local(&f(&self.x.retract(&c))));
             dm.set_column(j, &y0.local(&f(&self.x.retract(&(-c)))));
         }
@@ -525,8 +535,8 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
                 let e0 = mean.local(&y0);
                 let mut acc = SVector::<f64, N>::zeros();
                 for j in 0..N {
-                    acc += mean.local(&y0.retract(&dp.column(j).into())) - e0;
-                    acc += mean.local(&y0.retract(&dm.column(j).into())) - e0;
+                    acc += mean.local(&y0.retract(&col_of(&dp, j))) - e0;
+                    acc += mean.local(&y0.retract(&col_of(&dm, j))) - e0;
                 }
                 let delta = e0 + acc * wi;
                 mean = mean.retract(&delta);
@@ -544,8 +554,8 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
             let e0 = mean.local(&y0);
             let mut d_bar2 = SVector::<f64, N>::zeros();
             for j in 0..N {
-                let a = mean.local(&y0.retract(&dp.column(j).into())) - e0;
-                let b = mean.local(&y0.retract(&dm.column(j).into())) - e0;
+                let a = mean.local(&y0.retract(&col_of(&dp, j))) - e0;
+                let b = mean.local(&y0.retract(&col_of(&dm, j))) - e0;
                 dp.set_column(j, &a);
                 dm.set_column(j, &b);
                 d_bar2 += a + b;
@@ -611,7 +621,7 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         // (a_j - b_j) as rows: pxz = L * diff
         let mut diff = SMatrix::<f64, N, M>::zeros();
         for j in 0..ncols {
-            let c: SVector<f64, N> = l.column(j).into();
+            let c = col_of(&l, j);
             let a = residual(&h(&self.x.retract(&c)), &z0);
             let b = residual(&h(&self.x.retract(&(-c))), &z0);
             szz += a * a.transpose() + b * b.transpose();
