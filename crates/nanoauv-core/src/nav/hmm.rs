@@ -50,10 +50,10 @@ use nalgebra::{SMatrix, SVector, Vector2};
 
 use super::estimate::{Divergence, NavEstimate};
 use super::params::HmmParams;
-use super::ukf::{quat_local, quat_retract, ManifoldState, Ukf};
+use super::ukf::{quat_exp, quat_local, quat_retract, ManifoldState, Ukf};
 use crate::error::{check_positive, NanoauvError, Result};
 use crate::math::{
-    c_b_n, euler_from_quat, euler_rate_matrix, quat_integrate, wrap_pi, Quat, Vec3, Vec6,
+    euler_from_quat, euler_rate_matrix, wrap_pi, Quat, Vec3, Vec6,
 };
 use crate::vehicle::{Hydrodynamics, Trim};
 
@@ -109,6 +109,17 @@ impl ManifoldState<HMM_DIM> for HmmState {
             .copy_from(&(other.current_ne - self.current_ne));
         d
     }
+
+    #[inline]
+    fn is_finite(&self) -> bool {
+        // branch-free: v - v is 0 for finite v, NaN otherwise (no quaternion log)
+        let q = self.q.quaternion();
+        let mut t = (q.w - q.w) + (q.i - q.i) + (q.j - q.j) + (q.k - q.k);
+        for v in self.nu.iter().chain(self.pos_n.iter()).chain(self.current_ne.iter()) {
+            t += v - v;
+        }
+        t == 0.0
+    }
 }
 
 /// Explicit-Euler HMM prediction of one state (paper eq. 13), free function so that the UKF
@@ -121,8 +132,9 @@ fn hmm_step(hydro: &Hydrodynamics, x: &HmmState, tau: &Vec6, trim: &Trim, dt: f6
     let nu2 = Vec3::new(x.nu[3], x.nu[4], x.nu[5]);
     HmmState {
         nu: x.nu + dt * nu_dot,
-        pos_n: x.pos_n + dt * (c_b_n(&x.q) * nu1),
-        q: quat_integrate(&x.q, &nu2, dt),
+        pos_n: x.pos_n + dt * x.q.transform_vector(&nu1),
+        // = quat_integrate(q, nu2, dt) (q (x) exp(nu2 dt)) with the trig-free small-angle exp
+        q: x.q * quat_exp(&(nu2 * dt)),
         current_ne: x.current_ne,
     }
 }
@@ -251,7 +263,9 @@ impl HmmUkf {
                 e_ref.z + wrap_pi(e.z - e_ref.z),
             )
         };
-        self.ukf.update(h, euler_meas, &self.r_ahrs, euler_residual)
+        // h depends only on the attitude block (tangent rows 9..12)
+        self.ukf
+            .update_leading(IATT + 3, h, euler_meas, &self.r_ahrs, euler_residual)
     }
 
     /// Depth-sensor update with the absolute pressure `p_pa` (Pa): `h = k_p d + p0`. Returns the
@@ -264,7 +278,10 @@ impl HmmUkf {
         let h = move |x: &HmmState| SVector::<f64, 1>::new(k_p * x.pos_n.z + p0);
         let z = SVector::<f64, 1>::new(p_pa);
         let r = self.r_press;
-        self.ukf.update(h, &z, &r, |a, b| a - b).map(|v| v[0])
+        // h depends only on the position block (tangent rows 6..9)
+        self.ukf
+            .update_leading(IATT, h, &z, &r, |a, b| a - b)
+            .map(|v| v[0])
     }
 
     /// USBL update with the NED position fix `fix_n` (m) and the range-dependent accuracy
@@ -280,7 +297,7 @@ impl HmmUkf {
         let s = self.usbl_std * std_m;
         let r = SMatrix::<f64, 3, 3>::identity() * (s * s);
         self.ukf
-            .update(|x: &HmmState| x.pos_n, fix_n, &r, |a, b| a - b)
+            .update_leading(IATT, |x: &HmmState| x.pos_n, fix_n, &r, |a, b| a - b)
     }
 
     /// Current estimate (position, attitude, generalised velocity).

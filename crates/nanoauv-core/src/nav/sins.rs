@@ -41,7 +41,7 @@ use crate::math::{c_b_n, euler_from_quat, euler_rate_matrix, skew, Mat3, Quat, V
 
 use super::estimate::{Divergence, NavEstimate};
 use super::params::SinsParams;
-use super::ukf::{quat_local, quat_retract, sub_residual, ManifoldState, Ukf};
+use super::ukf::{quat_exp, quat_local, quat_retract, sub_residual, ManifoldState, Ukf};
 
 /// Tangent dimension of the SINS state.
 pub const SINS_DIM: usize = 15;
@@ -104,26 +104,40 @@ impl ManifoldState<SINS_DIM> for SinsState {
 
     #[inline]
     fn is_finite(&self) -> bool {
+        // branch-free: v - v is 0 for finite v, NaN otherwise
         let q = self.q.quaternion();
-        self.nu1.iter().all(|v| v.is_finite())
-            && self.pos_n.iter().all(|v| v.is_finite())
-            && q.coords.iter().all(|v| v.is_finite())
-            && self.b_a.iter().all(|v| v.is_finite())
-            && self.b_g.iter().all(|v| v.is_finite())
+        let z = |v: &Vec3| (v.x - v.x) + (v.y - v.y) + (v.z - v.z);
+        let t = z(&self.nu1)
+            + z(&self.pos_n)
+            + z(&self.b_a)
+            + z(&self.b_g)
+            + ((q.w - q.w) + (q.i - q.i) + (q.j - q.j) + (q.k - q.k));
+        t == 0.0
     }
 }
 
 /// Strapdown process model `x_{k+1} = x_k + dt f(x_k, u_k)` (explicit Euler, attitude by the
 /// exponential map); see the module documentation.
+///
+/// Evaluated per sigma point (31 times per step), so the gravity term `C_n^b [0, 0, g]` is the
+/// third row of `C_b^n` times `g` (no full rotation) and the attitude increment uses the
+/// trig-free small-angle path of [`quat_exp`].
 #[inline]
 pub fn sins_propagate(x: &SinsState, f_b: &Vec3, w_b: &Vec3, g: f64, dt: f64) -> SinsState {
     let w = w_b - x.b_g;
     let a = f_b - x.b_a;
-    let g_b = x.q.inverse_transform_vector(&Vec3::new(0.0, 0.0, g));
+    let qq = x.q.quaternion();
+    let (qw, qx, qy, qz) = (qq.w, qq.i, qq.j, qq.k);
+    // C_n^b e_z = third row of C_b^n
+    let g_b = Vec3::new(
+        2.0 * (qx * qz - qw * qy),
+        2.0 * (qy * qz + qw * qx),
+        qw * qw - qx * qx - qy * qy + qz * qz,
+    ) * g;
     SinsState {
         nu1: x.nu1 + (a + g_b - w.cross(&x.nu1)) * dt,
         pos_n: x.pos_n + x.q.transform_vector(&x.nu1) * dt,
-        q: quat_retract(&x.q, &(w * dt)),
+        q: x.q * quat_exp(&(w * dt)),
         b_a: x.b_a,
         b_g: x.b_g,
     }
@@ -251,7 +265,9 @@ impl SinsUkf {
     /// Magnetometer update (paper eq. 15): `m_b` in tesla, body frame. Returns the innovation.
     pub fn update_mag(&mut self, m_b: &Vec3) -> std::result::Result<Vec3, Divergence> {
         let field = self.field_n;
-        self.ukf.update(
+        // h depends only on the attitude block (tangent rows 6..9)
+        self.ukf.update_leading(
+            9,
             |x| x.q.inverse_transform_vector(&field),
             m_b,
             &self.r_mag,
@@ -265,7 +281,9 @@ impl SinsUkf {
         let (k_p, p0) = (self.k_p, self.p0);
         let z = SVector::<f64, 1>::new(p_pa);
         let r = SMatrix::<f64, 1, 1>::new(self.r_depth);
-        let nu = self.ukf.update(
+        // h depends only on the position block (tangent rows 3..6)
+        let nu = self.ukf.update_leading(
+            6,
             |x| SVector::<f64, 1>::new(k_p * x.pos_n.z + p0),
             &z,
             &r,
@@ -287,7 +305,7 @@ impl SinsUkf {
             return Err(Divergence::NonFinite);
         }
         let r = Mat3::identity() * (s * s);
-        self.ukf.update(|x| x.pos_n, fix_n, &r, sub_residual)
+        self.ukf.update_leading(6, |x| x.pos_n, fix_n, &r, sub_residual)
     }
 
     /// Current estimate; the angular rate is `w - b_g` of the last IMU sample (paper).
@@ -598,6 +616,41 @@ mod tests {
         let mut bad = p.clone();
         bad.ukf.alpha = -1.0;
         assert!(SinsUkf::new(&bad, &init, field(), K_P, P0, 0.01).is_err());
+    }
+
+    #[test]
+    fn leading_support_updates_equal_full_updates() {
+        let c = Circle {
+            u: 0.5,
+            radius: 10.0,
+            depth: 10.0,
+            psi0: 0.0,
+            phi: 0.1,
+            theta: 0.2,
+        };
+        let mut filt = make_filter(&c);
+        for k in 0..200 {
+            let t = k as f64 * 0.01;
+            filt.predict(&c.f_b(t), &c.w_b()).unwrap();
+            filt.update_mag(&c.q(t + 0.01).inverse_transform_vector(&field()))
+                .unwrap();
+        }
+        let m = c.q(2.0).inverse_transform_vector(&field()) * 1.01;
+        let field = field();
+        let mut full = filt.ukf.clone();
+        let nu_full = full
+            .update(|x| x.q.inverse_transform_vector(&field), &m, &filt.r_mag, sub_residual)
+            .unwrap();
+        let nu = filt.update_mag(&m).unwrap();
+        assert_eq!(nu, nu_full);
+        assert_eq!(filt.ukf.p, full.p);
+        assert_eq!(filt.ukf.x, full.x);
+        let fix = c.pos(2.0) + Vec3::new(0.3, -0.2, 0.1);
+        let r = Mat3::identity() * (filt.usbl_std_m * 0.2).powi(2);
+        full.update(|x| x.pos_n, &fix, &r, sub_residual).unwrap();
+        filt.update_usbl(&fix, 0.2).unwrap();
+        assert_eq!(filt.ukf.p, full.p);
+        assert_eq!(filt.ukf.x, full.x);
     }
 
     #[test]

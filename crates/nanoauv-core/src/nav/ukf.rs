@@ -129,39 +129,74 @@ pub fn quat_local(q: &Quat, other: &Quat) -> Vec3 {
 }
 
 /// Exponential map rotation vector -> unit quaternion.
+///
+/// For `|v| < 0.5` rad (every sigma-point offset and IMU increment in practice) `cos(|v|/2)` and
+/// `sin(|v|/2)/|v|` are evaluated as their Taylor polynomials in `|v|^2` (truncation error
+/// below 1e-19, i.e. exact to rounding; no `sqrt`, `sin`, `cos`); larger angles use libm.
 #[inline]
 pub fn quat_exp(v: &Vec3) -> Quat {
-    let angle = v.norm();
-    let half = 0.5 * angle;
-    // sin(half)/angle, with the series near 0 (also maps a zero vector to the identity)
-    let s = if angle < 1e-8 {
-        0.5 - angle * angle / 48.0
+    let a2 = v.x * v.x + v.y * v.y + v.z * v.z;
+    let (c, s) = if a2 < 0.25 {
+        // h = |v|/2, h2 = h^2 <= 1/16: cos h = sum (-h2)^k/(2k)!, sin(h)/h = sum (-h2)^k/(2k+1)!,
+        // through k = 6 (next terms: h^14/14! < 5e-20, h^14/15! < 3e-21)
+        let h2 = 0.25 * a2;
+        let c = 1.0
+            - h2 * (1.0 / 2.0)
+                * (1.0
+                    - h2 * (1.0 / 12.0)
+                        * (1.0
+                            - h2 * (1.0 / 30.0)
+                                * (1.0
+                                    - h2 * (1.0 / 56.0)
+                                        * (1.0 - h2 * (1.0 / 90.0) * (1.0 - h2 * (1.0 / 132.0))))));
+        let sinc = 1.0
+            - h2 * (1.0 / 6.0)
+                * (1.0
+                    - h2 * (1.0 / 20.0)
+                        * (1.0
+                            - h2 * (1.0 / 42.0)
+                                * (1.0
+                                    - h2 * (1.0 / 72.0)
+                                        * (1.0 - h2 * (1.0 / 110.0) * (1.0 - h2 * (1.0 / 156.0))))));
+        (c, 0.5 * sinc)
     } else {
-        half.sin() / angle
+        let angle = a2.sqrt();
+        let half = 0.5 * angle;
+        (half.cos(), half.sin() / angle)
     };
-    Quat::new_unchecked(nalgebra::Quaternion::new(
-        half.cos(),
-        s * v.x,
-        s * v.y,
-        s * v.z,
-    ))
+    Quat::new_unchecked(nalgebra::Quaternion::new(c, s * v.x, s * v.y, s * v.z))
 }
 
 /// Logarithm map unit quaternion -> rotation vector, accurate for small angles (uses
 /// `atan2(|v|, |w|)` rather than `acos(w)`, which loses half the digits near identity) and
 /// resolving the double cover to the shortest rotation.
+///
+/// For `t = |v|/|w| < 0.15` (angle < 0.3 rad) `2 atan(t)/(t |w|)` is evaluated as the series
+/// `(2/|w|) sum (-t^2)^k/(2k+1)` through k = 9 (truncation < 2e-18, exact to rounding; no
+/// `sqrt`, `atan2`); larger angles use libm.
 #[inline]
 pub fn quat_log(q: &Quat) -> Vec3 {
-    let (w, v) = if q.w < 0.0 {
-        (-q.w, -q.vector().into_owned())
+    let qq = q.quaternion();
+    let (w, v) = if qq.w < 0.0 {
+        (-qq.w, Vec3::new(-qq.i, -qq.j, -qq.k))
     } else {
-        (q.w, q.vector().into_owned())
+        (qq.w, Vec3::new(qq.i, qq.j, qq.k))
     };
-    let vn = v.norm();
-    if vn < 1e-12 {
-        // angle = 2 vn / w to first order
-        return v * (2.0 / w.max(f64::MIN_POSITIVE));
+    let vn2 = v.x * v.x + v.y * v.y + v.z * v.z;
+    if vn2 < 0.0225 * w * w {
+        let inv_w = 1.0 / w;
+        let t2 = vn2 * inv_w * inv_w;
+        let series = 1.0
+            - t2 * (1.0 / 3.0
+                - t2 * (1.0 / 5.0
+                    - t2 * (1.0 / 7.0
+                        - t2 * (1.0 / 9.0
+                            - t2 * (1.0 / 11.0
+                                - t2 * (1.0 / 13.0
+                                    - t2 * (1.0 / 15.0 - t2 * (1.0 / 17.0 - t2 * (1.0 / 19.0)))))))));
+        return v * (2.0 * inv_w * series);
     }
+    let vn = vn2.sqrt();
     let angle = 2.0 * vn.atan2(w);
     v * (angle / vn)
 }
@@ -255,9 +290,23 @@ pub struct Ukf<S: ManifoldState<N>, const N: usize> {
     pub w: UtWeights,
 }
 
+/// True if every entry is finite. Branch-free over the contiguous storage (vectorises):
+/// `v - v` is exactly 0 for finite `v` and NaN for +-inf / NaN, so the sum is 0 iff all are finite.
 #[inline]
 fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
-    m.iter().all(|v| v.is_finite())
+    let mut acc = [0.0f64; 4];
+    let s = m.as_slice();
+    let mut chunks = s.chunks_exact(4);
+    for c in &mut chunks {
+        for k in 0..4 {
+            acc[k] += c[k] - c[k];
+        }
+    }
+    let mut t = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for v in chunks.remainder() {
+        t += v - v;
+    }
+    t == 0.0
 }
 
 #[inline]
@@ -267,6 +316,150 @@ fn symmetrise<const N: usize>(p: &mut SMatrix<f64, N, N>) {
             let v = 0.5 * (p[(i, j)] + p[(j, i)]);
             p[(i, j)] = v;
             p[(j, i)] = v;
+        }
+    }
+}
+
+/// Lower Cholesky factor `L` of `s * (P + P^T) / 2` (so `L L^T = s sym(P)`), or `None` if that
+/// matrix is not positive definite. Left-looking column loop over fixed-size storage: every
+/// inner loop runs over a whole column (fixed length, so it unrolls and vectorises; the entries
+/// above the diagonal are computed and discarded), no copies of `P`.
+#[inline]
+pub fn chol_lower_scaled<const N: usize>(p: &SMatrix<f64, N, N>, s: f64) -> Option<SMatrix<f64, N, N>> {
+    let mut l = SMatrix::<f64, N, N>::zeros();
+    for j in 0..N {
+        let mut col = [0.0f64; N];
+        for (i, c) in col.iter_mut().enumerate() {
+            *c = 0.5 * (p[(i, j)] + p[(j, i)]) * s;
+        }
+        for k in 0..j {
+            let ljk = l[(j, k)];
+            let lk: [f64; N] = l.as_slice()[k * N..(k + 1) * N].try_into().unwrap_or([0.0; N]);
+            for i in 0..N {
+                col[i] -= lk[i] * ljk;
+            }
+        }
+        let d = col[j];
+        if !(d > 0.0) {
+            return None;
+        }
+        let ljj = d.sqrt();
+        let inv = 1.0 / ljj;
+        l[(j, j)] = ljj;
+        for i in (j + 1)..N {
+            l[(i, j)] = col[i] * inv;
+        }
+    }
+    Some(l)
+}
+
+/// `acc += sum_k a_k a_k^T` over the columns `a_k` of `d` (lower triangle written; the upper
+/// triangle of `acc` is left for [`mirror_lower`]). Two result columns at a time are
+/// accumulated in registers, from the even row at or above the diagonal (so ~half the
+/// multiply-adds of the full product) with contiguous column loads.
+#[inline]
+fn add_outer_lower<const N: usize, const K: usize>(acc: &mut SMatrix<f64, N, N>, d: &SMatrix<f64, N, K>) {
+    let ds = d.as_slice();
+    let mut j = 0;
+    while j < N {
+        let two = j + 1 < N;
+        let mut c0 = [0.0f64; N];
+        let mut c1 = [0.0f64; N];
+        for k in 0..K {
+            let dk = &ds[k * N..(k + 1) * N];
+            let a0 = dk[j];
+            let a1 = if two { dk[j + 1] } else { 0.0 };
+            for i in j..N {
+                c0[i] += dk[i] * a0;
+                c1[i] += dk[i] * a1;
+            }
+        }
+        for i in j..N {
+            acc[(i, j)] += c0[i];
+        }
+        if two {
+            for i in (j + 1)..N {
+                acc[(i, j + 1)] += c1[i];
+            }
+        }
+        j += 2;
+    }
+}
+
+/// Largest dimension handled by the register-tiled [`add_outer_lower2`] kernel.
+const TILE_MAX: usize = 16;
+
+/// `acc += sum_k (a_k a_k^T + b_k b_k^T)` over the columns of `a` and `b` (lower triangle; the
+/// upper triangle is left for [`mirror_lower`]). For `N <= 16` the columns are copied into
+/// zero-padded 16-row arrays and the lower triangle is covered by 4x2 tiles whose eight sums
+/// live in registers across the whole k loop (about 1.25x the multiply-adds of the exact
+/// triangle, none of the load/store traffic of a column axpy).
+#[inline]
+fn add_outer_lower2<const N: usize>(
+    acc: &mut SMatrix<f64, N, N>,
+    a: &SMatrix<f64, N, N>,
+    b: &SMatrix<f64, N, N>,
+) {
+    if N > TILE_MAX {
+        add_outer_lower(acc, a);
+        add_outer_lower(acc, b);
+        return;
+    }
+    let mut pa = [[0.0f64; TILE_MAX]; N];
+    let mut pb = [[0.0f64; TILE_MAX]; N];
+    let (sa, sb) = (a.as_slice(), b.as_slice());
+    for k in 0..N {
+        pa[k][..N].copy_from_slice(&sa[k * N..(k + 1) * N]);
+        pb[k][..N].copy_from_slice(&sb[k * N..(k + 1) * N]);
+    }
+    let mut jb = 0;
+    while jb < N {
+        let mut ib = jb & !3;
+        while ib < N {
+            let mut s0 = [0.0f64; 4];
+            let mut s1 = [0.0f64; 4];
+            for cols in [&pa, &pb] {
+                for c in cols.iter() {
+                    let x: &[f64; 4] = c[ib..ib + 4].try_into().unwrap_or(&[0.0; 4]);
+                    let (y0, y1) = (c[jb], c[jb + 1]);
+                    for r in 0..4 {
+                        s0[r] += x[r] * y0;
+                        s1[r] += x[r] * y1;
+                    }
+                }
+            }
+            for r in 0..4 {
+                let i = ib + r;
+                if i < N {
+                    if i >= jb {
+                        acc[(i, jb)] += s0[r];
+                    }
+                    if i > jb && jb + 1 < N {
+                        acc[(i, jb + 1)] += s1[r];
+                    }
+                }
+            }
+            ib += 4;
+        }
+        jb += 2;
+    }
+}
+
+/// Column `j` as an owned vector (plain slice copy; nalgebra's view-to-owned conversion goes
+/// through an element iterator).
+#[inline]
+fn col_of<const N: usize>(m: &SMatrix<f64, N, N>, j: usize) -> SVector<f64, N> {
+    let mut c = SVector::<f64, N>::zeros();
+    c.as_mut_slice().copy_from_slice(&m.as_slice()[j * N..(j + 1) * N]);
+    c
+}
+
+/// Copy the lower triangle onto the upper one.
+#[inline]
+fn mirror_lower<const N: usize>(p: &mut SMatrix<f64, N, N>) {
+    for j in 0..N {
+        for i in (j + 1)..N {
+            p[(j, i)] = p[(i, j)];
         }
     }
 }
@@ -289,17 +482,14 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         Ok(Ukf { x: x0, p: p0, w })
     }
 
-    /// Columns of `chol((N + lambda) P)`, i.e. the sigma-point offsets.
+    /// Columns of `chol((N + lambda) P)`, i.e. the sigma-point offsets (lower-triangular
+    /// factor of the symmetrised, scaled `P`; see [`chol_lower_scaled`]).
+    #[inline]
     fn sigma_offsets(&self) -> std::result::Result<SMatrix<f64, N, N>, Divergence> {
         if !all_finite(&self.p) || !self.x.is_finite() {
             return Err(Divergence::NonFinite);
         }
-        let mut sp = self.p * (self.w.gamma * self.w.gamma);
-        symmetrise(&mut sp);
-        match Cholesky::new(sp) {
-            Some(c) => Ok(c.unpack()),
-            None => Err(Divergence::NotPositiveDefinite),
-        }
+        chol_lower_scaled(&self.p, self.w.gamma * self.w.gamma).ok_or(Divergence::NotPositiveDefinite)
     }
 
     /// Check that the state is finite and `P` is positive definite.
@@ -323,11 +513,9 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         let mut dp = SMatrix::<f64, N, N>::zeros();
         let mut dm = SMatrix::<f64, N, N>::zeros();
         for j in 0..N {
-            let c: SVector<f64, N> = l.column(j).into_owned();
-            let yp = f(&self.x.retract(&c));
-            let ym = f(&self.x.retract(&(-c)));
-            dp.set_column(j, &y0.local(&yp));
-            dm.set_column(j, &y0.local(&ym));
+            let c = col_of(&l, j);
+            dp.set_column(j, &y0.local(&f(&self.x.retract(&c))));
+            dm.set_column(j, &y0.local(&f(&self.x.retract(&(-c)))));
         }
         if !all_finite(&dp) || !all_finite(&dm) {
             return Err(Divergence::NonFinite);
@@ -347,8 +535,8 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
                 let e0 = mean.local(&y0);
                 let mut acc = SVector::<f64, N>::zeros();
                 for j in 0..N {
-                    acc += mean.local(&y0.retract(&dp.column(j).into_owned())) - e0;
-                    acc += mean.local(&y0.retract(&dm.column(j).into_owned())) - e0;
+                    acc += mean.local(&y0.retract(&col_of(&dp, j))) - e0;
+                    acc += mean.local(&y0.retract(&col_of(&dm, j))) - e0;
                 }
                 let delta = e0 + acc * wi;
                 mean = mean.retract(&delta);
@@ -357,30 +545,32 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
                 }
             }
         }
-        // covariance in the tangent space of the mean, relative to point 0
+        // covariance in the tangent space of the mean, relative to point 0 (lower triangle)
         let mut p = SMatrix::<f64, N, N>::zeros();
-        let mut d_bar2 = SVector::<f64, N>::zeros();
-        if exact {
-            for j in 0..N {
-                let a = dp.column(j);
-                let b = dm.column(j);
-                p += a * a.transpose() + b * b.transpose();
-                d_bar2 += a + b;
-            }
+        let d_bar2 = if exact {
+            add_outer_lower2(&mut p, &dp, &dm);
+            d_bar
         } else {
             let e0 = mean.local(&y0);
+            let mut d_bar2 = SVector::<f64, N>::zeros();
             for j in 0..N {
-                let a = mean.local(&y0.retract(&dp.column(j).into_owned())) - e0;
-                let b = mean.local(&y0.retract(&dm.column(j).into_owned())) - e0;
-                p += a * a.transpose() + b * b.transpose();
+                let a = mean.local(&y0.retract(&col_of(&dp, j))) - e0;
+                let b = mean.local(&y0.retract(&col_of(&dm, j))) - e0;
+                dp.set_column(j, &a);
+                dm.set_column(j, &b);
                 d_bar2 += a + b;
             }
+            add_outer_lower2(&mut p, &dp, &dm);
+            d_bar2 * wi
+        };
+        let c0 = self.w.c0;
+        for j in 0..N {
+            let dj = d_bar2[j] * c0;
+            for i in j..N {
+                p[(i, j)] = p[(i, j)] * wi + d_bar2[i] * dj + 0.5 * (q[(i, j)] + q[(j, i)]);
+            }
         }
-        d_bar2 *= wi;
-        p *= wi;
-        p += d_bar2 * d_bar2.transpose() * self.w.c0;
-        p += q;
-        symmetrise(&mut p);
+        mirror_lower(&mut p);
         if !mean.is_finite() || !all_finite(&p) {
             return Err(Divergence::NonFinite);
         }
@@ -399,6 +589,23 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         r: &SMatrix<f64, M, M>,
         residual: impl Fn(&SVector<f64, M>, &SVector<f64, M>) -> SVector<f64, M>,
     ) -> std::result::Result<SVector<f64, M>, Divergence> {
+        self.update_leading(N, h, z, r, residual)
+    }
+
+    /// [`Ukf::update`] for a measurement model that depends only on the leading `support`
+    /// tangent coordinates: `h(x (+) dx)` must not depend on `dx[support..]` (e.g. a
+    /// magnetometer only sees the attitude block). Because the sigma-point offsets are the
+    /// columns of the LOWER-triangular Cholesky factor, columns `j >= support` have zeros in
+    /// rows `0..support`: their sigma points predict exactly `h(x)`, contribute exactly zero to
+    /// every sum and are skipped. The result is identical to [`Ukf::update`].
+    pub fn update_leading<const M: usize>(
+        &mut self,
+        support: usize,
+        h: impl Fn(&S) -> SVector<f64, M>,
+        z: &SVector<f64, M>,
+        r: &SMatrix<f64, M, M>,
+        residual: impl Fn(&SVector<f64, M>, &SVector<f64, M>) -> SVector<f64, M>,
+    ) -> std::result::Result<SVector<f64, M>, Divergence> {
         if !all_finite(z) || !all_finite(r) {
             return Err(Divergence::NonFinite);
         }
@@ -407,25 +614,27 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         if !all_finite(&z0) {
             return Err(Divergence::NonFinite);
         }
+        let ncols = support.min(N);
         let wi = self.w.wi;
         let mut dz_bar = SVector::<f64, M>::zeros();
         let mut szz = SMatrix::<f64, M, M>::zeros();
-        let mut pxz = SMatrix::<f64, N, M>::zeros();
-        for j in 0..N {
-            let c: SVector<f64, N> = l.column(j).into_owned();
+        // (a_j - b_j) as rows: pxz = L * diff
+        let mut diff = SMatrix::<f64, N, M>::zeros();
+        for j in 0..ncols {
+            let c = col_of(&l, j);
             let a = residual(&h(&self.x.retract(&c)), &z0);
             let b = residual(&h(&self.x.retract(&(-c))), &z0);
             szz += a * a.transpose() + b * b.transpose();
             dz_bar += a + b;
             // state deviations are exactly +-c about x (their weighted mean is 0), so the
             // d_bar terms cancel in the cross covariance
-            pxz += c * (a - b).transpose();
+            diff.set_row(j, &(a - b).transpose());
         }
         dz_bar *= wi;
         szz *= wi;
         szz += dz_bar * dz_bar.transpose() * self.w.c0;
         szz += r;
-        pxz *= wi;
+        let pxz: SMatrix<f64, N, M> = (l * diff) * wi;
         symmetrise(&mut szz);
         if !all_finite(&szz) || !all_finite(&pxz) {
             return Err(Divergence::NonFinite);
@@ -437,10 +646,20 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         }
         let chol = Cholesky::new(szz).ok_or(Divergence::NotPositiveDefinite)?;
         // K = Pxz S^-1  <=>  K^T = S^-1 Pxz^T
-        let k: SMatrix<f64, N, M> = chol.solve(&pxz.transpose()).transpose();
-        let x_new = self.x.retract(&(k * nu));
-        let mut p_new = self.p - k * szz * k.transpose();
-        symmetrise(&mut p_new);
+        let kt: SMatrix<f64, M, N> = chol.solve(&pxz.transpose());
+        let x_new = self.x.retract(&(kt.transpose() * nu));
+        // P - K S K^T = P - Pxz K^T (lower triangle, mirrored)
+        let mut p_new = self.p;
+        for j in 0..N {
+            for i in j..N {
+                let mut v = 0.0;
+                for m in 0..M {
+                    v += pxz[(i, m)] * kt[(m, j)];
+                }
+                p_new[(i, j)] = 0.5 * (self.p[(i, j)] + self.p[(j, i)]) - v;
+            }
+        }
+        mirror_lower(&mut p_new);
         if !x_new.is_finite() || !all_finite(&p_new) {
             return Err(Divergence::NonFinite);
         }
@@ -683,6 +902,36 @@ mod tests {
             // double cover
             let neg = Quat::new_unchecked(-quat_exp(&v).into_inner());
             assert!((quat_log(&neg) - v).norm() <= 1e-15 + 1e-14 * a);
+        }
+    }
+
+    #[test]
+    fn series_exp_log_match_libm_to_rounding() {
+        // reference: the closed forms with libm, across the series/libm switch points
+        let exp_ref = |v: &Vec3| {
+            let a = v.norm();
+            let s = if a == 0.0 { 0.5 } else { (0.5 * a).sin() / a };
+            nalgebra::Quaternion::new((0.5 * a).cos(), s * v.x, s * v.y, s * v.z)
+        };
+        let log_ref = |q: &Quat| {
+            let (w, v) = if q.w < 0.0 { (-q.w, -q.vector()) } else { (q.w, q.vector().into()) };
+            let vn = v.norm();
+            if vn == 0.0 {
+                Vec3::zeros()
+            } else {
+                v * (2.0 * vn.atan2(w) / vn)
+            }
+        };
+        let dir = Vec3::new(0.3, -0.8, 0.52).normalize();
+        for i in 0..=400 {
+            let a = 0.6 * i as f64 / 400.0;
+            let v = dir * a;
+            let q = quat_exp(&v);
+            let e = (q.into_inner().coords - exp_ref(&v).coords).abs().max();
+            assert!(e <= 4e-16, "exp {a}: {e:e}");
+            let l = quat_log(&q);
+            let lr = log_ref(&q);
+            assert!((l - lr).norm() <= 4e-16 * (1.0 + a), "log {a}: {:e}", (l - lr).norm());
         }
     }
 
