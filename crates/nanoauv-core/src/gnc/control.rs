@@ -53,7 +53,7 @@ impl Default for LqrParams {
             q_diag: [400.0, 0.0, 0.0, 0.0, 25.0, 25.0, 0.0, 100.0, 100.0],
             q_int: [100.0, 20.0, 20.0],
             r_diag: [4.0, 4.0, 4.0],
-            max_thrust_n: [2.0, 2.0, 2.0],
+            max_thrust_n: [1.0, 1.0, 0.6],
             fd_step: 1e-6,
         }
     }

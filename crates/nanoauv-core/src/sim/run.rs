@@ -217,9 +217,12 @@ impl Prepared {
             NanoauvError::param("vehicle.thrusters", "thrusters cannot produce surge force")
         })? * b.transpose()
             * f0;
-        // The controller saturates exactly where the vehicle's thrusters do.
+        // The controller may saturate below the vehicle's thruster limits, never above them.
         let mut lqr_params = config.lqr.clone();
-        lqr_params.max_thrust_n = config.vehicle.thrusters.limits();
+        let hw = config.vehicle.thrusters.limits();
+        for (m, h) in lqr_params.max_thrust_n.iter_mut().zip(hw) {
+            *m = m.min(h);
+        }
         let lqr = LqrController::design(
             &lqr_params,
             |x, u| lqr_model(&nominal, &config, x, u),
