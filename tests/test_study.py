@@ -56,6 +56,14 @@ def slow_evaluator(x: np.ndarray) -> pd.DataFrame:
     return cheap_evaluator(x)
 
 
+def simulator_evaluator(x: np.ndarray) -> pd.DataFrame:
+    """The real objective: SINS open loop on the zig-zag (one mission per point, ~0.2 s)."""
+    import nanoauv
+
+    return nanoauv.objective(x, filter="sins", loop="open", trajectories=("zigzag",), outages=[(60.0, 30.0)],
+                             threads=1)
+
+
 class Counting:
     def __init__(self, evaluator):
         self.evaluator = evaluator
@@ -289,3 +297,20 @@ def test_resume_inside_an_interrupted_batch(tmp_path, optimizer):
     assert counter.points == 5
     np.testing.assert_allclose(study.history[PARAMS].to_numpy(), ref.history[PARAMS].to_numpy(), atol=1e-9)
     assert db_rows(db)["index"].tolist() == list(range(18))
+
+
+def test_killed_real_simulator_study_resumes_like_an_uninterrupted_one(tmp_path):
+    """The resume guarantee with the real simulator as the objective (BO, same seed)."""
+    budget, kill_after = 14, 8
+    extra = {"trajectories": ["zigzag"]}
+    ref = run_uninterrupted(tmp_path, "bo", budget, evaluator=simulator_evaluator, **extra)
+    study, n_at_kill, counter = run_killed_then_resumed(
+        tmp_path, "bo", budget, kill_after, evaluator_spec="test_study:simulator_evaluator",
+        resume_evaluator=simulator_evaluator, timeout=120.0, **extra)
+    rows = db_rows(Path(study.db))
+    assert len(rows) == budget
+    assert rows["index"].tolist() == list(range(budget))
+    assert counter.points == budget - n_at_kill
+    np.testing.assert_array_equal(study.history[PARAMS].to_numpy(), ref.history[PARAMS].to_numpy())
+    np.testing.assert_array_equal(study.history["J"].to_numpy(float), ref.history["J"].to_numpy(float))
+    assert study.best.index == ref.best.index and study.best.J == ref.best.J
