@@ -252,6 +252,51 @@ fn truth_estimate(s: &RigidBodyState) -> NavEstimate {
     }
 }
 
+/// The depth and USBL updates that both filters share (paper eq. 14 and 17).
+trait PositionAided {
+    fn depth(&mut self, p_pa: f64) -> std::result::Result<(), Divergence>;
+    fn usbl(&mut self, fix_n: &Vec3, accuracy_m: f64) -> std::result::Result<(), Divergence>;
+}
+
+impl PositionAided for SinsUkf {
+    fn depth(&mut self, p_pa: f64) -> std::result::Result<(), Divergence> {
+        self.update_depth(p_pa).map(|_| ())
+    }
+    fn usbl(&mut self, fix_n: &Vec3, accuracy_m: f64) -> std::result::Result<(), Divergence> {
+        self.update_usbl(fix_n, accuracy_m).map(|_| ())
+    }
+}
+
+impl PositionAided for HmmUkf {
+    fn depth(&mut self, p_pa: f64) -> std::result::Result<(), Divergence> {
+        self.update_depth(p_pa).map(|_| ())
+    }
+    fn usbl(&mut self, fix_n: &Vec3, accuracy_m: f64) -> std::result::Result<(), Divergence> {
+        self.update_usbl(fix_n, accuracy_m).map(|_| ())
+    }
+}
+
+/// Apply the pressure and USBL updates due at this step after the filter-specific update
+/// result `prior`; the first divergence stops the chain. The USBL R is weighted by the fix
+/// accuracy the USBL model predicts at the fix's range (home transponder at the origin).
+#[inline]
+fn position_updates<F: PositionAided>(
+    f: &mut F,
+    prior: std::result::Result<(), Divergence>,
+    pressure: Option<f64>,
+    fix: Option<Vec3>,
+    usbl: &UsblModel,
+) -> std::result::Result<(), Divergence> {
+    prior?;
+    if let Some(p) = pressure {
+        f.depth(p)?;
+    }
+    if let Some(z) = fix {
+        f.usbl(&z, usbl.predicted_fix_std(z.norm()))?;
+    }
+    Ok(())
+}
+
 /// Simulate one mission. `log`, when given, receives every table; `cancel` stops the run early
 /// with [`NanoauvError::Cancelled`].
 pub fn run(
@@ -474,41 +519,18 @@ pub fn run(
                 est = truth_estimate(&state);
             }
             Navigator::Sins(f) => {
-                let mut r: std::result::Result<(), Divergence> = Ok(());
-                if mag_now {
-                    r = f.update_mag(&mag_m).map(|_| ());
-                }
-                if let (Ok(()), Some(p)) = (&r, pressure) {
-                    r = f.update_depth(p).map(|_| ());
-                }
-                if let (Ok(()), Some(z)) = (&r, fix) {
-                    let std = usbl.predicted_fix_std(z.norm());
-                    r = f.update_usbl(&z, std).map(|_| ());
-                }
-                if let Err(d) = r {
-                    divergence = Some(d);
-                }
+                // MAG at its rate, then the shared depth and USBL updates.
+                let r = if mag_now { f.update_mag(&mag_m).map(|_| ()) } else { Ok(()) };
+                divergence = position_updates(f.as_mut(), r, pressure, fix, &usbl).err();
                 est = f.estimate();
                 if logging {
                     est_std = f.std_devs();
                 }
             }
             Navigator::Hmm(f, ahrs) => {
-                let mut r: std::result::Result<(), Divergence> = Ok(());
-                if imu_now {
-                    // The AHRS output was integrated to t in the previous step.
-                    r = f.update_ahrs(&ahrs.euler()).map(|_| ());
-                }
-                if let (Ok(()), Some(p)) = (&r, pressure) {
-                    r = f.update_depth(p).map(|_| ());
-                }
-                if let (Ok(()), Some(z)) = (&r, fix) {
-                    let std = usbl.predicted_fix_std(z.norm());
-                    r = f.update_usbl(&z, std).map(|_| ());
-                }
-                if let Err(d) = r {
-                    divergence = Some(d);
-                }
+                // The AHRS output was integrated to t in the previous step.
+                let r = if imu_now { f.update_ahrs(&ahrs.euler()).map(|_| ()) } else { Ok(()) };
+                divergence = position_updates(f.as_mut(), r, pressure, fix, &usbl).err();
                 est = f.estimate();
                 if logging {
                     est_std = f.std_devs();
