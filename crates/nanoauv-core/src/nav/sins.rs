@@ -1,15 +1,25 @@
 //! SINS-based unscented Kalman filter (paper eq. 12, Titterton & Weston 2004 strapdown
 //! mechanisation, attitude as in Cheon & Kim 2007).
 //!
-//! State `x = [nu1, eta1, q_b^n, b_a, b_g]`, error/tangent dimension 15:
+//! State `x = [nu1, q_b^n, b_a, b_g, eta1]`, error/tangent dimension 15:
 //!
 //! | index | block | unit |
 //! |---|---|---|
 //! | 0..3 | body velocity nu1 = [u, v, w] | m/s |
-//! | 3..6 | NED position eta1 | m |
-//! | 6..9 | body-frame attitude error `dtheta` (`q = q_hat (x) exp(dtheta)`) | rad |
-//! | 9..12 | accelerometer bias b_a | m/s^2 |
-//! | 12..15 | gyroscope bias b_g | rad/s |
+//! | 3..6 | body-frame attitude error `dtheta` (`q = q_hat (x) exp(dtheta)`) | rad |
+//! | 6..9 | accelerometer bias b_a | m/s^2 |
+//! | 9..12 | gyroscope bias b_g | rad/s |
+//! | 12..15 | NED position eta1 | m |
+//!
+//! The order is chosen for cost, not by convention (any order gives the same filter up to the
+//! choice of the UT square root: the sigma points are drawn from the lower Cholesky factor of
+//! the covariance in THIS order, and every Cholesky factor is a valid UT square root):
+//! * the position comes last because it is *passive* in the process model (it enters neither
+//!   the other states' dynamics nor its own increment `C_b^n nu1 dt`): the Cholesky columns of
+//!   the position block are `[0; d]`, their sigma points propagate to exactly
+//!   `f(x) (+) [0; d]` and are not evaluated ([`Ukf::predict_with_passive_tail`]);
+//! * the attitude comes right after the velocity, so the magnetometer (attitude only) needs
+//!   the first 6 Cholesky columns only ([`Ukf::update_leading`]).
 //!
 //! The IMU sample `(f, w)` is the input of the time update (100 Hz). Process model,
 //! explicit Euler as in the paper:
@@ -51,6 +61,19 @@ pub type Mat15 = SMatrix<f64, SINS_DIM, SINS_DIM>;
 /// 15-vector.
 pub type Vec15 = SVector<f64, SINS_DIM>;
 
+/// First tangent index of the body velocity nu1.
+pub const I_NU1: usize = 0;
+/// First tangent index of the attitude error.
+pub const I_ATT: usize = 3;
+/// First tangent index of the accelerometer bias.
+pub const I_BA: usize = 6;
+/// First tangent index of the gyroscope bias.
+pub const I_BG: usize = 9;
+/// First tangent index of the NED position (the passive tail, see the module docs).
+pub const I_POS: usize = 12;
+/// Number of trailing passive tangent coordinates (the position).
+const PASSIVE_TAIL: usize = SINS_DIM - I_POS;
+
 /// Full SINS state (see the module documentation for the tangent layout).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SinsState {
@@ -81,24 +104,24 @@ impl ManifoldState<SINS_DIM> for SinsState {
     #[inline]
     fn retract(&self, dx: &Vec15) -> Self {
         SinsState {
-            nu1: self.nu1 + seg(dx, 0),
-            pos_n: self.pos_n + seg(dx, 3),
-            q: quat_retract(&self.q, &seg(dx, 6)),
-            b_a: self.b_a + seg(dx, 9),
-            b_g: self.b_g + seg(dx, 12),
+            nu1: self.nu1 + seg(dx, I_NU1),
+            pos_n: self.pos_n + seg(dx, I_POS),
+            q: quat_retract(&self.q, &seg(dx, I_ATT)),
+            b_a: self.b_a + seg(dx, I_BA),
+            b_g: self.b_g + seg(dx, I_BG),
         }
     }
 
     #[inline]
     fn local(&self, other: &Self) -> Vec15 {
         let mut d = Vec15::zeros();
-        d.fixed_rows_mut::<3>(0).copy_from(&(other.nu1 - self.nu1));
-        d.fixed_rows_mut::<3>(3)
+        d.fixed_rows_mut::<3>(I_NU1).copy_from(&(other.nu1 - self.nu1));
+        d.fixed_rows_mut::<3>(I_POS)
             .copy_from(&(other.pos_n - self.pos_n));
-        d.fixed_rows_mut::<3>(6)
+        d.fixed_rows_mut::<3>(I_ATT)
             .copy_from(&quat_local(&self.q, &other.q));
-        d.fixed_rows_mut::<3>(9).copy_from(&(other.b_a - self.b_a));
-        d.fixed_rows_mut::<3>(12).copy_from(&(other.b_g - self.b_g));
+        d.fixed_rows_mut::<3>(I_BA).copy_from(&(other.b_a - self.b_a));
+        d.fixed_rows_mut::<3>(I_BG).copy_from(&(other.b_g - self.b_g));
         d
     }
 
@@ -196,15 +219,15 @@ impl SinsUkf {
         }
         let mut d = Vec15::zeros();
         let stds = [
-            params.p0_nu1_std,
-            params.p0_eta1_std,
-            params.p0_att_std,
-            params.p0_ba_std,
-            params.p0_bg_std,
+            (I_NU1, params.p0_nu1_std),
+            (I_POS, params.p0_eta1_std),
+            (I_ATT, params.p0_att_std),
+            (I_BA, params.p0_ba_std),
+            (I_BG, params.p0_bg_std),
         ];
-        for (b, s) in stds.iter().enumerate() {
+        for (b, s) in stds.iter() {
             for i in 0..3 {
-                d[3 * b + i] = s * s;
+                d[b + i] = s * s;
             }
         }
         let ukf = Ukf::new(x0, Mat15::from_diagonal(&d), &params.ukf)?;
@@ -237,14 +260,14 @@ impl SinsUkf {
         let [qa, qg, qba, qbg] = &self.q_c;
         let mut q = Mat15::zeros();
         let sqg = s * qg;
-        q.fixed_view_mut::<3, 3>(0, 0)
+        q.fixed_view_mut::<3, 3>(I_NU1, I_NU1)
             .copy_from(&((qa + sqg * s.transpose()) * dt));
-        q.fixed_view_mut::<3, 3>(0, 6).copy_from(&(sqg * dt));
-        q.fixed_view_mut::<3, 3>(6, 0)
+        q.fixed_view_mut::<3, 3>(I_NU1, I_ATT).copy_from(&(sqg * dt));
+        q.fixed_view_mut::<3, 3>(I_ATT, I_NU1)
             .copy_from(&(sqg.transpose() * dt));
-        q.fixed_view_mut::<3, 3>(6, 6).copy_from(&(qg * dt));
-        q.fixed_view_mut::<3, 3>(9, 9).copy_from(&(qba * dt));
-        q.fixed_view_mut::<3, 3>(12, 12).copy_from(&(qbg * dt));
+        q.fixed_view_mut::<3, 3>(I_ATT, I_ATT).copy_from(&(qg * dt));
+        q.fixed_view_mut::<3, 3>(I_BA, I_BA).copy_from(&(qba * dt));
+        q.fixed_view_mut::<3, 3>(I_BG, I_BG).copy_from(&(qbg * dt));
         q
     }
 
@@ -256,8 +279,11 @@ impl SinsUkf {
         }
         let q = self.process_noise();
         let (g, dt) = (self.gravity, self.dt);
-        self.ukf
-            .predict(|x| sins_propagate(x, f_b, w_b, g, dt), &q)?;
+        // the position is passive in sins_propagate: pos' = pos + C(q) nu1 dt
+        self.ukf.predict_with_passive_tail::<PASSIVE_TAIL>(
+            |x| sins_propagate(x, f_b, w_b, g, dt),
+            &q,
+        )?;
         self.last_w = *w_b;
         Ok(())
     }
@@ -265,9 +291,9 @@ impl SinsUkf {
     /// Magnetometer update (paper eq. 15): `m_b` in tesla, body frame. Returns the innovation.
     pub fn update_mag(&mut self, m_b: &Vec3) -> std::result::Result<Vec3, Divergence> {
         let field = self.field_n;
-        // h depends only on the attitude block (tangent rows 6..9)
+        // h depends only on the attitude block (tangent rows 3..6)
         self.ukf.update_leading(
-            9,
+            I_ATT + 3,
             |x| x.q.inverse_transform_vector(&field),
             m_b,
             &self.r_mag,
@@ -281,9 +307,9 @@ impl SinsUkf {
         let (k_p, p0) = (self.k_p, self.p0);
         let z = SVector::<f64, 1>::new(p_pa);
         let r = SMatrix::<f64, 1, 1>::new(self.r_depth);
-        // h depends only on the position block (tangent rows 3..6)
+        // h depends only on the position block (tangent rows 12..15, the last ones)
         let nu = self.ukf.update_leading(
-            6,
+            I_POS + 3,
             |x| SVector::<f64, 1>::new(k_p * x.pos_n.z + p0),
             &z,
             &r,
@@ -305,7 +331,8 @@ impl SinsUkf {
             return Err(Divergence::NonFinite);
         }
         let r = Mat3::identity() * (s * s);
-        self.ukf.update_leading(6, |x| x.pos_n, fix_n, &r, sub_residual)
+        self.ukf
+            .update_leading(I_POS + 3, |x| x.pos_n, fix_n, &r, sub_residual)
     }
 
     /// Current estimate; the angular rate is `w - b_g` of the last IMU sample (paper).
@@ -326,24 +353,24 @@ impl SinsUkf {
     pub fn std_devs(&self) -> [f64; 12] {
         let p = &self.ukf.p;
         let sq = |v: f64| v.max(0.0).sqrt();
-        let patt: Mat3 = p.fixed_view::<3, 3>(6, 6).into_owned();
+        let patt: Mat3 = p.fixed_view::<3, 3>(I_ATT, I_ATT).into_owned();
         let pe = match euler_rate_matrix(&euler_from_quat(&self.ukf.x.q)) {
             Some(t) => t * patt * t.transpose(),
             None => patt,
         };
         [
-            sq(p[(3, 3)]),
-            sq(p[(4, 4)]),
-            sq(p[(5, 5)]),
+            sq(p[(I_POS, I_POS)]),
+            sq(p[(I_POS + 1, I_POS + 1)]),
+            sq(p[(I_POS + 2, I_POS + 2)]),
             sq(pe[(0, 0)]),
             sq(pe[(1, 1)]),
             sq(pe[(2, 2)]),
-            sq(p[(0, 0)]),
-            sq(p[(1, 1)]),
-            sq(p[(2, 2)]),
-            sq(p[(12, 12)]),
-            sq(p[(13, 13)]),
-            sq(p[(14, 14)]),
+            sq(p[(I_NU1, I_NU1)]),
+            sq(p[(I_NU1 + 1, I_NU1 + 1)]),
+            sq(p[(I_NU1 + 2, I_NU1 + 2)]),
+            sq(p[(I_BG, I_BG)]),
+            sq(p[(I_BG + 1, I_BG + 1)]),
+            sq(p[(I_BG + 2, I_BG + 2)]),
         ]
     }
 
@@ -651,6 +678,73 @@ mod tests {
         filt.update_usbl(&fix, 0.2).unwrap();
         assert_eq!(filt.ukf.p, full.p);
         assert_eq!(filt.ukf.x, full.x);
+    }
+
+    #[test]
+    fn passive_position_predict_equals_full_predict() {
+        // the identity f(x (+) [0; d]) = f(x) (+) [0; d] of the position tail ...
+        let c = Circle {
+            u: 0.5,
+            radius: 5.0,
+            depth: 20.0,
+            psi0: -1.0,
+            phi: 0.1,
+            theta: -0.15,
+        };
+        let x = SinsState {
+            nu1: c.nu1(0.0),
+            pos_n: c.pos(0.0),
+            q: c.q(0.0),
+            b_a: Vec3::new(0.01, -0.02, 0.03),
+            b_g: Vec3::new(-1e-3, 2e-3, 5e-4),
+        };
+        let (f, w) = (c.f_b(0.0), c.w_b());
+        let mut d = Vec15::zeros();
+        d.fixed_rows_mut::<3>(I_POS).copy_from(&Vec3::new(0.7, -1.3, 0.4));
+        let lhs = sins_propagate(&x.retract(&d), &f, &w, G, 0.01);
+        let rhs = sins_propagate(&x, &f, &w, G, 0.01).retract(&d);
+        assert!(lhs.local(&rhs).norm() < 1e-14);
+        // ... makes the tail-skipping predict equal to the full one, with a fully correlated P
+        let mut filt = make_filter(&c);
+        for k in 0..300 {
+            let t = k as f64 * 0.01;
+            filt.predict(&c.f_b(t), &c.w_b()).unwrap();
+            filt.update_mag(&(c.q(t + 0.01).inverse_transform_vector(&field()) * 1.002))
+                .unwrap();
+            if (k + 1) % 100 == 0 {
+                filt.update_usbl(&(c.pos(t + 0.01) + Vec3::new(0.5, -0.3, 0.2)), 0.3)
+                    .unwrap();
+            }
+        }
+        assert!(filt.ukf.p[(I_POS, I_NU1)].abs() > 1e-6 && filt.ukf.p[(I_POS, I_ATT + 2)].abs() > 1e-9);
+        let mut full = filt.ukf.clone();
+        let q = filt.process_noise();
+        let (f, w) = (c.f_b(3.0), c.w_b());
+        full.predict(|x| sins_propagate(x, &f, &w, G, 0.01), &q).unwrap();
+        filt.predict(&f, &w).unwrap();
+        let dx = full.x.local(&filt.ukf.x).abs().max();
+        let dp = (full.p - filt.ukf.p).abs().max();
+        assert!(dx < 1e-12 && dp < 1e-12, "{dx:e} {dp:e}");
+    }
+
+    #[test]
+    fn retract_local_round_trip() {
+        let x = SinsState {
+            nu1: Vec3::new(0.5, 0.1, -0.1),
+            pos_n: Vec3::new(1.0, 2.0, 3.0),
+            q: quat_from_euler(&Vec3::new(0.1, -0.2, 3.1)),
+            b_a: Vec3::new(0.01, 0.02, 0.03),
+            b_g: Vec3::new(-1e-3, 1e-3, 2e-3),
+        };
+        let mut dx = Vec15::zeros();
+        for i in 0..SINS_DIM {
+            dx[i] = 0.01 * (i as f64 + 1.0) * if i % 2 == 0 { 1.0 } else { -1.0 };
+        }
+        let y = x.retract(&dx);
+        assert!((x.local(&y) - dx).norm() < 1e-12);
+        assert!((y.pos_n - x.pos_n - seg(&dx, I_POS)).norm() < 1e-15);
+        assert!((quat_local(&x.q, &y.q) - seg(&dx, I_ATT)).norm() < 1e-15);
+        assert!((y.b_g - x.b_g - seg(&dx, I_BG)).norm() < 1e-15);
     }
 
     #[test]

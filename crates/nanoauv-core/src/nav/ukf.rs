@@ -504,18 +504,47 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         f: impl Fn(&S) -> S,
         q: &SMatrix<f64, N, N>,
     ) -> std::result::Result<(), Divergence> {
+        self.predict_with_passive_tail::<0>(f, q)
+    }
+
+    /// [`Ukf::predict`] for a process model whose last `K` tangent coordinates are *passive*:
+    ///
+    /// `f(x (+) [0; d]) = f(x) (+) [0; d]` for every `d` in R^K (and `x` near the estimate),
+    ///
+    /// i.e. those coordinates influence neither the dynamics of any other state nor their own
+    /// increment (they are translated unchanged; e.g. a NED position whose derivative
+    /// `C_b^n nu1` does not depend on the position). Because the sigma-point offsets are the
+    /// columns of the LOWER-triangular Cholesky factor `L` of `(N + lambda) P`, columns
+    /// `j >= N - K` are of the form `[0; d_j]`; their propagated points are therefore exactly
+    /// `f(x) (+) (+-[0; d_j])`, whose deviation from the propagated centre `f(x)` is `+-L[:, j]`
+    /// itself (`retract`/`local` mutually inverse). `f` is not called for these `2K` points.
+    /// The result equals [`Ukf::predict`] up to rounding (the full predict evaluates the same
+    /// identity in floating point). `K = 0` is [`Ukf::predict`]. The caller is responsible for
+    /// the identity holding for its `f` (test it against `predict`).
+    pub fn predict_with_passive_tail<const K: usize>(
+        &mut self,
+        f: impl Fn(&S) -> S,
+        q: &SMatrix<f64, N, N>,
+    ) -> std::result::Result<(), Divergence> {
         let l = self.sigma_offsets()?;
         let y0 = f(&self.x);
         if !y0.is_finite() {
             return Err(Divergence::NonFinite);
         }
+        let active = N - K.min(N);
         // propagated deviations relative to the propagated centre point
         let mut dp = SMatrix::<f64, N, N>::zeros();
         let mut dm = SMatrix::<f64, N, N>::zeros();
-        for j in 0..N {
+        for j in 0..active {
             let c = col_of(&l, j);
             dp.set_column(j, &y0.local(&f(&self.x.retract(&c))));
             dm.set_column(j, &y0.local(&f(&self.x.retract(&(-c)))));
+        }
+        // passive tail: the deviations are the offsets themselves
+        for j in active..N {
+            let c = col_of(&l, j);
+            dp.set_column(j, &c);
+            dm.set_column(j, &(-c));
         }
         if !all_finite(&dp) || !all_finite(&dm) {
             return Err(Divergence::NonFinite);
@@ -523,7 +552,8 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         let wi = self.w.wi;
         // first mean estimate in the tangent space of y0
         let mut d_bar = SVector::<f64, N>::zeros();
-        for j in 0..N {
+        // (the passive-tail pairs +-c sum to exactly zero)
+        for j in 0..active {
             d_bar += dp.column(j) + dm.column(j);
         }
         d_bar *= wi;
