@@ -6,8 +6,17 @@
 //! 14-dimensional error state
 //!
 //! ```text
-//! dx = [d_nu1 (0..3), d_nu2 (3..6), d_eta1 (6..9), d_theta (9..12), d_u_c (12), d_v_c (13)]
+//! dx = [d_nu1 (0..3), d_nu2 (3..6), d_theta (6..9), d_u_c (9), d_v_c (10), d_eta1 (11..14)]
 //! ```
+//!
+//! The order is chosen for cost (the filter is the same UKF in any order up to the choice of the
+//! UT square root: the sigma points are drawn from the lower Cholesky factor of the covariance
+//! in THIS order, and every Cholesky factor is a valid UT square root): the position is last
+//! because it is *passive* in the process model (it enters neither `nu_dot` nor its own
+//! increment `C_b^n nu1 dt`), so its Cholesky columns `[0; d]` propagate to exactly
+//! `f(x) (+) [0; d]` and are not evaluated ([`Ukf::predict_with_passive_tail`]); the attitude
+//! follows the velocities so the AHRS update needs only the first 9 Cholesky columns
+//! ([`Ukf::update_leading`]).
 //!
 //! where `d_theta` is a body-frame rotation vector, `q = q_ref (x) exp(d_theta)` (Cheon 2007
 //! treatment of the quaternion: 3-vector in the sigma points, quaternion mean on the manifold, see
@@ -68,7 +77,13 @@ pub type HmmVec = SVector<f64, HMM_DIM>;
 pub type HmmMat = SMatrix<f64, HMM_DIM, HMM_DIM>;
 
 /// Index of the first attitude error component in the error state.
-const IATT: usize = 9;
+const IATT: usize = 6;
+/// Index of the first (north) water-current component in the error state.
+const ICUR: usize = 9;
+/// Index of the first position component in the error state (the passive tail).
+const IPOS: usize = 11;
+/// Number of trailing passive error-state components (the position).
+const PASSIVE_TAIL: usize = HMM_DIM - IPOS;
 
 /// Full (manifold) state of the HMM filter.
 #[derive(Debug, Clone, PartialEq)]
@@ -92,20 +107,20 @@ impl ManifoldState<HMM_DIM> for HmmState {
         let dth = Vec3::new(dx[IATT], dx[IATT + 1], dx[IATT + 2]);
         Self {
             nu: self.nu + dx.fixed_rows::<6>(0),
-            pos_n: self.pos_n + dx.fixed_rows::<3>(6),
+            pos_n: self.pos_n + dx.fixed_rows::<3>(IPOS),
             q: quat_retract(&self.q, &dth),
-            current_ne: self.current_ne + dx.fixed_rows::<2>(12),
+            current_ne: self.current_ne + dx.fixed_rows::<2>(ICUR),
         }
     }
 
     fn local(&self, other: &Self) -> HmmVec {
         let mut d = HmmVec::zeros();
         d.fixed_rows_mut::<6>(0).copy_from(&(other.nu - self.nu));
-        d.fixed_rows_mut::<3>(6)
+        d.fixed_rows_mut::<3>(IPOS)
             .copy_from(&(other.pos_n - self.pos_n));
         d.fixed_rows_mut::<3>(IATT)
             .copy_from(&quat_local(&self.q, &other.q));
-        d.fixed_rows_mut::<2>(12)
+        d.fixed_rows_mut::<2>(ICUR)
             .copy_from(&(other.current_ne - self.current_ne));
         d
     }
@@ -198,11 +213,11 @@ impl HmmUkf {
             for i in 0..3 {
                 v[i] = s[0];
                 v[3 + i] = s[1];
-                v[6 + i] = s[2];
+                v[IPOS + i] = s[2];
                 v[IATT + i] = s[3];
             }
-            v[12] = s[4];
-            v[13] = s[4];
+            v[ICUR] = s[4];
+            v[ICUR + 1] = s[4];
             v
         };
         let s0 = block([
@@ -242,8 +257,11 @@ impl HmmUkf {
     pub fn predict(&mut self, tau: &Vec6, trim: &Trim) -> std::result::Result<(), Divergence> {
         let hydro = &self.hydro;
         let dt = self.dt;
-        self.ukf
-            .predict(|x| hmm_step(hydro, x, tau, trim, dt), &self.q_step)
+        // the position is passive in hmm_step: pos' = pos + dt C(q) nu1
+        self.ukf.predict_with_passive_tail::<PASSIVE_TAIL>(
+            |x| hmm_step(hydro, x, tau, trim, dt),
+            &self.q_step,
+        )
     }
 
     /// AHRS update with the Mahony filter's Euler angles (phi, theta, psi) in rad. Returns the
@@ -263,7 +281,7 @@ impl HmmUkf {
                 e_ref.z + wrap_pi(e.z - e_ref.z),
             )
         };
-        // h depends only on the attitude block (tangent rows 9..12)
+        // h depends only on the attitude block (tangent rows 6..9)
         self.ukf
             .update_leading(IATT + 3, h, euler_meas, &self.r_ahrs, euler_residual)
     }
@@ -278,9 +296,9 @@ impl HmmUkf {
         let h = move |x: &HmmState| SVector::<f64, 1>::new(k_p * x.pos_n.z + p0);
         let z = SVector::<f64, 1>::new(p_pa);
         let r = self.r_press;
-        // h depends only on the position block (tangent rows 6..9)
+        // h depends only on the position block (tangent rows 11..14, the last ones)
         self.ukf
-            .update_leading(IATT, h, &z, &r, |a, b| a - b)
+            .update_leading(IPOS + 3, h, &z, &r, |a, b| a - b)
             .map(|v| v[0])
     }
 
@@ -297,7 +315,7 @@ impl HmmUkf {
         let s = self.usbl_std * std_m;
         let r = SMatrix::<f64, 3, 3>::identity() * (s * s);
         self.ukf
-            .update_leading(IATT, |x: &HmmState| x.pos_n, fix_n, &r, |a, b| a - b)
+            .update_leading(IPOS + 3, |x: &HmmState| x.pos_n, fix_n, &r, |a, b| a - b)
     }
 
     /// Current estimate (position, attitude, generalised velocity).
@@ -324,9 +342,9 @@ impl HmmUkf {
             None => patt,
         };
         [
-            sd(6),
-            sd(7),
-            sd(8),
+            sd(IPOS),
+            sd(IPOS + 1),
+            sd(IPOS + 2),
             pe[(0, 0)].max(0.0).sqrt(),
             pe[(1, 1)].max(0.0).sqrt(),
             pe[(2, 2)].max(0.0).sqrt(),
@@ -349,7 +367,7 @@ impl HmmUkf {
         &self.ukf.x
     }
 
-    /// Error-state covariance (14x14, ordering in the module docs).
+    /// Error-state covariance (14x14, ordering in the module docs: position last).
     pub fn covariance(&self) -> &HmmMat {
         &self.ukf.p
     }
@@ -537,23 +555,73 @@ mod tests {
     }
 
     #[test]
+    fn passive_position_predict_equals_full_predict() {
+        let h = hydro();
+        let tau = turn_tau(&h, 0.5, 0.05);
+        let trim = Trim {
+            delta_buoyancy_n: 0.01,
+            mass_x_m: 0.002,
+        };
+        // the identity f(x (+) [0; d]) = f(x) (+) [0; d] of the position tail ...
+        let x = HmmState {
+            nu: Vec6::new(0.5, 0.02, 0.01, 0.01, -0.02, 0.05),
+            pos_n: Vec3::new(3.0, -4.0, 10.0),
+            q: quat_from_euler(&Vec3::new(0.1, 0.05, 2.0)),
+            current_ne: Vector2::new(0.05, -0.03),
+        };
+        let mut d = HmmVec::zeros();
+        d.fixed_rows_mut::<3>(IPOS).copy_from(&Vec3::new(0.7, -1.3, 0.4));
+        let lhs = hmm_step(&h, &x.retract(&d), &tau, &trim, DT);
+        let rhs = hmm_step(&h, &x, &tau, &trim, DT).retract(&d);
+        assert!(lhs.local(&rhs).norm() < 1e-14);
+        // ... makes the tail-skipping predict equal to the full one, with a correlated P
+        let init = NavEstimate {
+            pos_n: x.pos_n,
+            q: x.q,
+            nu: x.nu,
+        };
+        let p = HmmParams {
+            p0_current_std: 0.1,
+            ..Default::default()
+        };
+        let mut f = HmmUkf::new(&p, hydro(), &init, K_P, P0, DT).unwrap();
+        for k in 1..=300 {
+            f.predict(&tau, &trim).unwrap();
+            let e = euler_from_quat(&f.state().q);
+            f.update_ahrs(&(e + Vec3::new(0.01, -0.005, 0.02))).unwrap();
+            if k % 100 == 0 {
+                f.update_usbl(&(f.state().pos_n + Vec3::new(0.5, -0.3, 0.2)), 1.0)
+                    .unwrap();
+            }
+        }
+        assert!(f.ukf.p[(IPOS, 0)].abs() > 1e-6 && f.ukf.p[(IPOS + 1, IATT + 2)].abs() > 1e-9);
+        let mut full = f.ukf.clone();
+        full.predict(|x| hmm_step(&h, x, &tau, &trim, DT), &f.q_step)
+            .unwrap();
+        f.predict(&tau, &trim).unwrap();
+        let dx = full.x.local(&f.ukf.x).abs().max();
+        let dp = (full.p - f.ukf.p).abs().max();
+        assert!(dx < 1e-12 && dp < 1e-12, "{dx:e} {dp:e}");
+    }
+
+    #[test]
     fn process_noise_is_per_step_at_100hz_and_scales_with_dt() {
         let p = HmmParams::default();
         let init = NavEstimate::at_rest(Vec3::new(0.0, 0.0, 10.0));
         let f = HmmUkf::new(&p, hydro(), &init, K_P, P0, DT).unwrap();
         let q = f.process_noise();
         assert!((q[(0, 0)].sqrt() - 1e-3).abs() < 1e-15);
-        assert!((q[(6, 6)].sqrt() - 0.01).abs() < 1e-15);
+        assert!((q[(IPOS, IPOS)].sqrt() - 0.01).abs() < 1e-15);
         assert!((q[(IATT, IATT)].sqrt() - 0.01f64.to_radians()).abs() < 1e-15);
-        assert!((q[(13, 13)].sqrt() - 1e-3).abs() < 1e-15);
+        assert!((q[(ICUR + 1, ICUR + 1)].sqrt() - 1e-3).abs() < 1e-15);
         let f2 = HmmUkf::new(&p, hydro(), &init, K_P, P0, 0.02).unwrap();
-        assert!((f2.process_noise()[(6, 6)] / q[(6, 6)] - 2.0).abs() < 1e-12);
+        assert!((f2.process_noise()[(IPOS, IPOS)] / q[(IPOS, IPOS)] - 2.0).abs() < 1e-12);
         // tuning a = [Q_nu1, Q_eta1, Q_nu2, Q_eta2, R_AHRS]
         let t = crate::nav::params::apply_tuning_hmm(&p, &[1.0, 2.0, 0.0, -1.0, 0.0]).unwrap();
         let ft = HmmUkf::new(&t, hydro(), &init, K_P, P0, DT).unwrap();
         let qt = ft.process_noise();
         assert!((qt[(0, 0)] / q[(0, 0)] - 10.0).abs() < 1e-9);
-        assert!((qt[(6, 6)] / q[(6, 6)] - 100.0).abs() < 1e-9);
+        assert!((qt[(IPOS, IPOS)] / q[(IPOS, IPOS)] - 100.0).abs() < 1e-9);
         assert!((qt[(3, 3)] / q[(3, 3)] - 1.0).abs() < 1e-9);
         assert!((qt[(IATT, IATT)] / q[(IATT, IATT)] - 0.1).abs() < 1e-9);
         let sd = f.std_devs();
