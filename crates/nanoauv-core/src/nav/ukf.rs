@@ -321,21 +321,35 @@ fn symmetrise<const N: usize>(p: &mut SMatrix<f64, N, N>) {
 }
 
 /// Lower Cholesky factor `L` of `s * (P + P^T) / 2` (so `L L^T = s sym(P)`), or `None` if that
-/// matrix is not positive definite. Left-looking column loop over fixed-size storage: every
-/// inner loop runs over a whole column (fixed length, so it unrolls and vectorises; the entries
-/// above the diagonal are computed and discarded), no copies of `P`.
+/// matrix is not positive definite. See [`chol_lower_scaled_cols`].
 #[inline]
 pub fn chol_lower_scaled<const N: usize>(p: &SMatrix<f64, N, N>, s: f64) -> Option<SMatrix<f64, N, N>> {
-    let mut l = SMatrix::<f64, N, N>::zeros();
-    for j in 0..N {
+    chol_lower_scaled_cols(p, s, N)
+}
+
+/// The first `ncols` columns of the lower Cholesky factor `L` of `s * (P + P^T) / 2` (the
+/// remaining columns are returned as zeros), or `None` if the leading `ncols x ncols` block is
+/// not positive definite (for `ncols = N`: if the matrix is not positive definite). The first
+/// `ncols` columns of `L` depend only on the first `ncols` columns of `P` and are bitwise the
+/// same as those of the full factorisation.
+///
+/// Left-looking column loop over stack arrays, lower triangle only (rows `i >= j` of column
+/// `j`, about `N^3/6` multiply-adds for the full factor), no copies of `P`.
+#[inline]
+pub fn chol_lower_scaled_cols<const N: usize>(
+    p: &SMatrix<f64, N, N>,
+    s: f64,
+    ncols: usize,
+) -> Option<SMatrix<f64, N, N>> {
+    let mut l = [[0.0f64; N]; N];
+    for j in 0..ncols.min(N) {
         let mut col = [0.0f64; N];
-        for (i, c) in col.iter_mut().enumerate() {
-            *c = 0.5 * (p[(i, j)] + p[(j, i)]) * s;
+        for i in j..N {
+            col[i] = 0.5 * (p[(i, j)] + p[(j, i)]) * s;
         }
-        for k in 0..j {
-            let ljk = l[(j, k)];
-            let lk: [f64; N] = l.as_slice()[k * N..(k + 1) * N].try_into().unwrap_or([0.0; N]);
-            for i in 0..N {
+        for lk in l.iter().take(j) {
+            let ljk = lk[j];
+            for i in j..N {
                 col[i] -= lk[i] * ljk;
             }
         }
@@ -345,12 +359,17 @@ pub fn chol_lower_scaled<const N: usize>(p: &SMatrix<f64, N, N>, s: f64) -> Opti
         }
         let ljj = d.sqrt();
         let inv = 1.0 / ljj;
-        l[(j, j)] = ljj;
+        let lj = &mut l[j];
+        lj[j] = ljj;
         for i in (j + 1)..N {
-            l[(i, j)] = col[i] * inv;
+            lj[i] = col[i] * inv;
         }
     }
-    Some(l)
+    let mut out = SMatrix::<f64, N, N>::zeros();
+    for (j, lj) in l.iter().enumerate() {
+        out.as_mut_slice()[j * N..(j + 1) * N].copy_from_slice(lj);
+    }
+    Some(out)
 }
 
 /// `acc += sum_k a_k a_k^T` over the columns `a_k` of `d` (lower triangle written; the upper
@@ -627,7 +646,12 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
     /// magnetometer only sees the attitude block). Because the sigma-point offsets are the
     /// columns of the LOWER-triangular Cholesky factor, columns `j >= support` have zeros in
     /// rows `0..support`: their sigma points predict exactly `h(x)`, contribute exactly zero to
-    /// every sum and are skipped. The result is identical to [`Ukf::update`].
+    /// every sum and are skipped. Only those leading `support` columns of the factor are
+    /// computed (they are bitwise the columns of the full factor, so the result is identical to
+    /// [`Ukf::update`]). Consequently, for `support < N` only the leading `support x support`
+    /// block of `P` is checked for definiteness here ([`Divergence::NotPositiveDefinite`]); an
+    /// indefinite trailing Schur complement is reported by the next full factorisation (the
+    /// next [`Ukf::predict`], full-support update or [`Ukf::status`]).
     pub fn update_leading<const M: usize>(
         &mut self,
         support: usize,
@@ -639,12 +663,18 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         if !all_finite(z) || !all_finite(r) {
             return Err(Divergence::NonFinite);
         }
-        let l = self.sigma_offsets()?;
+        let ncols = support.min(N);
+        // only the first `ncols` Cholesky columns are used and computed (bitwise equal to
+        // those of the full factor); see the doc comment for the definiteness check
+        if !all_finite(&self.p) || !self.x.is_finite() {
+            return Err(Divergence::NonFinite);
+        }
+        let l = chol_lower_scaled_cols(&self.p, self.w.gamma * self.w.gamma, ncols)
+            .ok_or(Divergence::NotPositiveDefinite)?;
         let z0 = h(&self.x);
         if !all_finite(&z0) {
             return Err(Divergence::NonFinite);
         }
-        let ncols = support.min(N);
         let wi = self.w.wi;
         let mut dz_bar = SVector::<f64, M>::zeros();
         let mut szz = SMatrix::<f64, M, M>::zeros();
