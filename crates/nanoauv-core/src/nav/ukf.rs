@@ -118,6 +118,11 @@ impl<const N: usize> ManifoldState<N> for SVector<f64, N> {
 /// (Cheon & Kim 2007 use the same multiplicative error). Exact exponential map.
 #[inline]
 pub fn quat_retract(q: &Quat, dtheta: &Vec3) -> Quat {
+    // exactly q for a zero offset (exp(0) = 1 and q (x) 1 = q in floating point): sigma
+    // points along Cholesky columns past the attitude block skip the exp and the product
+    if dtheta.x == 0.0 && dtheta.y == 0.0 && dtheta.z == 0.0 {
+        return *q;
+    }
     q * quat_exp(dtheta)
 }
 
