@@ -697,9 +697,9 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         if !all_finite(&nu) {
             return Err(Divergence::NonFinite);
         }
-        let chol = Cholesky::new(szz).ok_or(Divergence::NotPositiveDefinite)?;
-        // K = Pxz S^-1  <=>  K^T = S^-1 Pxz^T
-        let kt: SMatrix<f64, M, N> = chol.solve(&pxz.transpose());
+        // K = Pxz S^-1  <=>  K^T = S^-1 Pxz^T = L^-T L^-1 Pxz^T with S = L L^T
+        let ls = chol_lower_scaled(&szz, 1.0).ok_or(Divergence::NotPositiveDefinite)?;
+        let kt = chol_solve_t(&ls, &pxz);
         let x_new = self.x.retract(&(kt.transpose() * nu));
         // P - K S K^T = P - Pxz K^T (lower triangle, mirrored)
         let mut p_new = self.p;
@@ -720,6 +720,42 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         self.p = p_new;
         Ok(nu)
     }
+}
+
+/// `S^-1 B^T` for `S = L L^T` (`L` lower triangular with positive diagonal, from
+/// [`chol_lower_scaled`]) and `B` given as `N x M`: forward then back substitution per column of
+/// `B^T`, on stack arrays.
+#[inline]
+fn chol_solve_t<const M: usize, const N: usize>(
+    l: &SMatrix<f64, M, M>,
+    b: &SMatrix<f64, N, M>,
+) -> SMatrix<f64, M, N> {
+    let mut inv_d = [0.0f64; M];
+    for (i, d) in inv_d.iter_mut().enumerate() {
+        *d = 1.0 / l[(i, i)];
+    }
+    let mut out = SMatrix::<f64, M, N>::zeros();
+    for c in 0..N {
+        let mut y = [0.0f64; M];
+        for i in 0..M {
+            let mut v = b[(c, i)];
+            for k in 0..i {
+                v -= l[(i, k)] * y[k];
+            }
+            y[i] = v * inv_d[i];
+        }
+        for i in (0..M).rev() {
+            let mut v = y[i];
+            for k in (i + 1)..M {
+                v -= l[(k, i)] * y[k];
+            }
+            y[i] = v * inv_d[i];
+        }
+        for i in 0..M {
+            out[(i, c)] = y[i];
+        }
+    }
+    out
 }
 
 /// Plain subtraction residual (no wrapping).
