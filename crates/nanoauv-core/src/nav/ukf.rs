@@ -326,8 +326,9 @@ pub fn chol_lower_scaled<const N: usize>(p: &SMatrix<f64, N, N>, s: f64) -> Opti
 /// `ncols` columns of `L` depend only on the first `ncols` columns of `P` and are bitwise the
 /// same as those of the full factorisation.
 ///
-/// Left-looking column loop over stack arrays, lower triangle only (rows `i >= j` of column
-/// `j`, about `N^3/6` multiply-adds for the full factor), no copies of `P`.
+/// Left-looking column loop over stack arrays with whole fixed-length column updates (they
+/// unroll and vectorise; measured fewer instructions than a rows-`>= j`-only loop with a
+/// variable trip count), no copies of `P`.
 #[inline]
 pub fn chol_lower_scaled_cols<const N: usize>(
     p: &SMatrix<f64, N, N>,
@@ -336,13 +337,15 @@ pub fn chol_lower_scaled_cols<const N: usize>(
 ) -> Option<SMatrix<f64, N, N>> {
     let mut l = [[0.0f64; N]; N];
     for j in 0..ncols.min(N) {
+        // whole fixed-length columns (unrolled, vectorised; the entries above the diagonal
+        // are computed and discarded)
         let mut col = [0.0f64; N];
-        for i in j..N {
-            col[i] = 0.5 * (p[(i, j)] + p[(j, i)]) * s;
+        for (i, c) in col.iter_mut().enumerate() {
+            *c = 0.5 * (p[(i, j)] + p[(j, i)]) * s;
         }
         for lk in l.iter().take(j) {
             let ljk = lk[j];
-            for i in j..N {
+            for i in 0..N {
                 col[i] -= lk[i] * ljk;
             }
         }
