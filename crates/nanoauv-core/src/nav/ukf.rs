@@ -690,7 +690,24 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         szz *= wi;
         szz += dz_bar * dz_bar.transpose() * self.w.c0;
         szz += r;
-        let pxz: SMatrix<f64, N, M> = (l * diff) * wi;
+        // pxz = wi L diff; rows >= ncols of diff are zero: only the first ncols columns of L
+        let mut pxz = SMatrix::<f64, N, M>::zeros();
+        {
+            let ls = l.as_slice();
+            for m in 0..M {
+                let mut acc = [0.0f64; N];
+                for j in 0..ncols {
+                    let djm = diff[(j, m)];
+                    let lj = &ls[j * N..(j + 1) * N];
+                    for i in 0..N {
+                        acc[i] += lj[i] * djm;
+                    }
+                }
+                for i in 0..N {
+                    pxz[(i, m)] = acc[i] * wi;
+                }
+            }
+        }
         symmetrise(&mut szz);
         if !all_finite(&szz) || !all_finite(&pxz) {
             return Err(Divergence::NonFinite);
