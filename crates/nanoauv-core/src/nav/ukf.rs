@@ -561,7 +561,12 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
             dp.set_column(j, &c);
             dm.set_column(j, &(-c));
         }
-        if !all_finite(&dp) || !all_finite(&dm) {
+        let exact = S::MEAN_ITERATIONS <= 1;
+        // Single-step mean: a non-finite deviation makes the matching diagonal entry of the
+        // new covariance (a sum of its square with finite or equally non-finite terms) and the
+        // mean non-finite, which the final check catches; the Gauss-Newton path retracts the
+        // deviations first and checks them here.
+        if !exact && (!all_finite(&dp) || !all_finite(&dm)) {
             return Err(Divergence::NonFinite);
         }
         let wi = self.w.wi;
@@ -573,7 +578,6 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         }
         d_bar *= wi;
         let mut mean = y0.retract(&d_bar);
-        let exact = S::MEAN_ITERATIONS <= 1;
         if !exact {
             // Gauss-Newton iterations about the current mean (Cheon 2007 renormalised mean)
             for _ in 1..S::MEAN_ITERATIONS {
