@@ -172,7 +172,70 @@ pub struct HmmUkf {
 /// Residual of Euler-angle measurements: roll and heading wrapped to [-pi, pi).
 #[inline]
 fn euler_residual(a: &Vec3, b: &Vec3) -> Vec3 {
-    Vec3::new(wrap_pi(a.x - b.x), a.y - b.y, wrap_pi(a.z - b.z))
+    Vec3::new(wrap_pi_near(a.x - b.x), a.y - b.y, wrap_pi_near(a.z - b.z))
+}
+
+/// [`wrap_pi`] with a fast path: an angle already in [-pi, pi) is returned unchanged (exactly;
+/// `wrap_pi` returns `(a + pi) - pi`, equal to rounding), otherwise `wrap_pi` (`fmod`).
+#[inline]
+fn wrap_pi_near(a: f64) -> f64 {
+    if (-std::f64::consts::PI..std::f64::consts::PI).contains(&a) {
+        a
+    } else {
+        wrap_pi(a)
+    }
+}
+
+/// `atan2(y, x)` with a libm-free path for `x > 0`, `|y| < 0.15 x` (angles below 0.15 rad):
+/// `t (sum_{k<=9} (-t^2)^k / (2k+1))`, `t = y/x`, truncation below 2e-18 relative (exact to
+/// rounding, as the series of [`crate::nav::ukf::quat_log`]).
+#[inline]
+fn atan2_near_zero(y: f64, x: f64) -> f64 {
+    if x > 0.0 && y.abs() < 0.15 * x {
+        let t = y / x;
+        let t2 = t * t;
+        let t4 = t2 * t2;
+        let t8 = t4 * t4;
+        let series = ((1.0 - t2 * (1.0 / 3.0)) + t4 * (1.0 / 5.0 - t2 * (1.0 / 7.0)))
+            + t8 * ((1.0 / 9.0 - t2 * (1.0 / 11.0)) + t4 * (1.0 / 13.0 - t2 * (1.0 / 15.0)))
+            + (t8 * t8) * (1.0 / 17.0 - t2 * (1.0 / 19.0));
+        t * series
+    } else {
+        y.atan2(x)
+    }
+}
+
+/// AHRS measurement model of the sigma points: ZYX Euler angles of `q` with roll and heading
+/// unwrapped around the reference angles `e_ref` (`(s_r, c_r)`, `(s_y, c_y)` their sines and
+/// cosines): `[phi_ref + wrap(phi - phi_ref), theta, psi_ref + wrap(psi - psi_ref)]`.
+///
+/// Same function as `euler_from_quat` + `wrap_pi` of the differences (to rounding), evaluated
+/// as the angle differences directly: with `C = C_b^n(q)`, `phi = atan2(C21, C22)` and
+/// `psi = atan2(C10, C00)` (the `1/cos(theta)` scaling of nalgebra's extraction does not change
+/// the angles), so `phi - phi_ref = atan2(C21 c_r - C22 s_r, C22 c_r + C21 s_r)` (rotation of
+/// the argument vector by `-phi_ref`), likewise for psi; the differences are small for sigma
+/// points and evaluated by [`atan2_near_zero`]. At the pitch singularity (`|C20| >= 1`) the
+/// library extraction is used.
+#[inline]
+fn ahrs_h(q: &Quat, e_ref: &Vec3, (s_r, c_r): (f64, f64), (s_y, c_y): (f64, f64)) -> Vec3 {
+    let qq = q.quaternion();
+    let (w, i, j, k) = (qq.w, qq.i, qq.j, qq.k);
+    let c20 = 2.0 * (i * k - w * j);
+    if !(c20.abs() < 1.0) {
+        let e = euler_from_quat(q);
+        return Vec3::new(
+            e_ref.x + wrap_pi(e.x - e_ref.x),
+            e.y,
+            e_ref.z + wrap_pi(e.z - e_ref.z),
+        );
+    }
+    let c00 = w * w + i * i - j * j - k * k;
+    let c10 = 2.0 * (i * j + w * k);
+    let c21 = 2.0 * (j * k + w * i);
+    let c22 = w * w - i * i - j * j + k * k;
+    let d_roll = atan2_near_zero(c21 * c_r - c22 * s_r, c22 * c_r + c21 * s_r);
+    let d_yaw = atan2_near_zero(c10 * c_y - c00 * s_y, c00 * c_y + c10 * s_y);
+    Vec3::new(e_ref.x + d_roll, -c20.asin(), e_ref.z + d_yaw)
 }
 
 impl HmmUkf {
@@ -273,14 +336,8 @@ impl HmmUkf {
         // Unwrap the sigma points' roll and heading around the prior mean so that their weighted
         // mean is continuous across +-pi (alpha = 1e-3 gives weights of order 1e6).
         let e_ref = euler_from_quat(&self.ukf.x.q);
-        let h = move |x: &HmmState| {
-            let e = euler_from_quat(&x.q);
-            Vec3::new(
-                e_ref.x + wrap_pi(e.x - e_ref.x),
-                e.y,
-                e_ref.z + wrap_pi(e.z - e_ref.z),
-            )
-        };
+        let (sc_r, sc_y) = (e_ref.x.sin_cos(), e_ref.z.sin_cos());
+        let h = move |x: &HmmState| ahrs_h(&x.q, &e_ref, sc_r, sc_y);
         // h depends only on the attitude block (tangent rows 6..9)
         self.ukf
             .update_leading(IATT + 3, h, euler_meas, &self.r_ahrs, euler_residual)
@@ -552,6 +609,49 @@ mod tests {
         let y = x.retract(&dx);
         assert!((x.local(&y) - dx).norm() < 1e-12);
         assert!(x.local(&x).norm() < 1e-15);
+    }
+
+    #[test]
+    fn ahrs_model_matches_library_euler_angles() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut worst: f64 = 0.0;
+        for n in 0..20000 {
+            // references everywhere, incl. heading and roll near +-pi, pitch near +-90 deg
+            let e_ref = Vec3::new(
+                std::f64::consts::PI * (2.0 * rng.random::<f64>() - 1.0),
+                1.5 * (2.0 * rng.random::<f64>() - 1.0),
+                std::f64::consts::PI * (2.0 * rng.random::<f64>() - 1.0),
+            );
+            let q_ref = quat_from_euler(&e_ref);
+            let e_ref = euler_from_quat(&q_ref);
+            // sigma-point-like offsets (tiny to 0.5 rad) about the reference
+            let scale = [1e-6, 1e-3, 0.05, 0.5][n % 4];
+            let dth = Vec3::new(
+                rng.sample::<f64, _>(StandardNormal),
+                rng.sample::<f64, _>(StandardNormal),
+                rng.sample::<f64, _>(StandardNormal),
+            ) * scale;
+            let q = quat_retract(&q_ref, &dth);
+            let e = euler_from_quat(&q);
+            let expect = Vec3::new(
+                e_ref.x + wrap_pi(e.x - e_ref.x),
+                e.y,
+                e_ref.z + wrap_pi(e.z - e_ref.z),
+            );
+            let got = ahrs_h(&q, &e_ref, e_ref.x.sin_cos(), e_ref.z.sin_cos());
+            // pitch near +-90 deg makes roll/heading ill-conditioned (both extractions lose
+            // digits there): compare relative to 1/cos(theta)
+            let cond = 1.0 / e.y.cos().abs().max(1e-3);
+            let err = (got - expect).abs();
+            let dw = |a: f64| wrap_pi(a).abs();
+            let err = Vec3::new(dw(err.x), err.y, dw(err.z));
+            worst = worst.max(err.x.max(err.z) / cond).max(err.y);
+        }
+        assert!(worst < 1e-13, "{worst:e}");
+        for a in [-4.0, -3.2, -1.0, 0.0, 1.0, 3.1, 3.2, 7.0] {
+            assert!((wrap_pi_near(a) - wrap_pi(a)).abs() < 1e-15, "{a}");
+        }
+        assert_eq!(wrap_pi_near(std::f64::consts::PI), wrap_pi(std::f64::consts::PI));
     }
 
     #[test]
