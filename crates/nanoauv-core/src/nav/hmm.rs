@@ -103,25 +103,47 @@ impl ManifoldState<HMM_DIM> for HmmState {
     // tangent-space mean is exact to rounding there (see SinsState for the reasoning).
     const MEAN_ITERATIONS: usize = 1;
 
+    #[inline]
     fn retract(&self, dx: &HmmVec) -> Self {
-        let dth = Vec3::new(dx[IATT], dx[IATT + 1], dx[IATT + 2]);
+        // plain element arithmetic on the contiguous storage (no view iterators)
+        let d = dx.as_slice();
+        let dth = Vec3::new(d[IATT], d[IATT + 1], d[IATT + 2]);
+        let n = &self.nu;
         Self {
-            nu: self.nu + dx.fixed_rows::<6>(0),
-            pos_n: self.pos_n + dx.fixed_rows::<3>(IPOS),
+            nu: Vec6::new(
+                n[0] + d[0],
+                n[1] + d[1],
+                n[2] + d[2],
+                n[3] + d[3],
+                n[4] + d[4],
+                n[5] + d[5],
+            ),
+            pos_n: Vec3::new(
+                self.pos_n.x + d[IPOS],
+                self.pos_n.y + d[IPOS + 1],
+                self.pos_n.z + d[IPOS + 2],
+            ),
             q: quat_retract(&self.q, &dth),
-            current_ne: self.current_ne + dx.fixed_rows::<2>(ICUR),
+            current_ne: Vector2::new(self.current_ne.x + d[ICUR], self.current_ne.y + d[ICUR + 1]),
         }
     }
 
+    #[inline]
     fn local(&self, other: &Self) -> HmmVec {
         let mut d = HmmVec::zeros();
-        d.fixed_rows_mut::<6>(0).copy_from(&(other.nu - self.nu));
-        d.fixed_rows_mut::<3>(IPOS)
-            .copy_from(&(other.pos_n - self.pos_n));
-        d.fixed_rows_mut::<3>(IATT)
-            .copy_from(&quat_local(&self.q, &other.q));
-        d.fixed_rows_mut::<2>(ICUR)
-            .copy_from(&(other.current_ne - self.current_ne));
+        let a = quat_local(&self.q, &other.q);
+        let s = d.as_mut_slice();
+        for i in 0..6 {
+            s[i] = other.nu[i] - self.nu[i];
+        }
+        s[IATT] = a.x;
+        s[IATT + 1] = a.y;
+        s[IATT + 2] = a.z;
+        s[ICUR] = other.current_ne.x - self.current_ne.x;
+        s[ICUR + 1] = other.current_ne.y - self.current_ne.y;
+        s[IPOS] = other.pos_n.x - self.pos_n.x;
+        s[IPOS + 1] = other.pos_n.y - self.pos_n.y;
+        s[IPOS + 2] = other.pos_n.z - self.pos_n.z;
         d
     }
 
