@@ -115,13 +115,15 @@ impl ManifoldState<SINS_DIM> for SinsState {
     #[inline]
     fn local(&self, other: &Self) -> Vec15 {
         let mut d = Vec15::zeros();
-        d.fixed_rows_mut::<3>(I_NU1).copy_from(&(other.nu1 - self.nu1));
-        d.fixed_rows_mut::<3>(I_POS)
-            .copy_from(&(other.pos_n - self.pos_n));
-        d.fixed_rows_mut::<3>(I_ATT)
-            .copy_from(&quat_local(&self.q, &other.q));
-        d.fixed_rows_mut::<3>(I_BA).copy_from(&(other.b_a - self.b_a));
-        d.fixed_rows_mut::<3>(I_BG).copy_from(&(other.b_g - self.b_g));
+        let a = quat_local(&self.q, &other.q);
+        let s = d.as_mut_slice();
+        for i in 0..3 {
+            s[I_NU1 + i] = other.nu1[i] - self.nu1[i];
+            s[I_ATT + i] = a[i];
+            s[I_BA + i] = other.b_a[i] - self.b_a[i];
+            s[I_BG + i] = other.b_g[i] - self.b_g[i];
+            s[I_POS + i] = other.pos_n[i] - self.pos_n[i];
+        }
         d
     }
 
