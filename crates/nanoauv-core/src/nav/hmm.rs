@@ -6,8 +6,17 @@
 //! 14-dimensional error state
 //!
 //! ```text
-//! dx = [d_nu1 (0..3), d_nu2 (3..6), d_eta1 (6..9), d_theta (9..12), d_u_c (12), d_v_c (13)]
+//! dx = [d_nu1 (0..3), d_nu2 (3..6), d_theta (6..9), d_u_c (9), d_v_c (10), d_eta1 (11..14)]
 //! ```
+//!
+//! The order is chosen for cost (the filter is the same UKF in any order up to the choice of the
+//! UT square root: the sigma points are drawn from the lower Cholesky factor of the covariance
+//! in THIS order, and every Cholesky factor is a valid UT square root): the position is last
+//! because it is *passive* in the process model (it enters neither `nu_dot` nor its own
+//! increment `C_b^n nu1 dt`), so its Cholesky columns `[0; d]` propagate to exactly
+//! `f(x) (+) [0; d]` and are not evaluated ([`Ukf::predict_with_passive_tail`]); the attitude
+//! follows the velocities so the AHRS update needs only the first 9 Cholesky columns
+//! ([`Ukf::update_leading`]).
 //!
 //! where `d_theta` is a body-frame rotation vector, `q = q_ref (x) exp(d_theta)` (Cheon 2007
 //! treatment of the quaternion: 3-vector in the sigma points, quaternion mean on the manifold, see
@@ -68,7 +77,13 @@ pub type HmmVec = SVector<f64, HMM_DIM>;
 pub type HmmMat = SMatrix<f64, HMM_DIM, HMM_DIM>;
 
 /// Index of the first attitude error component in the error state.
-const IATT: usize = 9;
+const IATT: usize = 6;
+/// Index of the first (north) water-current component in the error state.
+const ICUR: usize = 9;
+/// Index of the first position component in the error state (the passive tail).
+const IPOS: usize = 11;
+/// Number of trailing passive error-state components (the position).
+const PASSIVE_TAIL: usize = HMM_DIM - IPOS;
 
 /// Full (manifold) state of the HMM filter.
 #[derive(Debug, Clone, PartialEq)]
@@ -88,25 +103,47 @@ impl ManifoldState<HMM_DIM> for HmmState {
     // tangent-space mean is exact to rounding there (see SinsState for the reasoning).
     const MEAN_ITERATIONS: usize = 1;
 
+    #[inline]
     fn retract(&self, dx: &HmmVec) -> Self {
-        let dth = Vec3::new(dx[IATT], dx[IATT + 1], dx[IATT + 2]);
+        // plain element arithmetic on the contiguous storage (no view iterators)
+        let d = dx.as_slice();
+        let dth = Vec3::new(d[IATT], d[IATT + 1], d[IATT + 2]);
+        let n = &self.nu;
         Self {
-            nu: self.nu + dx.fixed_rows::<6>(0),
-            pos_n: self.pos_n + dx.fixed_rows::<3>(6),
+            nu: Vec6::new(
+                n[0] + d[0],
+                n[1] + d[1],
+                n[2] + d[2],
+                n[3] + d[3],
+                n[4] + d[4],
+                n[5] + d[5],
+            ),
+            pos_n: Vec3::new(
+                self.pos_n.x + d[IPOS],
+                self.pos_n.y + d[IPOS + 1],
+                self.pos_n.z + d[IPOS + 2],
+            ),
             q: quat_retract(&self.q, &dth),
-            current_ne: self.current_ne + dx.fixed_rows::<2>(12),
+            current_ne: Vector2::new(self.current_ne.x + d[ICUR], self.current_ne.y + d[ICUR + 1]),
         }
     }
 
+    #[inline]
     fn local(&self, other: &Self) -> HmmVec {
         let mut d = HmmVec::zeros();
-        d.fixed_rows_mut::<6>(0).copy_from(&(other.nu - self.nu));
-        d.fixed_rows_mut::<3>(6)
-            .copy_from(&(other.pos_n - self.pos_n));
-        d.fixed_rows_mut::<3>(IATT)
-            .copy_from(&quat_local(&self.q, &other.q));
-        d.fixed_rows_mut::<2>(12)
-            .copy_from(&(other.current_ne - self.current_ne));
+        let a = quat_local(&self.q, &other.q);
+        let s = d.as_mut_slice();
+        for i in 0..6 {
+            s[i] = other.nu[i] - self.nu[i];
+        }
+        s[IATT] = a.x;
+        s[IATT + 1] = a.y;
+        s[IATT + 2] = a.z;
+        s[ICUR] = other.current_ne.x - self.current_ne.x;
+        s[ICUR + 1] = other.current_ne.y - self.current_ne.y;
+        s[IPOS] = other.pos_n.x - self.pos_n.x;
+        s[IPOS + 1] = other.pos_n.y - self.pos_n.y;
+        s[IPOS + 2] = other.pos_n.z - self.pos_n.z;
         d
     }
 
@@ -157,7 +194,70 @@ pub struct HmmUkf {
 /// Residual of Euler-angle measurements: roll and heading wrapped to [-pi, pi).
 #[inline]
 fn euler_residual(a: &Vec3, b: &Vec3) -> Vec3 {
-    Vec3::new(wrap_pi(a.x - b.x), a.y - b.y, wrap_pi(a.z - b.z))
+    Vec3::new(wrap_pi_near(a.x - b.x), a.y - b.y, wrap_pi_near(a.z - b.z))
+}
+
+/// [`wrap_pi`] with a fast path: an angle already in [-pi, pi) is returned unchanged (exactly;
+/// `wrap_pi` returns `(a + pi) - pi`, equal to rounding), otherwise `wrap_pi` (`fmod`).
+#[inline]
+fn wrap_pi_near(a: f64) -> f64 {
+    if (-std::f64::consts::PI..std::f64::consts::PI).contains(&a) {
+        a
+    } else {
+        wrap_pi(a)
+    }
+}
+
+/// `atan2(y, x)` with a libm-free path for `x > 0`, `|y| < 0.15 x` (angles below 0.15 rad):
+/// `t (sum_{k<=9} (-t^2)^k / (2k+1))`, `t = y/x`, truncation below 2e-18 relative (exact to
+/// rounding, as the series of [`crate::nav::ukf::quat_log`]).
+#[inline]
+fn atan2_near_zero(y: f64, x: f64) -> f64 {
+    if x > 0.0 && y.abs() < 0.15 * x {
+        let t = y / x;
+        let t2 = t * t;
+        let t4 = t2 * t2;
+        let t8 = t4 * t4;
+        let series = ((1.0 - t2 * (1.0 / 3.0)) + t4 * (1.0 / 5.0 - t2 * (1.0 / 7.0)))
+            + t8 * ((1.0 / 9.0 - t2 * (1.0 / 11.0)) + t4 * (1.0 / 13.0 - t2 * (1.0 / 15.0)))
+            + (t8 * t8) * (1.0 / 17.0 - t2 * (1.0 / 19.0));
+        t * series
+    } else {
+        y.atan2(x)
+    }
+}
+
+/// AHRS measurement model of the sigma points: ZYX Euler angles of `q` with roll and heading
+/// unwrapped around the reference angles `e_ref` (`(s_r, c_r)`, `(s_y, c_y)` their sines and
+/// cosines): `[phi_ref + wrap(phi - phi_ref), theta, psi_ref + wrap(psi - psi_ref)]`.
+///
+/// Same function as `euler_from_quat` + `wrap_pi` of the differences (to rounding), evaluated
+/// as the angle differences directly: with `C = C_b^n(q)`, `phi = atan2(C21, C22)` and
+/// `psi = atan2(C10, C00)` (the `1/cos(theta)` scaling of nalgebra's extraction does not change
+/// the angles), so `phi - phi_ref = atan2(C21 c_r - C22 s_r, C22 c_r + C21 s_r)` (rotation of
+/// the argument vector by `-phi_ref`), likewise for psi; the differences are small for sigma
+/// points and evaluated by [`atan2_near_zero`]. At the pitch singularity (`|C20| >= 1`) the
+/// library extraction is used.
+#[inline]
+fn ahrs_h(q: &Quat, e_ref: &Vec3, (s_r, c_r): (f64, f64), (s_y, c_y): (f64, f64)) -> Vec3 {
+    let qq = q.quaternion();
+    let (w, i, j, k) = (qq.w, qq.i, qq.j, qq.k);
+    let c20 = 2.0 * (i * k - w * j);
+    if !(c20.abs() < 1.0) {
+        let e = euler_from_quat(q);
+        return Vec3::new(
+            e_ref.x + wrap_pi(e.x - e_ref.x),
+            e.y,
+            e_ref.z + wrap_pi(e.z - e_ref.z),
+        );
+    }
+    let c00 = w * w + i * i - j * j - k * k;
+    let c10 = 2.0 * (i * j + w * k);
+    let c21 = 2.0 * (j * k + w * i);
+    let c22 = w * w - i * i - j * j + k * k;
+    let d_roll = atan2_near_zero(c21 * c_r - c22 * s_r, c22 * c_r + c21 * s_r);
+    let d_yaw = atan2_near_zero(c10 * c_y - c00 * s_y, c00 * c_y + c10 * s_y);
+    Vec3::new(e_ref.x + d_roll, -c20.asin(), e_ref.z + d_yaw)
 }
 
 impl HmmUkf {
@@ -198,11 +298,11 @@ impl HmmUkf {
             for i in 0..3 {
                 v[i] = s[0];
                 v[3 + i] = s[1];
-                v[6 + i] = s[2];
+                v[IPOS + i] = s[2];
                 v[IATT + i] = s[3];
             }
-            v[12] = s[4];
-            v[13] = s[4];
+            v[ICUR] = s[4];
+            v[ICUR + 1] = s[4];
             v
         };
         let s0 = block([
@@ -242,8 +342,11 @@ impl HmmUkf {
     pub fn predict(&mut self, tau: &Vec6, trim: &Trim) -> std::result::Result<(), Divergence> {
         let hydro = &self.hydro;
         let dt = self.dt;
-        self.ukf
-            .predict(|x| hmm_step(hydro, x, tau, trim, dt), &self.q_step)
+        // the position is passive in hmm_step: pos' = pos + dt C(q) nu1
+        self.ukf.predict_with_passive_tail::<PASSIVE_TAIL>(
+            |x| hmm_step(hydro, x, tau, trim, dt),
+            &self.q_step,
+        )
     }
 
     /// AHRS update with the Mahony filter's Euler angles (phi, theta, psi) in rad. Returns the
@@ -255,15 +358,9 @@ impl HmmUkf {
         // Unwrap the sigma points' roll and heading around the prior mean so that their weighted
         // mean is continuous across +-pi (alpha = 1e-3 gives weights of order 1e6).
         let e_ref = euler_from_quat(&self.ukf.x.q);
-        let h = move |x: &HmmState| {
-            let e = euler_from_quat(&x.q);
-            Vec3::new(
-                e_ref.x + wrap_pi(e.x - e_ref.x),
-                e.y,
-                e_ref.z + wrap_pi(e.z - e_ref.z),
-            )
-        };
-        // h depends only on the attitude block (tangent rows 9..12)
+        let (sc_r, sc_y) = (e_ref.x.sin_cos(), e_ref.z.sin_cos());
+        let h = move |x: &HmmState| ahrs_h(&x.q, &e_ref, sc_r, sc_y);
+        // h depends only on the attitude block (tangent rows 6..9)
         self.ukf
             .update_leading(IATT + 3, h, euler_meas, &self.r_ahrs, euler_residual)
     }
@@ -278,9 +375,9 @@ impl HmmUkf {
         let h = move |x: &HmmState| SVector::<f64, 1>::new(k_p * x.pos_n.z + p0);
         let z = SVector::<f64, 1>::new(p_pa);
         let r = self.r_press;
-        // h depends only on the position block (tangent rows 6..9)
+        // h depends only on the position block (tangent rows 11..14, the last ones)
         self.ukf
-            .update_leading(IATT, h, &z, &r, |a, b| a - b)
+            .update_leading(IPOS + 3, h, &z, &r, |a, b| a - b)
             .map(|v| v[0])
     }
 
@@ -297,7 +394,7 @@ impl HmmUkf {
         let s = self.usbl_std * std_m;
         let r = SMatrix::<f64, 3, 3>::identity() * (s * s);
         self.ukf
-            .update_leading(IATT, |x: &HmmState| x.pos_n, fix_n, &r, |a, b| a - b)
+            .update_leading(IPOS + 3, |x: &HmmState| x.pos_n, fix_n, &r, |a, b| a - b)
     }
 
     /// Current estimate (position, attitude, generalised velocity).
@@ -324,9 +421,9 @@ impl HmmUkf {
             None => patt,
         };
         [
-            sd(6),
-            sd(7),
-            sd(8),
+            sd(IPOS),
+            sd(IPOS + 1),
+            sd(IPOS + 2),
             pe[(0, 0)].max(0.0).sqrt(),
             pe[(1, 1)].max(0.0).sqrt(),
             pe[(2, 2)].max(0.0).sqrt(),
@@ -349,7 +446,7 @@ impl HmmUkf {
         &self.ukf.x
     }
 
-    /// Error-state covariance (14x14, ordering in the module docs).
+    /// Error-state covariance (14x14, ordering in the module docs: position last).
     pub fn covariance(&self) -> &HmmMat {
         &self.ukf.p
     }
@@ -537,23 +634,116 @@ mod tests {
     }
 
     #[test]
+    fn ahrs_model_matches_library_euler_angles() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut worst: f64 = 0.0;
+        for n in 0..20000 {
+            // references everywhere, incl. heading and roll near +-pi, pitch near +-90 deg
+            let e_ref = Vec3::new(
+                std::f64::consts::PI * (2.0 * rng.random::<f64>() - 1.0),
+                1.5 * (2.0 * rng.random::<f64>() - 1.0),
+                std::f64::consts::PI * (2.0 * rng.random::<f64>() - 1.0),
+            );
+            let q_ref = quat_from_euler(&e_ref);
+            let e_ref = euler_from_quat(&q_ref);
+            // sigma-point-like offsets (tiny to 0.5 rad) about the reference
+            let scale = [1e-6, 1e-3, 0.05, 0.5][n % 4];
+            let dth = Vec3::new(
+                rng.sample::<f64, _>(StandardNormal),
+                rng.sample::<f64, _>(StandardNormal),
+                rng.sample::<f64, _>(StandardNormal),
+            ) * scale;
+            let q = quat_retract(&q_ref, &dth);
+            let e = euler_from_quat(&q);
+            let expect = Vec3::new(
+                e_ref.x + wrap_pi(e.x - e_ref.x),
+                e.y,
+                e_ref.z + wrap_pi(e.z - e_ref.z),
+            );
+            let got = ahrs_h(&q, &e_ref, e_ref.x.sin_cos(), e_ref.z.sin_cos());
+            // pitch near +-90 deg makes roll/heading ill-conditioned (both extractions lose
+            // digits there): compare relative to 1/cos(theta)
+            let cond = 1.0 / e.y.cos().abs().max(1e-3);
+            let err = (got - expect).abs();
+            let dw = |a: f64| wrap_pi(a).abs();
+            let err = Vec3::new(dw(err.x), err.y, dw(err.z));
+            worst = worst.max(err.x.max(err.z) / cond).max(err.y);
+        }
+        assert!(worst < 1e-13, "{worst:e}");
+        for a in [-4.0, -3.2, -1.0, 0.0, 1.0, 3.1, 3.2, 7.0] {
+            assert!((wrap_pi_near(a) - wrap_pi(a)).abs() < 1e-15, "{a}");
+        }
+        assert_eq!(wrap_pi_near(std::f64::consts::PI), wrap_pi(std::f64::consts::PI));
+    }
+
+    #[test]
+    fn passive_position_predict_equals_full_predict() {
+        let h = hydro();
+        let tau = turn_tau(&h, 0.5, 0.05);
+        let trim = Trim {
+            delta_buoyancy_n: 0.01,
+            mass_x_m: 0.002,
+        };
+        // the identity f(x (+) [0; d]) = f(x) (+) [0; d] of the position tail ...
+        let x = HmmState {
+            nu: Vec6::new(0.5, 0.02, 0.01, 0.01, -0.02, 0.05),
+            pos_n: Vec3::new(3.0, -4.0, 10.0),
+            q: quat_from_euler(&Vec3::new(0.1, 0.05, 2.0)),
+            current_ne: Vector2::new(0.05, -0.03),
+        };
+        let mut d = HmmVec::zeros();
+        d.fixed_rows_mut::<3>(IPOS).copy_from(&Vec3::new(0.7, -1.3, 0.4));
+        let lhs = hmm_step(&h, &x.retract(&d), &tau, &trim, DT);
+        let rhs = hmm_step(&h, &x, &tau, &trim, DT).retract(&d);
+        assert!(lhs.local(&rhs).norm() < 1e-14);
+        // ... makes the tail-skipping predict equal to the full one, with a correlated P
+        let init = NavEstimate {
+            pos_n: x.pos_n,
+            q: x.q,
+            nu: x.nu,
+        };
+        let p = HmmParams {
+            p0_current_std: 0.1,
+            ..Default::default()
+        };
+        let mut f = HmmUkf::new(&p, hydro(), &init, K_P, P0, DT).unwrap();
+        for k in 1..=300 {
+            f.predict(&tau, &trim).unwrap();
+            let e = euler_from_quat(&f.state().q);
+            f.update_ahrs(&(e + Vec3::new(0.01, -0.005, 0.02))).unwrap();
+            if k % 100 == 0 {
+                f.update_usbl(&(f.state().pos_n + Vec3::new(0.5, -0.3, 0.2)), 1.0)
+                    .unwrap();
+            }
+        }
+        assert!(f.ukf.p[(IPOS, 0)].abs() > 1e-6 && f.ukf.p[(IPOS + 1, IATT + 2)].abs() > 1e-9);
+        let mut full = f.ukf.clone();
+        full.predict(|x| hmm_step(&h, x, &tau, &trim, DT), &f.q_step)
+            .unwrap();
+        f.predict(&tau, &trim).unwrap();
+        let dx = full.x.local(&f.ukf.x).abs().max();
+        let dp = (full.p - f.ukf.p).abs().max();
+        assert!(dx < 1e-12 && dp < 1e-12, "{dx:e} {dp:e}");
+    }
+
+    #[test]
     fn process_noise_is_per_step_at_100hz_and_scales_with_dt() {
         let p = HmmParams::default();
         let init = NavEstimate::at_rest(Vec3::new(0.0, 0.0, 10.0));
         let f = HmmUkf::new(&p, hydro(), &init, K_P, P0, DT).unwrap();
         let q = f.process_noise();
         assert!((q[(0, 0)].sqrt() - 1e-3).abs() < 1e-15);
-        assert!((q[(6, 6)].sqrt() - 0.01).abs() < 1e-15);
+        assert!((q[(IPOS, IPOS)].sqrt() - 0.01).abs() < 1e-15);
         assert!((q[(IATT, IATT)].sqrt() - 0.01f64.to_radians()).abs() < 1e-15);
-        assert!((q[(13, 13)].sqrt() - 1e-3).abs() < 1e-15);
+        assert!((q[(ICUR + 1, ICUR + 1)].sqrt() - 1e-3).abs() < 1e-15);
         let f2 = HmmUkf::new(&p, hydro(), &init, K_P, P0, 0.02).unwrap();
-        assert!((f2.process_noise()[(6, 6)] / q[(6, 6)] - 2.0).abs() < 1e-12);
+        assert!((f2.process_noise()[(IPOS, IPOS)] / q[(IPOS, IPOS)] - 2.0).abs() < 1e-12);
         // tuning a = [Q_nu1, Q_eta1, Q_nu2, Q_eta2, R_AHRS]
         let t = crate::nav::params::apply_tuning_hmm(&p, &[1.0, 2.0, 0.0, -1.0, 0.0]).unwrap();
         let ft = HmmUkf::new(&t, hydro(), &init, K_P, P0, DT).unwrap();
         let qt = ft.process_noise();
         assert!((qt[(0, 0)] / q[(0, 0)] - 10.0).abs() < 1e-9);
-        assert!((qt[(6, 6)] / q[(6, 6)] - 100.0).abs() < 1e-9);
+        assert!((qt[(IPOS, IPOS)] / q[(IPOS, IPOS)] - 100.0).abs() < 1e-9);
         assert!((qt[(3, 3)] / q[(3, 3)] - 1.0).abs() < 1e-9);
         assert!((qt[(IATT, IATT)] / q[(IATT, IATT)] - 0.1).abs() < 1e-9);
         let sd = f.std_devs();

@@ -118,6 +118,11 @@ impl<const N: usize> ManifoldState<N> for SVector<f64, N> {
 /// (Cheon & Kim 2007 use the same multiplicative error). Exact exponential map.
 #[inline]
 pub fn quat_retract(q: &Quat, dtheta: &Vec3) -> Quat {
+    // exactly q for a zero offset (exp(0) = 1 and q (x) 1 = q in floating point): sigma
+    // points along Cholesky columns past the attitude block skip the exp and the product
+    if dtheta.x == 0.0 && dtheta.y == 0.0 && dtheta.z == 0.0 {
+        return *q;
+    }
     q * quat_exp(dtheta)
 }
 
@@ -140,24 +145,14 @@ pub fn quat_exp(v: &Vec3) -> Quat {
         // h = |v|/2, h2 = h^2 <= 1/16: cos h = sum (-h2)^k/(2k)!, sin(h)/h = sum (-h2)^k/(2k+1)!,
         // through k = 6 (next terms: h^14/14! < 5e-20, h^14/15! < 3e-21)
         let h2 = 0.25 * a2;
-        let c = 1.0
-            - h2 * (1.0 / 2.0)
-                * (1.0
-                    - h2 * (1.0 / 12.0)
-                        * (1.0
-                            - h2 * (1.0 / 30.0)
-                                * (1.0
-                                    - h2 * (1.0 / 56.0)
-                                        * (1.0 - h2 * (1.0 / 90.0) * (1.0 - h2 * (1.0 / 132.0))))));
-        let sinc = 1.0
-            - h2 * (1.0 / 6.0)
-                * (1.0
-                    - h2 * (1.0 / 20.0)
-                        * (1.0
-                            - h2 * (1.0 / 42.0)
-                                * (1.0
-                                    - h2 * (1.0 / 72.0)
-                                        * (1.0 - h2 * (1.0 / 110.0) * (1.0 - h2 * (1.0 / 156.0))))));
+        // Estrin form (independent pairs combined by powers of h2): same polynomial, a short
+        // dependency chain instead of a 6-deep Horner chain
+        let h4 = h2 * h2;
+        let h8 = h4 * h4;
+        let c = ((1.0 - h2 * (1.0 / 2.0)) + h4 * (1.0 / 24.0 - h2 * (1.0 / 720.0)))
+            + h8 * ((1.0 / 40320.0 - h2 * (1.0 / 3628800.0)) + h4 * (1.0 / 479001600.0));
+        let sinc = ((1.0 - h2 * (1.0 / 6.0)) + h4 * (1.0 / 120.0 - h2 * (1.0 / 5040.0)))
+            + h8 * ((1.0 / 362880.0 - h2 * (1.0 / 39916800.0)) + h4 * (1.0 / 6227020800.0));
         (c, 0.5 * sinc)
     } else {
         let angle = a2.sqrt();
@@ -186,14 +181,12 @@ pub fn quat_log(q: &Quat) -> Vec3 {
     if vn2 < 0.0225 * w * w {
         let inv_w = 1.0 / w;
         let t2 = vn2 * inv_w * inv_w;
-        let series = 1.0
-            - t2 * (1.0 / 3.0
-                - t2 * (1.0 / 5.0
-                    - t2 * (1.0 / 7.0
-                        - t2 * (1.0 / 9.0
-                            - t2 * (1.0 / 11.0
-                                - t2 * (1.0 / 13.0
-                                    - t2 * (1.0 / 15.0 - t2 * (1.0 / 17.0 - t2 * (1.0 / 19.0)))))))));
+        // Estrin form of sum_{k<=9} (-t2)^k / (2k+1) (short dependency chain)
+        let t4 = t2 * t2;
+        let t8 = t4 * t4;
+        let series = ((1.0 - t2 * (1.0 / 3.0)) + t4 * (1.0 / 5.0 - t2 * (1.0 / 7.0)))
+            + t8 * ((1.0 / 9.0 - t2 * (1.0 / 11.0)) + t4 * (1.0 / 13.0 - t2 * (1.0 / 15.0)))
+            + (t8 * t8) * (1.0 / 17.0 - t2 * (1.0 / 19.0));
         return v * (2.0 * inv_w * series);
     }
     let vn = vn2.sqrt();
@@ -321,20 +314,37 @@ fn symmetrise<const N: usize>(p: &mut SMatrix<f64, N, N>) {
 }
 
 /// Lower Cholesky factor `L` of `s * (P + P^T) / 2` (so `L L^T = s sym(P)`), or `None` if that
-/// matrix is not positive definite. Left-looking column loop over fixed-size storage: every
-/// inner loop runs over a whole column (fixed length, so it unrolls and vectorises; the entries
-/// above the diagonal are computed and discarded), no copies of `P`.
+/// matrix is not positive definite. See [`chol_lower_scaled_cols`].
 #[inline]
 pub fn chol_lower_scaled<const N: usize>(p: &SMatrix<f64, N, N>, s: f64) -> Option<SMatrix<f64, N, N>> {
-    let mut l = SMatrix::<f64, N, N>::zeros();
-    for j in 0..N {
+    chol_lower_scaled_cols(p, s, N)
+}
+
+/// The first `ncols` columns of the lower Cholesky factor `L` of `s * (P + P^T) / 2` (the
+/// remaining columns are returned as zeros), or `None` if the leading `ncols x ncols` block is
+/// not positive definite (for `ncols = N`: if the matrix is not positive definite). The first
+/// `ncols` columns of `L` depend only on the first `ncols` columns of `P` and are bitwise the
+/// same as those of the full factorisation.
+///
+/// Left-looking column loop over stack arrays with whole fixed-length column updates (they
+/// unroll and vectorise; measured fewer instructions than a rows-`>= j`-only loop with a
+/// variable trip count), no copies of `P`.
+#[inline]
+pub fn chol_lower_scaled_cols<const N: usize>(
+    p: &SMatrix<f64, N, N>,
+    s: f64,
+    ncols: usize,
+) -> Option<SMatrix<f64, N, N>> {
+    let mut l = [[0.0f64; N]; N];
+    for j in 0..ncols.min(N) {
+        // whole fixed-length columns (unrolled, vectorised; the entries above the diagonal
+        // are computed and discarded)
         let mut col = [0.0f64; N];
         for (i, c) in col.iter_mut().enumerate() {
             *c = 0.5 * (p[(i, j)] + p[(j, i)]) * s;
         }
-        for k in 0..j {
-            let ljk = l[(j, k)];
-            let lk: [f64; N] = l.as_slice()[k * N..(k + 1) * N].try_into().unwrap_or([0.0; N]);
+        for lk in l.iter().take(j) {
+            let ljk = lk[j];
             for i in 0..N {
                 col[i] -= lk[i] * ljk;
             }
@@ -345,12 +355,17 @@ pub fn chol_lower_scaled<const N: usize>(p: &SMatrix<f64, N, N>, s: f64) -> Opti
         }
         let ljj = d.sqrt();
         let inv = 1.0 / ljj;
-        l[(j, j)] = ljj;
+        let lj = &mut l[j];
+        lj[j] = ljj;
         for i in (j + 1)..N {
-            l[(i, j)] = col[i] * inv;
+            lj[i] = col[i] * inv;
         }
     }
-    Some(l)
+    let mut out = SMatrix::<f64, N, N>::zeros();
+    for (j, lj) in l.iter().enumerate() {
+        out.as_mut_slice()[j * N..(j + 1) * N].copy_from_slice(lj);
+    }
+    Some(out)
 }
 
 /// `acc += sum_k a_k a_k^T` over the columns `a_k` of `d` (lower triangle written; the upper
@@ -504,31 +519,65 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         f: impl Fn(&S) -> S,
         q: &SMatrix<f64, N, N>,
     ) -> std::result::Result<(), Divergence> {
+        self.predict_with_passive_tail::<0>(f, q)
+    }
+
+    /// [`Ukf::predict`] for a process model whose last `K` tangent coordinates are *passive*:
+    ///
+    /// `f(x (+) [0; d]) = f(x) (+) [0; d]` for every `d` in R^K (and `x` near the estimate),
+    ///
+    /// i.e. those coordinates influence neither the dynamics of any other state nor their own
+    /// increment (they are translated unchanged; e.g. a NED position whose derivative
+    /// `C_b^n nu1` does not depend on the position). Because the sigma-point offsets are the
+    /// columns of the LOWER-triangular Cholesky factor `L` of `(N + lambda) P`, columns
+    /// `j >= N - K` are of the form `[0; d_j]`; their propagated points are therefore exactly
+    /// `f(x) (+) (+-[0; d_j])`, whose deviation from the propagated centre `f(x)` is `+-L[:, j]`
+    /// itself (`retract`/`local` mutually inverse). `f` is not called for these `2K` points.
+    /// The result equals [`Ukf::predict`] up to rounding (the full predict evaluates the same
+    /// identity in floating point). `K = 0` is [`Ukf::predict`]. The caller is responsible for
+    /// the identity holding for its `f` (test it against `predict`).
+    pub fn predict_with_passive_tail<const K: usize>(
+        &mut self,
+        f: impl Fn(&S) -> S,
+        q: &SMatrix<f64, N, N>,
+    ) -> std::result::Result<(), Divergence> {
         let l = self.sigma_offsets()?;
         let y0 = f(&self.x);
         if !y0.is_finite() {
             return Err(Divergence::NonFinite);
         }
+        let active = N - K.min(N);
         // propagated deviations relative to the propagated centre point
         let mut dp = SMatrix::<f64, N, N>::zeros();
         let mut dm = SMatrix::<f64, N, N>::zeros();
-        for j in 0..N {
+        for j in 0..active {
             let c = col_of(&l, j);
             dp.set_column(j, &y0.local(&f(&self.x.retract(&c))));
             dm.set_column(j, &y0.local(&f(&self.x.retract(&(-c)))));
         }
-        if !all_finite(&dp) || !all_finite(&dm) {
+        // passive tail: the deviations are the offsets themselves
+        for j in active..N {
+            let c = col_of(&l, j);
+            dp.set_column(j, &c);
+            dm.set_column(j, &(-c));
+        }
+        let exact = S::MEAN_ITERATIONS <= 1;
+        // Single-step mean: a non-finite deviation makes the matching diagonal entry of the
+        // new covariance (a sum of its square with finite or equally non-finite terms) and the
+        // mean non-finite, which the final check catches; the Gauss-Newton path retracts the
+        // deviations first and checks them here.
+        if !exact && (!all_finite(&dp) || !all_finite(&dm)) {
             return Err(Divergence::NonFinite);
         }
         let wi = self.w.wi;
         // first mean estimate in the tangent space of y0
         let mut d_bar = SVector::<f64, N>::zeros();
-        for j in 0..N {
+        // (the passive-tail pairs +-c sum to exactly zero)
+        for j in 0..active {
             d_bar += dp.column(j) + dm.column(j);
         }
         d_bar *= wi;
         let mut mean = y0.retract(&d_bar);
-        let exact = S::MEAN_ITERATIONS <= 1;
         if !exact {
             // Gauss-Newton iterations about the current mean (Cheon 2007 renormalised mean)
             for _ in 1..S::MEAN_ITERATIONS {
@@ -597,7 +646,12 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
     /// magnetometer only sees the attitude block). Because the sigma-point offsets are the
     /// columns of the LOWER-triangular Cholesky factor, columns `j >= support` have zeros in
     /// rows `0..support`: their sigma points predict exactly `h(x)`, contribute exactly zero to
-    /// every sum and are skipped. The result is identical to [`Ukf::update`].
+    /// every sum and are skipped. Only those leading `support` columns of the factor are
+    /// computed (they are bitwise the columns of the full factor, so the result is identical to
+    /// [`Ukf::update`]). Consequently, for `support < N` only the leading `support x support`
+    /// block of `P` is checked for definiteness here ([`Divergence::NotPositiveDefinite`]); an
+    /// indefinite trailing Schur complement is reported by the next full factorisation (the
+    /// next [`Ukf::predict`], full-support update or [`Ukf::status`]).
     pub fn update_leading<const M: usize>(
         &mut self,
         support: usize,
@@ -609,12 +663,18 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         if !all_finite(z) || !all_finite(r) {
             return Err(Divergence::NonFinite);
         }
-        let l = self.sigma_offsets()?;
+        let ncols = support.min(N);
+        // only the first `ncols` Cholesky columns are used and computed (bitwise equal to
+        // those of the full factor); see the doc comment for the definiteness check
+        if !all_finite(&self.p) || !self.x.is_finite() {
+            return Err(Divergence::NonFinite);
+        }
+        let l = chol_lower_scaled_cols(&self.p, self.w.gamma * self.w.gamma, ncols)
+            .ok_or(Divergence::NotPositiveDefinite)?;
         let z0 = h(&self.x);
         if !all_finite(&z0) {
             return Err(Divergence::NonFinite);
         }
-        let ncols = support.min(N);
         let wi = self.w.wi;
         let mut dz_bar = SVector::<f64, M>::zeros();
         let mut szz = SMatrix::<f64, M, M>::zeros();
@@ -634,7 +694,24 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         szz *= wi;
         szz += dz_bar * dz_bar.transpose() * self.w.c0;
         szz += r;
-        let pxz: SMatrix<f64, N, M> = (l * diff) * wi;
+        // pxz = wi L diff; rows >= ncols of diff are zero: only the first ncols columns of L
+        let mut pxz = SMatrix::<f64, N, M>::zeros();
+        {
+            let ls = l.as_slice();
+            for m in 0..M {
+                let mut acc = [0.0f64; N];
+                for j in 0..ncols {
+                    let djm = diff[(j, m)];
+                    let lj = &ls[j * N..(j + 1) * N];
+                    for i in 0..N {
+                        acc[i] += lj[i] * djm;
+                    }
+                }
+                for i in 0..N {
+                    pxz[(i, m)] = acc[i] * wi;
+                }
+            }
+        }
         symmetrise(&mut szz);
         if !all_finite(&szz) || !all_finite(&pxz) {
             return Err(Divergence::NonFinite);
@@ -644,9 +721,9 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         if !all_finite(&nu) {
             return Err(Divergence::NonFinite);
         }
-        let chol = Cholesky::new(szz).ok_or(Divergence::NotPositiveDefinite)?;
-        // K = Pxz S^-1  <=>  K^T = S^-1 Pxz^T
-        let kt: SMatrix<f64, M, N> = chol.solve(&pxz.transpose());
+        // K = Pxz S^-1  <=>  K^T = S^-1 Pxz^T = L^-T L^-1 Pxz^T with S = L L^T
+        let ls = chol_lower_scaled(&szz, 1.0).ok_or(Divergence::NotPositiveDefinite)?;
+        let kt = chol_solve_t(&ls, &pxz);
         let x_new = self.x.retract(&(kt.transpose() * nu));
         // P - K S K^T = P - Pxz K^T (lower triangle, mirrored)
         let mut p_new = self.p;
@@ -667,6 +744,42 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         self.p = p_new;
         Ok(nu)
     }
+}
+
+/// `S^-1 B^T` for `S = L L^T` (`L` lower triangular with positive diagonal, from
+/// [`chol_lower_scaled`]) and `B` given as `N x M`: forward then back substitution per column of
+/// `B^T`, on stack arrays.
+#[inline]
+fn chol_solve_t<const M: usize, const N: usize>(
+    l: &SMatrix<f64, M, M>,
+    b: &SMatrix<f64, N, M>,
+) -> SMatrix<f64, M, N> {
+    let mut inv_d = [0.0f64; M];
+    for (i, d) in inv_d.iter_mut().enumerate() {
+        *d = 1.0 / l[(i, i)];
+    }
+    let mut out = SMatrix::<f64, M, N>::zeros();
+    for c in 0..N {
+        let mut y = [0.0f64; M];
+        for i in 0..M {
+            let mut v = b[(c, i)];
+            for k in 0..i {
+                v -= l[(i, k)] * y[k];
+            }
+            y[i] = v * inv_d[i];
+        }
+        for i in (0..M).rev() {
+            let mut v = y[i];
+            for k in (i + 1)..M {
+                v -= l[(k, i)] * y[k];
+            }
+            y[i] = v * inv_d[i];
+        }
+        for i in 0..M {
+            out[(i, c)] = y[i];
+        }
+    }
+    out
 }
 
 /// Plain subtraction residual (no wrapping).
