@@ -416,8 +416,9 @@ mod tests {
         let (mut c, x0, _) = design();
         // Huge surge demand: thrust saturates, integrators must stay frozen.
         let cmd = c.command(&x0, 5.0, 0.0, 0.0, 0.01);
-        assert!(cmd.iter().all(|v| v.abs() <= 2.0));
-        assert!(cmd[0] == 2.0 || cmd[1] == 2.0);
+        let lim = c.params.max_thrust_n;
+        assert!(cmd.iter().zip(lim).all(|(v, m)| v.abs() <= m));
+        assert!(cmd[0] == lim[0] || cmd[1] == lim[1]);
         assert_eq!(c.integrators(), &SVector::<f64, 3>::zeros());
         let _ = c.command(&x0, 0.51, 0.0, 0.0, 0.01);
         assert!(c.integrators()[0] != 0.0);
