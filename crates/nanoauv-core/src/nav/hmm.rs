@@ -148,6 +148,7 @@ impl ManifoldState<HMM_DIM> for HmmState {
     }
 
     #[inline]
+    #[allow(clippy::eq_op)] // v - v is the branch-free finiteness test
     fn is_finite(&self) -> bool {
         // branch-free: v - v is 0 for finite v, NaN otherwise (no quaternion log)
         let q = self.q.quaternion();

@@ -128,6 +128,7 @@ impl ManifoldState<SINS_DIM> for SinsState {
     }
 
     #[inline]
+    #[allow(clippy::eq_op)] // v - v is the branch-free finiteness test
     fn is_finite(&self) -> bool {
         // branch-free: v - v is 0 for finite v, NaN otherwise
         let q = self.q.quaternion();

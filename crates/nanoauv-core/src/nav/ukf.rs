@@ -286,6 +286,7 @@ pub struct Ukf<S: ManifoldState<N>, const N: usize> {
 /// True if every entry is finite. Branch-free over the contiguous storage (vectorises):
 /// `v - v` is exactly 0 for finite `v` and NaN for +-inf / NaN, so the sum is 0 iff all are finite.
 #[inline]
+#[allow(clippy::eq_op)] // v - v is the branch-free finiteness test
 fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
     let mut acc = [0.0f64; 4];
     let s = m.as_slice();
