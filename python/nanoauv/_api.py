@@ -264,7 +264,7 @@ def evaluate(
 
 
 def _run_jobs(a, job_p, job_t, job_s, *, progress: bool, executor: Any = None, **kw) -> dict[str, Any]:
-    """Call the core in chunks (so a progress bar can move); results are chunking-independent.
+    """Run the jobs in the core (one call; a tqdm bar follows the finished runs when ``progress``).
 
     ``executor``, when given, is an object with ``run_jobs(a, job_p, job_t, job_s, progress=..., **kw)``
     returning the same merged column dict (see :mod:`nanoauv.executors`); workers receive only
@@ -277,20 +277,10 @@ def _run_jobs(a, job_p, job_t, job_s, *, progress: bool, executor: Any = None, *
         return _core.evaluate(a, job_p, job_t, job_s, **kw)
     from tqdm.auto import tqdm
 
-    chunk = max(4, 2 * (kw.get("threads") or 2))
-    parts: list[dict[str, Any]] = []
+    # One call: the core reports finished runs through the callback while the GIL is released.
     with tqdm(total=n, desc="evaluate", unit="run") as bar:
-        for lo in range(0, n, chunk):
-            hi = min(n, lo + chunk)
-            parts.append(_core.evaluate(a, job_p[lo:hi], job_t[lo:hi], job_s[lo:hi], **kw))
-            bar.update(hi - lo)
-    merged: dict[str, Any] = {}
-    for k in parts[0]:
-        if k == "crash_reason":
-            merged[k] = [x for p in parts for x in p[k]]
-        else:
-            merged[k] = np.concatenate([p[k] for p in parts])
-    return merged
+        out = _core.evaluate(a, job_p, job_t, job_s, progress=lambda done: bar.update(done - bar.n), **kw)
+    return out
 
 
 def aggregate_objective(runs: pd.DataFrame, *, loop: str) -> pd.DataFrame:

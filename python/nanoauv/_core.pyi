@@ -1,6 +1,6 @@
 """Stubs of the native module ``nanoauv._core`` (checked by ``mypy.stubtest``)."""
 
-from typing import Any, Optional, final
+from typing import Any, Callable, Optional, final
 
 import numpy as np
 import numpy.typing as npt
@@ -51,5 +51,6 @@ def evaluate(
     noise: bool = True,
     current: bool = True,
     mismatch: bool = True,
+    progress: Optional[Callable[[int], Any]] = None,
 ) -> dict[str, Any]: ...
 def dubins_path(start: tuple[float, float, float], goal: tuple[float, float, float], radius: float) -> DubinsPath: ...

@@ -61,17 +61,35 @@ type PyRes<T> = Result<T, PyCoreError>;
 /// is raised. Core errors are converted by the one `From` impl.
 fn detached<T: Send>(
     py: Python<'_>,
-    work: impl FnOnce(&AtomicBool) -> Result<T, NanoauvError> + Send,
+    progress: Option<Py<PyAny>>,
+    work: impl FnOnce(&AtomicBool, &AtomicUsize) -> Result<T, NanoauvError> + Send,
 ) -> PyResult<T> {
     let cancel = AtomicBool::new(false);
+    let done = AtomicUsize::new(0);
     let mut signal: Option<PyErr> = None;
+    let mut reported = 0usize;
+    // With the GIL held: pending signals first, then the progress callback with the number of
+    // finished jobs (only when it changed).
+    let mut poll = |reported: &mut usize| -> PyResult<()> {
+        Python::attach(|py| {
+            py.check_signals()?;
+            if let Some(cb) = &progress {
+                let d = done.load(Ordering::Relaxed);
+                if d != *reported {
+                    *reported = d;
+                    cb.call1(py, (d,))?;
+                }
+            }
+            Ok(())
+        })
+    };
     let out = py.detach(|| {
         std::thread::scope(|s| {
-            let handle = s.spawn(|| work(&cancel));
+            let handle = s.spawn(|| work(&cancel, &done));
             while !handle.is_finished() {
                 std::thread::sleep(Duration::from_millis(20));
                 if signal.is_none() {
-                    if let Err(e) = Python::attach(|py| py.check_signals()) {
+                    if let Err(e) = poll(&mut reported) {
                         signal = Some(e);
                         cancel.store(true, Ordering::Relaxed);
                     }
@@ -85,7 +103,9 @@ fn detached<T: Send>(
     if let Some(e) = signal {
         return Err(e);
     }
-    out.map_err(|e| PyCoreError(e).into())
+    let out = out.map_err(|e| PyErr::from(PyCoreError(e)))?;
+    poll(&mut reported)?;
+    Ok(out)
 }
 
 fn parse_config(config_json: Option<&str>) -> PyRes<SimConfig> {
@@ -232,7 +252,7 @@ fn simulate<'py>(
             ))
         }
     };
-    let (summary, log) = detached(py, move |cancel| {
+    let (summary, log) = detached(py, None, move |cancel, _done| {
         let prep = Prepared::new(cfg)?;
         let mut log = RunLog::default();
         let s = run(&prep, &mission, &opts, Some(&mut log), Some(cancel))?;
@@ -259,7 +279,7 @@ fn simulate<'py>(
 /// Batch evaluation. `params` is (m, 5); the jobs are given by parallel lists of parameter
 /// index, trajectory name and seed. Returns a dict of equally long columns, in job order.
 #[pyfunction]
-#[pyo3(signature = (params, job_param, job_trajectory, job_seed, *, navigation, loop_mode, outages, config_json=None, threads=None, noise=true, current=true, mismatch=true))]
+#[pyo3(signature = (params, job_param, job_trajectory, job_seed, *, navigation, loop_mode, outages, config_json=None, threads=None, noise=true, current=true, mismatch=true, progress=None))]
 #[allow(clippy::too_many_arguments)]
 fn evaluate<'py>(
     py: Python<'py>,
@@ -275,6 +295,7 @@ fn evaluate<'py>(
     noise: bool,
     current: bool,
     mismatch: bool,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let cfg = parse_config(config_json)?;
     let p = params.as_array();
@@ -332,10 +353,9 @@ fn evaluate<'py>(
         current,
         mismatch,
     };
-    let summaries = detached(py, move |cancel| {
+    let summaries = detached(py, progress, move |cancel, done| {
         let prep = Prepared::new(cfg)?;
-        let done = AtomicUsize::new(0);
-        evaluate_batch(&prep, &spec, &jobs, threads, Some(cancel), Some(&done))
+        evaluate_batch(&prep, &spec, &jobs, threads, Some(cancel), Some(done))
     })?;
     let out = PyDict::new(py);
     macro_rules! col {
