@@ -25,7 +25,6 @@ from nanoauv.study import Study, run_study
 from nanoauv.tuning import BayesianOptimizer
 
 HERE = Path(__file__).resolve().parent
-PYTHON_DIR = HERE.parent / "python"
 PARAMS = ["a1", "a2", "a3", "a4", "a5"]
 CENTRE = np.array([0.5, -1.0, 1.0, 0.0, -0.5])
 
@@ -224,7 +223,7 @@ def run_killed_then_resumed(
     script = textwrap.dedent(
         f"""
         import importlib, json, sys
-        sys.path[:0] = [{str(PYTHON_DIR)!r}, {str(HERE)!r}]
+        sys.path[:0] = [{str(HERE)!r}]  # the installed nanoauv, this test module
         from nanoauv.study import run_study
         module, name = {evaluator_spec!r}.split(":")
         evaluator = getattr(importlib.import_module(module), name)
