@@ -1,11 +1,11 @@
 """The main job: tune both filters with Bayesian optimisation and PSO, as in the paper.
 
-    python examples/compare_bo_pso.py                 # default scale, about 10 minutes on 2 cores
+    python examples/compare_bo_pso.py                 # default scale, about 5 minutes on 2 cores
     python examples/compare_bo_pso.py --paper         # the paper's scale (hours; see README)
     python examples/compare_bo_pso.py --out out/compare --workers 2
 
-Default scale: SINS open loop with 3 BO runs and 3 PSO runs of 60 evaluations each (PSO: 15
-particles x 4 iterations), one shorter BO run (40 evaluations) for each other filter/loop case, a
+Default scale: SINS open loop with 3 BO runs and 3 PSO runs of 75 evaluations each (PSO: 15
+particles x 5 iterations), one shorter BO run (50 evaluations) for each other filter/loop case, a
 Monte Carlo validation with 10 seeds per trajectory. ``--paper``: 5 BO runs of 225 evaluations for
 each of SINS/HMM x open/closed loop, 5 PSO runs of 225 for SINS open loop, 120 Monte Carlo seeds.
 
@@ -41,7 +41,7 @@ PAPER_TABLE4 = {  # MODELS.md section 6: nominal, best, worst of five BO runs
 }
 
 SCALES = {
-    "default": {"main_runs": 3, "main_budget": 60, "other_runs": 1, "other_budget": 40, "mc_seeds": 10},
+    "default": {"main_runs": 3, "main_budget": 75, "other_runs": 1, "other_budget": 50, "mc_seeds": 10},
     "paper": {"main_runs": 5, "main_budget": 225, "other_runs": 5, "other_budget": 225, "mc_seeds": 120},
     "smoke": {"main_runs": 2, "main_budget": 15, "other_runs": 1, "other_budget": 4, "mc_seeds": 1},
 }
