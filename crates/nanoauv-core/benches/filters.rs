@@ -36,7 +36,10 @@ extern "C" {
 
 fn thread_cpu_ns() -> u64 {
     const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
-    let mut ts = Timespec { tv_sec: 0, tv_nsec: 0 };
+    let mut ts = Timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
     // SAFETY: valid pointer to a properly laid out timespec (64-bit Linux)
     unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut ts) };
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
@@ -97,7 +100,9 @@ impl Cruise {
         NavEstimate {
             pos_n: self.pos,
             q: self.q,
-            nu: Vec6::new(self.nu1.x, self.nu1.y, self.nu1.z, self.w.x, self.w.y, self.w.z),
+            nu: Vec6::new(
+                self.nu1.x, self.nu1.y, self.nu1.z, self.w.x, self.w.y, self.w.z,
+            ),
         }
     }
     fn imu(&self) -> (Vec3, Vec3) {
@@ -128,10 +133,10 @@ fn sins_step(f: &mut SinsUkf, c: &mut Cruise, k: usize) {
     f.predict(&fb, &wb).unwrap();
     c.advance();
     f.update_mag(&c.mag()).unwrap();
-    if (k + 1) % 50 == 0 {
+    if (k + 1).is_multiple_of(50) {
         f.update_depth(K_P * c.pos.z + P0).unwrap();
     }
-    if (k + 1) % 100 == 0 {
+    if (k + 1).is_multiple_of(100) {
         f.update_usbl(&c.pos, 0.1).unwrap();
     }
 }
@@ -159,10 +164,10 @@ fn hmm_step(f: &mut HmmUkf, c: &mut Cruise, k: usize) {
     f.predict(&tau, &trim).unwrap();
     c.advance();
     f.update_ahrs(&euler_from_quat(&c.q)).unwrap();
-    if (k + 1) % 50 == 0 {
+    if (k + 1).is_multiple_of(50) {
         f.update_depth(K_P * c.pos.z + P0).unwrap();
     }
-    if (k + 1) % 100 == 0 {
+    if (k + 1).is_multiple_of(100) {
         f.update_usbl(&c.pos, 0.1).unwrap();
     }
 }
@@ -173,10 +178,18 @@ fn sins(cr: &mut Criterion<CpuTime>) {
     let (fb, wb) = c0.imu();
     let m = c0.mag();
     g.bench_function("predict", |b| {
-        b.iter_batched_ref(|| f0.clone(), |f| black_box(f.predict(&fb, &wb)), BatchSize::SmallInput)
+        b.iter_batched_ref(
+            || f0.clone(),
+            |f| black_box(f.predict(&fb, &wb)),
+            BatchSize::SmallInput,
+        )
     });
     g.bench_function("update_mag", |b| {
-        b.iter_batched_ref(|| f0.clone(), |f| black_box(f.update_mag(&m)), BatchSize::SmallInput)
+        b.iter_batched_ref(
+            || f0.clone(),
+            |f| black_box(f.update_mag(&m)),
+            BatchSize::SmallInput,
+        )
     });
     g.bench_function("step", |b| {
         b.iter_batched_ref(
@@ -209,10 +222,18 @@ fn hmm(cr: &mut Criterion<CpuTime>) {
     let (tau, trim) = hmm_inputs();
     let e = euler_from_quat(&c0.q);
     g.bench_function("predict", |b| {
-        b.iter_batched_ref(|| f0.clone(), |f| black_box(f.predict(&tau, &trim)), BatchSize::SmallInput)
+        b.iter_batched_ref(
+            || f0.clone(),
+            |f| black_box(f.predict(&tau, &trim)),
+            BatchSize::SmallInput,
+        )
     });
     g.bench_function("update_ahrs", |b| {
-        b.iter_batched_ref(|| f0.clone(), |f| black_box(f.update_ahrs(&e)), BatchSize::SmallInput)
+        b.iter_batched_ref(
+            || f0.clone(),
+            |f| black_box(f.update_ahrs(&e)),
+            BatchSize::SmallInput,
+        )
     });
     g.bench_function("step", |b| {
         b.iter_batched_ref(

@@ -75,9 +75,16 @@ fn both_filters_track_the_truth_without_errors_current_or_mismatch() {
                 ..RunOptions::default()
             };
             let s = run(&prep, &mission, &opts, None, None).unwrap();
-            println!("{nav:?} {name}: rms position {:.3} m, euler {:.3} deg", s.rms_position_error_m, s.rms_euler_error_deg);
+            println!(
+                "{nav:?} {name}: rms position {:.3} m, euler {:.3} deg",
+                s.rms_position_error_m, s.rms_euler_error_deg
+            );
             assert!(!s.crashed, "{nav:?} {name}: {:?}", s.crash_reason);
-            assert!(s.rms_position_error_m < 0.2, "{nav:?} {name}: {}", s.rms_position_error_m);
+            assert!(
+                s.rms_position_error_m < 0.2,
+                "{nav:?} {name}: {}",
+                s.rms_position_error_m
+            );
         }
     }
 }
@@ -89,7 +96,10 @@ fn batch_results_do_not_depend_on_thread_count_or_order() {
     let spec = BatchSpec {
         navigation: Navigation::Sins,
         loop_mode: LoopMode::Closed,
-        trajectories: builtin_names().iter().map(|n| Trajectory::builtin(n).unwrap()).collect(),
+        trajectories: builtin_names()
+            .iter()
+            .map(|n| Trajectory::builtin(n).unwrap())
+            .collect(),
         outages: RunOptions::default().outages,
         noise: true,
         current: true,
@@ -98,7 +108,12 @@ fn batch_results_do_not_depend_on_thread_count_or_order() {
     let mut jobs = Vec::new();
     for (i, a) in [[0.0; 5], [0.5, -0.5, 1.0, 0.0, -1.0]].iter().enumerate() {
         for t in 0..3 {
-            jobs.push(EvalJob { param_index: i, params: *a, trajectory: t, seed: 7 });
+            jobs.push(EvalJob {
+                param_index: i,
+                params: *a,
+                trajectory: t,
+                seed: 7,
+            });
         }
     }
     let one = evaluate_batch(&prep, &spec, &jobs, Some(1), None, None).unwrap();

@@ -70,7 +70,7 @@ fn detached<T: Send>(
     let mut reported = 0usize;
     // With the GIL held: pending signals first, then the progress callback with the number of
     // finished jobs (only when it changed).
-    let mut poll = |reported: &mut usize| -> PyResult<()> {
+    let poll = |reported: &mut usize| -> PyResult<()> {
         Python::attach(|py| {
             py.check_signals()?;
             if let Some(cb) = &progress {

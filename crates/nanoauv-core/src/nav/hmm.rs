@@ -61,9 +61,7 @@ use super::estimate::{Divergence, NavEstimate};
 use super::params::HmmParams;
 use super::ukf::{quat_exp, quat_local, quat_retract, ManifoldState, Ukf};
 use crate::error::{check_positive, NanoauvError, Result};
-use crate::math::{
-    euler_from_quat, euler_rate_matrix, wrap_pi, Quat, Vec3, Vec6,
-};
+use crate::math::{euler_from_quat, euler_rate_matrix, wrap_pi, Quat, Vec3, Vec6};
 use crate::vehicle::{Hydrodynamics, Trim};
 
 /// Dimension of the HMM error state.
@@ -153,7 +151,12 @@ impl ManifoldState<HMM_DIM> for HmmState {
         // branch-free: v - v is 0 for finite v, NaN otherwise (no quaternion log)
         let q = self.q.quaternion();
         let mut t = (q.w - q.w) + (q.i - q.i) + (q.j - q.j) + (q.k - q.k);
-        for v in self.nu.iter().chain(self.pos_n.iter()).chain(self.current_ne.iter()) {
+        for v in self
+            .nu
+            .iter()
+            .chain(self.pos_n.iter())
+            .chain(self.current_ne.iter())
+        {
             t += v - v;
         }
         t == 0.0
@@ -674,7 +677,10 @@ mod tests {
         for a in [-4.0, -3.2, -1.0, 0.0, 1.0, 3.1, 3.2, 7.0] {
             assert!((wrap_pi_near(a) - wrap_pi(a)).abs() < 1e-15, "{a}");
         }
-        assert_eq!(wrap_pi_near(std::f64::consts::PI), wrap_pi(std::f64::consts::PI));
+        assert_eq!(
+            wrap_pi_near(std::f64::consts::PI),
+            wrap_pi(std::f64::consts::PI)
+        );
     }
 
     #[test]
@@ -693,7 +699,8 @@ mod tests {
             current_ne: Vector2::new(0.05, -0.03),
         };
         let mut d = HmmVec::zeros();
-        d.fixed_rows_mut::<3>(IPOS).copy_from(&Vec3::new(0.7, -1.3, 0.4));
+        d.fixed_rows_mut::<3>(IPOS)
+            .copy_from(&Vec3::new(0.7, -1.3, 0.4));
         let lhs = hmm_step(&h, &x.retract(&d), &tau, &trim, DT);
         let rhs = hmm_step(&h, &x, &tau, &trim, DT).retract(&d);
         assert!(lhs.local(&rhs).norm() < 1e-14);

@@ -265,7 +265,8 @@ impl SinsUkf {
         let sqg = s * qg;
         q.fixed_view_mut::<3, 3>(I_NU1, I_NU1)
             .copy_from(&((qa + sqg * s.transpose()) * dt));
-        q.fixed_view_mut::<3, 3>(I_NU1, I_ATT).copy_from(&(sqg * dt));
+        q.fixed_view_mut::<3, 3>(I_NU1, I_ATT)
+            .copy_from(&(sqg * dt));
         q.fixed_view_mut::<3, 3>(I_ATT, I_NU1)
             .copy_from(&(sqg.transpose() * dt));
         q.fixed_view_mut::<3, 3>(I_ATT, I_ATT).copy_from(&(qg * dt));
@@ -669,7 +670,12 @@ mod tests {
         let field = field();
         let mut full = filt.ukf.clone();
         let nu_full = full
-            .update(|x| x.q.inverse_transform_vector(&field), &m, &filt.r_mag, sub_residual)
+            .update(
+                |x| x.q.inverse_transform_vector(&field),
+                &m,
+                &filt.r_mag,
+                sub_residual,
+            )
             .unwrap();
         let nu = filt.update_mag(&m).unwrap();
         assert_eq!(nu, nu_full);
@@ -703,7 +709,8 @@ mod tests {
         };
         let (f, w) = (c.f_b(0.0), c.w_b());
         let mut d = Vec15::zeros();
-        d.fixed_rows_mut::<3>(I_POS).copy_from(&Vec3::new(0.7, -1.3, 0.4));
+        d.fixed_rows_mut::<3>(I_POS)
+            .copy_from(&Vec3::new(0.7, -1.3, 0.4));
         let lhs = sins_propagate(&x.retract(&d), &f, &w, G, 0.01);
         let rhs = sins_propagate(&x, &f, &w, G, 0.01).retract(&d);
         assert!(lhs.local(&rhs).norm() < 1e-14);
@@ -719,11 +726,14 @@ mod tests {
                     .unwrap();
             }
         }
-        assert!(filt.ukf.p[(I_POS, I_NU1)].abs() > 1e-6 && filt.ukf.p[(I_POS, I_ATT + 2)].abs() > 1e-9);
+        assert!(
+            filt.ukf.p[(I_POS, I_NU1)].abs() > 1e-6 && filt.ukf.p[(I_POS, I_ATT + 2)].abs() > 1e-9
+        );
         let mut full = filt.ukf.clone();
         let q = filt.process_noise();
         let (f, w) = (c.f_b(3.0), c.w_b());
-        full.predict(|x| sins_propagate(x, &f, &w, G, 0.01), &q).unwrap();
+        full.predict(|x| sins_propagate(x, &f, &w, G, 0.01), &q)
+            .unwrap();
         filt.predict(&f, &w).unwrap();
         let dx = full.x.local(&filt.ukf.x).abs().max();
         let dp = (full.p - filt.ukf.p).abs().max();

@@ -317,7 +317,10 @@ fn symmetrise<const N: usize>(p: &mut SMatrix<f64, N, N>) {
 /// Lower Cholesky factor `L` of `s * (P + P^T) / 2` (so `L L^T = s sym(P)`), or `None` if that
 /// matrix is not positive definite. See [`chol_lower_scaled_cols`].
 #[inline]
-pub fn chol_lower_scaled<const N: usize>(p: &SMatrix<f64, N, N>, s: f64) -> Option<SMatrix<f64, N, N>> {
+pub fn chol_lower_scaled<const N: usize>(
+    p: &SMatrix<f64, N, N>,
+    s: f64,
+) -> Option<SMatrix<f64, N, N>> {
     chol_lower_scaled_cols(p, s, N)
 }
 
@@ -374,7 +377,10 @@ pub fn chol_lower_scaled_cols<const N: usize>(
 /// accumulated in registers, from the even row at or above the diagonal (so ~half the
 /// multiply-adds of the full product) with contiguous column loads.
 #[inline]
-fn add_outer_lower<const N: usize, const K: usize>(acc: &mut SMatrix<f64, N, N>, d: &SMatrix<f64, N, K>) {
+fn add_outer_lower<const N: usize, const K: usize>(
+    acc: &mut SMatrix<f64, N, N>,
+    d: &SMatrix<f64, N, K>,
+) {
     let ds = d.as_slice();
     let mut j = 0;
     while j < N {
@@ -466,7 +472,8 @@ fn add_outer_lower2<const N: usize>(
 #[inline]
 fn col_of<const N: usize>(m: &SMatrix<f64, N, N>, j: usize) -> SVector<f64, N> {
     let mut c = SVector::<f64, N>::zeros();
-    c.as_mut_slice().copy_from_slice(&m.as_slice()[j * N..(j + 1) * N]);
+    c.as_mut_slice()
+        .copy_from_slice(&m.as_slice()[j * N..(j + 1) * N]);
     c
 }
 
@@ -505,7 +512,8 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         if !all_finite(&self.p) || !self.x.is_finite() {
             return Err(Divergence::NonFinite);
         }
-        chol_lower_scaled(&self.p, self.w.gamma * self.w.gamma).ok_or(Divergence::NotPositiveDefinite)
+        chol_lower_scaled(&self.p, self.w.gamma * self.w.gamma)
+            .ok_or(Divergence::NotPositiveDefinite)
     }
 
     /// Check that the state is finite and `P` is positive definite.
@@ -1028,7 +1036,11 @@ mod tests {
             nalgebra::Quaternion::new((0.5 * a).cos(), s * v.x, s * v.y, s * v.z)
         };
         let log_ref = |q: &Quat| {
-            let (w, v) = if q.w < 0.0 { (-q.w, -q.vector()) } else { (q.w, q.vector().into()) };
+            let (w, v) = if q.w < 0.0 {
+                (-q.w, -q.vector())
+            } else {
+                (q.w, q.vector().into())
+            };
             let vn = v.norm();
             if vn == 0.0 {
                 Vec3::zeros()
@@ -1045,7 +1057,11 @@ mod tests {
             assert!(e <= 4e-16, "exp {a}: {e:e}");
             let l = quat_log(&q);
             let lr = log_ref(&q);
-            assert!((l - lr).norm() <= 4e-16 * (1.0 + a), "log {a}: {:e}", (l - lr).norm());
+            assert!(
+                (l - lr).norm() <= 4e-16 * (1.0 + a),
+                "log {a}: {:e}",
+                (l - lr).norm()
+            );
         }
     }
 

@@ -471,11 +471,11 @@ pub fn run(
 
     loop {
         if let Some(c) = cancel {
-            if k % 1024 == 0 && c.load(Ordering::Relaxed) {
+            if k.is_multiple_of(1024) && c.load(Ordering::Relaxed) {
                 return Err(NanoauvError::Cancelled);
             }
         }
-        let logging = log.is_some() && k % log_every == 0;
+        let logging = log.is_some() && k.is_multiple_of(log_every);
         let cur_n = current.velocity_n();
         let cur_dot_n = current.derivative_n();
         let tau = actuators.tau();
@@ -490,23 +490,23 @@ pub fn run(
         let v_b = Vec3::new(state.nu[0], state.nu[1], state.nu[2]);
         let w_b = Vec3::new(state.nu[3], state.nu[4], state.nu[5]);
         let c_nb = c_b_n(&state.q).transpose();
-        let imu_now = k % every_imu == 0;
+        let imu_now = k.is_multiple_of(every_imu);
         if imu_now {
             let f_b = Vec3::new(nu_dot[0], nu_dot[1], nu_dot[2]) + w_b.cross(&v_b) - c_nb * g_n;
             let (f, w) = imu.measure(&f_b, &w_b, dt_imu);
             imu_f = f;
             imu_w = w;
         }
-        let mag_now = k % every_mag == 0;
+        let mag_now = k.is_multiple_of(every_mag);
         if mag_now {
             mag_m = mag.measure(&state.q, dt * every_mag as f64);
         }
-        let pressure = if k % every_depth == 0 {
+        let pressure = if k.is_multiple_of(every_depth) {
             Some(depth.measure(state.pos_n.z))
         } else {
             None
         };
-        let fix = if k % every_usbl == 0 && !in_outage(&opts.outages, t) {
+        let fix = if k.is_multiple_of(every_usbl) && !in_outage(&opts.outages, t) {
             usbl.measure(&state.pos_n, &state.q)
         } else {
             None
@@ -520,7 +520,11 @@ pub fn run(
             }
             Navigator::Sins(f) => {
                 // MAG at its rate, then the shared depth and USBL updates.
-                let r = if mag_now { f.update_mag(&mag_m).map(|_| ()) } else { Ok(()) };
+                let r = if mag_now {
+                    f.update_mag(&mag_m).map(|_| ())
+                } else {
+                    Ok(())
+                };
                 divergence = position_updates(f.as_mut(), r, pressure, fix, &usbl).err();
                 est = f.estimate();
                 if logging {
@@ -529,7 +533,11 @@ pub fn run(
             }
             Navigator::Hmm(f, ahrs) => {
                 // The AHRS output was integrated to t in the previous step.
-                let r = if imu_now { f.update_ahrs(&ahrs.euler()).map(|_| ()) } else { Ok(()) };
+                let r = if imu_now {
+                    f.update_ahrs(&ahrs.euler()).map(|_| ())
+                } else {
+                    Ok(())
+                };
                 divergence = position_updates(f.as_mut(), r, pressure, fix, &usbl).err();
                 est = f.estimate();
                 if logging {
