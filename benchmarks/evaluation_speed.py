@@ -35,10 +35,10 @@ def main() -> None:
     rng = np.random.default_rng(0)
     batch = rng.uniform(-1.0, 1.0, size=(16, 5))
     for flt in nanoauv.FILTERS:
-        t1 = timed(lambda: nanoauv.evaluate(np.zeros(5), filter=flt, loop="closed", threads=1), args.repeats)
+        t1 = timed(lambda flt=flt: nanoauv.evaluate(np.zeros(5), filter=flt, loop="closed", threads=1), args.repeats)
         print(f"{flt}: one closed-loop evaluation (3 trajectories, 1 thread): {t1:.3f} s")
-        tb1 = timed(lambda: nanoauv.evaluate(batch, filter=flt, loop="closed", threads=1), 1)
-        tb2 = timed(lambda: nanoauv.evaluate(batch, filter=flt, loop="closed", threads=2), 1)
+        tb1 = timed(lambda flt=flt: nanoauv.evaluate(batch, filter=flt, loop="closed", threads=1), 1)
+        tb2 = timed(lambda flt=flt: nanoauv.evaluate(batch, filter=flt, loop="closed", threads=2), 1)
         print(f"{flt}: batch of 16 vectors (48 runs): 1 thread {tb1:.2f} s ({48 / tb1:.1f} runs/s), "
               f"2 threads {tb2:.2f} s ({48 / tb2:.1f} runs/s), speed-up {tb1 / tb2:.2f}x")
     if args.montecarlo:

@@ -131,7 +131,7 @@ def main() -> None:
     (out / "mann_whitney.json").write_text(json.dumps(mw_out, indent=2))
 
     hist = {}
-    for name, g in ev[(ev["filter"] == "sins") & (ev["loop"] == "open")].groupby("study_name", sort=True):
+    for _name, g in ev[(ev["filter"] == "sins") & (ev["loop"] == "open")].groupby("study_name", sort=True):
         opt = str(g["optimizer"].iloc[0]).upper()
         j = np.where(g.sort_values("index")["feasible"], g.sort_values("index")["J"], np.nan).astype(float)
         hist.setdefault(opt, []).append(j)
