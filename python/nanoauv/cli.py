@@ -354,13 +354,6 @@ def study_evaluator(*, filter: str, loop: str, trajectories: Sequence[str], seed
     return evaluate
 
 
-def _study_seeds(seed: int, trajectories: Sequence[str]) -> None:
-    """Simulation seeds of a study: None = the objective's default (seed 0 on every trajectory,
-    independent streams per trajectory), the same for every optimiser run, so all runs tune the
-    same objective function (common random numbers, as in the paper)."""
-    return None
-
-
 def _run_study(**kw):
     try:
         from .study import run_study
@@ -392,7 +385,7 @@ def cmd_tune(args: argparse.Namespace, settings: Settings) -> int:
     kw = _study_kwargs(args, settings)
     with _Exec(args) as ex:
         t0 = time.perf_counter()
-        seeds = _study_seeds(seed, kw["trajectories"])
+        seeds = None  # the objective default: every run tunes the same objective (common seeds)
         evaluator = study_evaluator(filter=args.filter, loop=args.loop, trajectories=kw["trajectories"], seeds=seeds,
                                     outages=kw["outages"], threads=ex.threads, executor=ex.executor,
                                     config=settings.config)
@@ -672,7 +665,7 @@ def run_compare(out_dir: str | Path, scale: str = "default", *, runs: int | None
         for i in range(sc["runs"]):
             name = f"{flt}-{lp}-{opt}-{i}"
             t0 = time.perf_counter()
-            seeds = _study_seeds(seed + i, trajectories)
+            seeds = None  # the objective default: every run tunes the same objective (common seeds)
             evaluator = study_evaluator(filter=flt, loop=lp, trajectories=trajectories, seeds=seeds, outages=outages,
                                         threads=threads, executor=executor, config=config)
             _run_study(optimizer=opt, filter=flt, loop=lp, budget=sc["budget"], seed=seed + i,
@@ -724,24 +717,23 @@ def cmd_compare(args: argparse.Namespace, settings: Settings) -> int:
 # parser
 
 
-def _positive_int(s: str) -> int:
-    try:
-        v = int(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {s!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
-    return v
+def _int_at_least(lo: int):
+    """argparse type: an integer >= ``lo``."""
+
+    def parse(s: str) -> int:
+        try:
+            v = int(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {s!r}") from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"must be >= {lo}, got {v}")
+        return v
+
+    return parse
 
 
-def _nonneg_int(s: str) -> int:
-    try:
-        v = int(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {s!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
-    return v
+_positive_int = _int_at_least(1)
+_nonneg_int = _int_at_least(0)
 
 
 def _param(s: str) -> float:
