@@ -14,9 +14,9 @@
 //! in THIS order, and every Cholesky factor is a valid UT square root): the position is last
 //! because it is *passive* in the process model (it enters neither `nu_dot` nor its own
 //! increment `C_b^n nu1 dt`), so its Cholesky columns `[0; d]` propagate to exactly
-//! `f(x) (+) [0; d]` and are not evaluated ([`Ukf::predict_with_passive_tail`]); the attitude
-//! follows the velocities so the AHRS update needs only the first 9 Cholesky columns
-//! ([`Ukf::update_leading`]).
+//! `f(x) (+) [0; d]` and are not evaluated ([`Ukf::predict_with_passive_tail`]). The
+//! measurement updates draw their sigma points from the Cholesky factor with the measured block
+//! ordered first ([`Ukf::update_block`]: 7 AHRS points on the attitude block instead of 29).
 //!
 //! where `d_theta` is a body-frame rotation vector, `q = q_ref (x) exp(d_theta)` (Cheon 2007
 //! treatment of the quaternion: 3-vector in the sigma points, quaternion mean on the manifold, see
@@ -168,12 +168,14 @@ impl ManifoldState<HMM_DIM> for HmmState {
 #[inline]
 fn hmm_step(hydro: &Hydrodynamics, x: &HmmState, tau: &Vec6, trim: &Trim, dt: f64) -> HmmState {
     let current_n = Vec3::new(x.current_ne.x, x.current_ne.y, 0.0);
-    let nu_dot = hydro.nu_dot(&x.nu, &x.q, tau, trim, &current_n, &Vec3::zeros());
+    // C_b^n once, for the current, the restoring forces and the position increment
+    let r_bn = x.q.to_rotation_matrix().into_inner();
+    let nu_dot = hydro.nu_dot_rot(&x.nu, &r_bn, tau, trim, &current_n, &Vec3::zeros());
     let nu1 = Vec3::new(x.nu[0], x.nu[1], x.nu[2]);
     let nu2 = Vec3::new(x.nu[3], x.nu[4], x.nu[5]);
     HmmState {
         nu: x.nu + dt * nu_dot,
-        pos_n: x.pos_n + dt * x.q.transform_vector(&nu1),
+        pos_n: x.pos_n + dt * (r_bn * nu1),
         // = quat_integrate(q, nu2, dt) (q (x) exp(nu2 dt)) with the trig-free small-angle exp
         q: x.q * quat_exp(&(nu2 * dt)),
         current_ne: x.current_ne,
@@ -366,7 +368,7 @@ impl HmmUkf {
         let h = move |x: &HmmState| ahrs_h(&x.q, &e_ref, sc_r, sc_y);
         // h depends only on the attitude block (tangent rows 6..9)
         self.ukf
-            .update_leading(IATT + 3, h, euler_meas, &self.r_ahrs, euler_residual)
+            .update_block::<3, 3>(IATT, h, euler_meas, &self.r_ahrs, euler_residual)
     }
 
     /// Depth-sensor update with the absolute pressure `p_pa` (Pa): `h = k_p d + p0`. Returns the
@@ -379,9 +381,9 @@ impl HmmUkf {
         let h = move |x: &HmmState| SVector::<f64, 1>::new(k_p * x.pos_n.z + p0);
         let z = SVector::<f64, 1>::new(p_pa);
         let r = self.r_press;
-        // h depends only on the position block (tangent rows 11..14, the last ones)
+        // h depends only on the down position (tangent row 13)
         self.ukf
-            .update_leading(IPOS + 3, h, &z, &r, |a, b| a - b)
+            .update_block::<1, 1>(IPOS + 2, h, &z, &r, |a, b| a - b)
             .map(|v| v[0])
     }
 
@@ -398,7 +400,7 @@ impl HmmUkf {
         let s = self.usbl_std * std_m;
         let r = SMatrix::<f64, 3, 3>::identity() * (s * s);
         self.ukf
-            .update_leading(IPOS + 3, |x: &HmmState| x.pos_n, fix_n, &r, |a, b| a - b)
+            .update_block::<3, 3>(IPOS, |x: &HmmState| x.pos_n, fix_n, &r, |a, b| a - b)
     }
 
     /// Current estimate (position, attitude, generalised velocity).

@@ -18,8 +18,9 @@
 //!   the other states' dynamics nor its own increment `C_b^n nu1 dt`): the Cholesky columns of
 //!   the position block are `[0; d]`, their sigma points propagate to exactly
 //!   `f(x) (+) [0; d]` and are not evaluated ([`Ukf::predict_with_passive_tail`]);
-//! * the attitude comes right after the velocity, so the magnetometer (attitude only) needs
-//!   the first 6 Cholesky columns only ([`Ukf::update_leading`]).
+//! * the measurement updates draw their sigma points from the Cholesky factor with the
+//!   measured block (attitude for the magnetometer, position for depth and USBL) ordered first
+//!   ([`Ukf::update_block`]): `2 B + 1` evaluations of `h` for a `B`-dimensional block.
 //!
 //! The IMU sample `(f, w)` is the input of the time update (100 Hz). Process model,
 //! explicit Euler as in the paper:
@@ -296,8 +297,8 @@ impl SinsUkf {
     pub fn update_mag(&mut self, m_b: &Vec3) -> std::result::Result<Vec3, Divergence> {
         let field = self.field_n;
         // h depends only on the attitude block (tangent rows 3..6)
-        self.ukf.update_leading(
-            I_ATT + 3,
+        self.ukf.update_block::<3, 3>(
+            I_ATT,
             |x| x.q.inverse_transform_vector(&field),
             m_b,
             &self.r_mag,
@@ -311,9 +312,9 @@ impl SinsUkf {
         let (k_p, p0) = (self.k_p, self.p0);
         let z = SVector::<f64, 1>::new(p_pa);
         let r = SMatrix::<f64, 1, 1>::new(self.r_depth);
-        // h depends only on the position block (tangent rows 12..15, the last ones)
-        let nu = self.ukf.update_leading(
-            I_POS + 3,
+        // h depends only on the down position (tangent row 14)
+        let nu = self.ukf.update_block::<1, 1>(
+            I_POS + 2,
             |x| SVector::<f64, 1>::new(k_p * x.pos_n.z + p0),
             &z,
             &r,
@@ -336,7 +337,7 @@ impl SinsUkf {
         }
         let r = Mat3::identity() * (s * s);
         self.ukf
-            .update_leading(I_POS + 3, |x| x.pos_n, fix_n, &r, sub_residual)
+            .update_block::<3, 3>(I_POS, |x| x.pos_n, fix_n, &r, sub_residual)
     }
 
     /// Current estimate; the angular rate is `w - b_g` of the last IMU sample (paper).
@@ -650,7 +651,12 @@ mod tests {
     }
 
     #[test]
-    fn leading_support_updates_equal_full_updates() {
+    fn block_updates_match_full_updates() {
+        // The block updates draw their sigma points from the block-first Cholesky factor, the
+        // full update from the factor in state order: for the linear depth and USBL models the
+        // two are the same update (to rounding); for the nonlinear magnetometer they are two
+        // square roots of the same covariance and agree in the UT's order (the test in ukf.rs
+        // checks update_block against the full update of the block-first state to rounding).
         let c = Circle {
             u: 0.5,
             radius: 10.0,
@@ -666,27 +672,62 @@ mod tests {
             filt.update_mag(&c.q(t + 0.01).inverse_transform_vector(&field()))
                 .unwrap();
         }
+        let rel = |a: f64, b: f64| a / b.max(1e-300);
+        // magnetometer: corrections agree to 1 % (measured 0.12 %)
         let m = c.q(2.0).inverse_transform_vector(&field()) * 1.01;
         let field = field();
         let mut full = filt.ukf.clone();
-        let nu_full = full
-            .update(
-                |x| x.q.inverse_transform_vector(&field),
-                &m,
-                &filt.r_mag,
-                sub_residual,
-            )
-            .unwrap();
-        let nu = filt.update_mag(&m).unwrap();
-        assert_eq!(nu, nu_full);
-        assert_eq!(filt.ukf.p, full.p);
-        assert_eq!(filt.ukf.x, full.x);
+        let x_prior = filt.ukf.x.clone();
+        full.update(
+            |x| x.q.inverse_transform_vector(&field),
+            &m,
+            &filt.r_mag,
+            sub_residual,
+        )
+        .unwrap();
+        filt.update_mag(&m).unwrap();
+        let dx_full = x_prior.local(&full.x);
+        let dx = x_prior.local(&filt.ukf.x);
+        assert!(dx_full.norm() > 1e-5, "the test needs a real correction");
+        assert!(rel((dx - dx_full).norm(), dx_full.norm()) < 1e-2);
+        assert!(rel((filt.ukf.p - full.p).norm(), full.p.norm()) < 1e-6);
+        // USBL and depth (linear): the same update to rounding
         let fix = c.pos(2.0) + Vec3::new(0.3, -0.2, 0.1);
         let r = Mat3::identity() * (filt.usbl_std_m * 0.2).powi(2);
+        let mut full = filt.ukf.clone();
+        let x_prior = filt.ukf.x.clone();
         full.update(|x| x.pos_n, &fix, &r, sub_residual).unwrap();
         filt.update_usbl(&fix, 0.2).unwrap();
-        assert_eq!(filt.ukf.p, full.p);
-        assert_eq!(filt.ukf.x, full.x);
+        let dx_full = x_prior.local(&full.x);
+        assert!(dx_full.norm() > 0.1);
+        assert!(
+            rel(
+                (x_prior.local(&filt.ukf.x) - dx_full).norm(),
+                dx_full.norm()
+            ) < 1e-12
+        );
+        assert!(rel((filt.ukf.p - full.p).norm(), full.p.norm()) < 1e-12);
+        let pressure = K_P * (c.pos(2.0).z + 0.2) + P0;
+        let mut full = filt.ukf.clone();
+        let x_prior = filt.ukf.x.clone();
+        let (k_p, p0) = (K_P, P0);
+        full.update(
+            |x| SVector::<f64, 1>::new(k_p * x.pos_n.z + p0),
+            &SVector::<f64, 1>::new(pressure),
+            &SMatrix::<f64, 1, 1>::new(filt.r_depth),
+            sub_residual,
+        )
+        .unwrap();
+        filt.update_depth(pressure).unwrap();
+        let dx_full = x_prior.local(&full.x);
+        assert!(dx_full.norm() > 1e-3);
+        assert!(
+            rel(
+                (x_prior.local(&filt.ukf.x) - dx_full).norm(),
+                dx_full.norm()
+            ) < 1e-10
+        );
+        assert!(rel((filt.ukf.p - full.p).norm(), full.p.norm()) < 1e-12);
     }
 
     #[test]

@@ -41,6 +41,37 @@ use crate::math::{Quat, Vec3};
 
 pub use super::estimate::Divergence;
 
+/// Defines `$name`, which runs `$generic` compiled for AVX2 where the CPU has it (checked at
+/// run time, a cached atomic load) and the portable build otherwise.
+///
+/// The AVX2 build performs the same IEEE multiplications and additions in the same order, only
+/// in wider registers (Rust never contracts `a * b + c` into a fused multiply-add), so the
+/// results are bitwise identical whichever build runs (`wide_kernels_are_bitwise_portable`
+/// checks it). An AVX-512 build was measured too: faster in isolation, but 8 % slower in the
+/// closed loop (`profile_run hmm`), where the scalar code between the kernels lets the
+/// 512-bit units power down and every call pays their wake-up.
+macro_rules! wide_dispatch {
+    ($(#[$m:meta])* $vis:vis fn $name:ident<const N: usize>($($arg:ident: $ty:ty),*) -> $ret:ty
+        = $generic:ident;) => {
+        $(#[$m])*
+        #[inline]
+        $vis fn $name<const N: usize>($($arg: $ty),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2")]
+                fn wide256<const N: usize>($($arg: $ty),*) -> $ret {
+                    $generic::<N>($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU supports AVX2, checked just above.
+                    return unsafe { wide256::<N>($($arg),*) };
+                }
+            }
+            $generic::<N>($($arg),*)
+        }
+    };
+}
+
 /// Parameters of the scaled unscented transform.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -277,7 +308,9 @@ impl UtWeights {
 pub struct Ukf<S: ManifoldState<N>, const N: usize> {
     /// State estimate.
     pub x: S,
-    /// Covariance of the tangent-space error at `x`.
+    /// Covariance of the tangent-space error at `x`. The filter keeps it exactly symmetric
+    /// (every step writes the lower triangle and mirrors it) and its kernels read the lower
+    /// triangle only (LAPACK's `uplo = 'L'` convention); set it only to a symmetric matrix.
     pub p: SMatrix<f64, N, N>,
     /// Unscented-transform weights.
     pub w: UtWeights,
@@ -314,8 +347,9 @@ fn symmetrise<const N: usize>(p: &mut SMatrix<f64, N, N>) {
     }
 }
 
-/// Lower Cholesky factor `L` of `s * (P + P^T) / 2` (so `L L^T = s sym(P)`), or `None` if that
-/// matrix is not positive definite. See [`chol_lower_scaled_cols`].
+/// Lower Cholesky factor `L` of `s P` (so `L L^T = s P`) for a symmetric `P`, computed from its
+/// lower triangle only (LAPACK's `uplo = 'L'`), or `None` if that matrix is not positive
+/// definite. See [`chol_lower_scaled_cols`].
 #[inline]
 pub fn chol_lower_scaled<const N: usize>(
     p: &SMatrix<f64, N, N>,
@@ -324,50 +358,65 @@ pub fn chol_lower_scaled<const N: usize>(
     chol_lower_scaled_cols(p, s, N)
 }
 
-/// The first `ncols` columns of the lower Cholesky factor `L` of `s * (P + P^T) / 2` (the
-/// remaining columns are returned as zeros), or `None` if the leading `ncols x ncols` block is
-/// not positive definite (for `ncols = N`: if the matrix is not positive definite). The first
-/// `ncols` columns of `L` depend only on the first `ncols` columns of `P` and are bitwise the
-/// same as those of the full factorisation.
-///
-/// Left-looking column loop over stack arrays with whole fixed-length column updates (they
-/// unroll and vectorise; measured fewer instructions than a rows-`>= j`-only loop with a
-/// variable trip count), no copies of `P`.
-#[inline]
-pub fn chol_lower_scaled_cols<const N: usize>(
+wide_dispatch! {
+    /// The first `ncols` columns of the lower Cholesky factor `L` of `s P` for a symmetric `P`
+    /// (the result depends on its lower triangle only; the remaining columns are returned as
+    /// zeros), or `None` if the leading `ncols x ncols` block is not positive definite (for `ncols = N`: if the matrix is not positive definite). The first
+    /// `ncols` columns of `L` depend only on the first `ncols` columns of `P` and are bitwise the
+    /// same as those of the full factorisation.
+    ///
+    /// Left-looking column loop (whole fixed-length column updates, which unroll and vectorise)
+    /// in the square-root-free `L D L^T` arrangement: with `c_k = L_k sqrt(d_k)` the unscaled
+    /// column `k` and `t_k = c_k / d_k`, column `j` is `c_j = a_j - sum_{k<j} c_k t_k[j]`, so the
+    /// elimination chain from one column to the next holds one division (`1 / d_j`) and no square
+    /// root; the square roots `L_j = c_j / sqrt(d_j)` are taken at the end, off that chain.
+    pub fn chol_lower_scaled_cols<const N: usize>(p: &SMatrix<f64, N, N>, s: f64, ncols: usize)
+        -> Option<SMatrix<f64, N, N>> = chol_lower_scaled_cols_generic;
+}
+
+/// Portable kernel of [`chol_lower_scaled_cols`].
+#[inline(always)]
+fn chol_lower_scaled_cols_generic<const N: usize>(
     p: &SMatrix<f64, N, N>,
     s: f64,
     ncols: usize,
 ) -> Option<SMatrix<f64, N, N>> {
-    let mut l = [[0.0f64; N]; N];
-    for j in 0..ncols.min(N) {
-        // whole fixed-length columns (unrolled, vectorised; the entries above the diagonal
-        // are computed and discarded)
+    let ncols = ncols.min(N);
+    let mut c = [[0.0f64; N]; N];
+    let mut t = [[0.0f64; N]; N];
+    let mut piv = [0.0f64; N];
+    for j in 0..ncols {
         let mut col = [0.0f64; N];
-        for (i, c) in col.iter_mut().enumerate() {
-            *c = 0.5 * (p[(i, j)] + p[(j, i)]) * s;
+        for (i, v) in col.iter_mut().enumerate() {
+            *v = p[(i, j)] * s;
         }
-        for lk in l.iter().take(j) {
-            let ljk = lk[j];
+        for (ck, tk) in c.iter().zip(t.iter()).take(j) {
+            let tkj = tk[j];
             for i in 0..N {
-                col[i] -= lk[i] * ljk;
+                col[i] -= ck[i] * tkj;
             }
         }
         let d = col[j];
         if !(d > 0.0) {
             return None;
         }
-        let ljj = d.sqrt();
-        let inv = 1.0 / ljj;
-        let lj = &mut l[j];
-        lj[j] = ljj;
-        for i in (j + 1)..N {
-            lj[i] = col[i] * inv;
+        piv[j] = d;
+        let inv_d = 1.0 / d;
+        let tj = &mut t[j];
+        for i in 0..N {
+            tj[i] = col[i] * inv_d;
         }
+        c[j] = col;
     }
     let mut out = SMatrix::<f64, N, N>::zeros();
-    for (j, lj) in l.iter().enumerate() {
-        out.as_mut_slice()[j * N..(j + 1) * N].copy_from_slice(lj);
+    for j in 0..ncols {
+        let ljj = piv[j].sqrt();
+        let inv = 1.0 / ljj;
+        let o = &mut out.as_mut_slice()[j * N..(j + 1) * N];
+        o[j] = ljj;
+        for i in (j + 1)..N {
+            o[i] = c[j][i] * inv;
+        }
     }
     Some(out)
 }
@@ -411,59 +460,91 @@ fn add_outer_lower<const N: usize, const K: usize>(
 /// Largest dimension handled by the register-tiled [`add_outer_lower2`] kernel.
 const TILE_MAX: usize = 16;
 
-/// `acc += sum_k (a_k a_k^T + b_k b_k^T)` over the columns of `a` and `b` (lower triangle; the
-/// upper triangle is left for [`mirror_lower`]). For `N <= 16` the columns are copied into
-/// zero-padded 16-row arrays and the lower triangle is covered by 4x2 tiles whose eight sums
-/// live in registers across the whole k loop (about 1.25x the multiply-adds of the exact
-/// triangle, none of the load/store traffic of a column axpy).
+/// `acc += sum_{k < ncols} (a_k a_k^T + b_k b_k^T)` over the first `ncols` columns of `a` and
+/// `b` (lower triangle; the upper triangle is left for [`mirror_lower`]).
+///
+/// For `N <= 16` the columns are copied into zero-padded 16-row arrays and the lower triangle
+/// is covered by 8x4 tiles (6 tiles for N = 14): the 32 sums of a tile live in registers
+/// across the whole k loop as four independent accumulation chains (no load/store traffic,
+/// and enough independent chains to hide the add latency). Where the CPU has AVX2 the same
+/// code is compiled for it and selected at run time (`wide_dispatch!`; bitwise the same
+/// results).
 #[inline]
 fn add_outer_lower2<const N: usize>(
     acc: &mut SMatrix<f64, N, N>,
     a: &SMatrix<f64, N, N>,
     b: &SMatrix<f64, N, N>,
+    ncols: usize,
 ) {
+    let ncols = ncols.min(N);
     if N > TILE_MAX {
-        add_outer_lower(acc, a);
-        add_outer_lower(acc, b);
+        // (large states: column axpy kernel over the leading columns)
+        let (mut a2, mut b2) = (*a, *b);
+        a2.columns_mut(ncols, N - ncols).fill(0.0);
+        b2.columns_mut(ncols, N - ncols).fill(0.0);
+        add_outer_lower(acc, &a2);
+        add_outer_lower(acc, &b2);
         return;
     }
-    let mut pa = [[0.0f64; TILE_MAX]; N];
-    let mut pb = [[0.0f64; TILE_MAX]; N];
+    let mut cols = [[0.0f64; TILE_MAX]; TILE_MAX * 2];
     let (sa, sb) = (a.as_slice(), b.as_slice());
-    for k in 0..N {
-        pa[k][..N].copy_from_slice(&sa[k * N..(k + 1) * N]);
-        pb[k][..N].copy_from_slice(&sb[k * N..(k + 1) * N]);
+    for k in 0..ncols {
+        cols[2 * k][..N].copy_from_slice(&sa[k * N..(k + 1) * N]);
+        cols[2 * k + 1][..N].copy_from_slice(&sb[k * N..(k + 1) * N]);
     }
+    syrk_lower_padded(acc, &cols[..2 * ncols]);
+}
+
+wide_dispatch! {
+    /// `acc += sum_k c_k c_k^T` (lower triangle) over zero-padded columns: the widest build of
+    /// [`syrk_lower_padded_generic`] the CPU runs (bitwise the same results).
+    fn syrk_lower_padded<const N: usize>(acc: &mut SMatrix<f64, N, N>, cols: &[[f64; TILE_MAX]]) -> ()
+        = syrk_lower_padded_generic;
+}
+
+/// Rows of a tile of [`syrk_lower_padded_generic`].
+const TILE_ROWS: usize = 8;
+/// Columns of a tile of [`syrk_lower_padded_generic`].
+const TILE_COLS: usize = 4;
+
+/// Portable kernel of [`syrk_lower_padded`]: 8x4 tiles (rows `ib..ib + 8`, columns
+/// `jb..jb + 4`) that reach the lower triangle, each accumulated over all columns in
+/// registers (4 independent 8-lane chains).
+#[inline(always)]
+fn syrk_lower_padded_generic<const N: usize>(
+    acc: &mut SMatrix<f64, N, N>,
+    cols: &[[f64; TILE_MAX]],
+) {
     let mut jb = 0;
     while jb < N {
-        let mut ib = jb & !3;
+        let mut ib = (jb / TILE_ROWS) * TILE_ROWS;
         while ib < N {
-            let mut s0 = [0.0f64; 4];
-            let mut s1 = [0.0f64; 4];
-            for cols in [&pa, &pb] {
-                for c in cols.iter() {
-                    let x: &[f64; 4] = c[ib..ib + 4].try_into().unwrap_or(&[0.0; 4]);
-                    let (y0, y1) = (c[jb], c[jb + 1]);
-                    for r in 0..4 {
-                        s0[r] += x[r] * y0;
-                        s1[r] += x[r] * y1;
+            let mut s = [[0.0f64; TILE_ROWS]; TILE_COLS];
+            for c in cols {
+                let x: &[f64; TILE_ROWS] = c[ib..ib + TILE_ROWS]
+                    .try_into()
+                    .unwrap_or(&[0.0; TILE_ROWS]);
+                let y: &[f64; TILE_COLS] = c[jb..jb + TILE_COLS]
+                    .try_into()
+                    .unwrap_or(&[0.0; TILE_COLS]);
+                for (sc, yc) in s.iter_mut().zip(y) {
+                    for r in 0..TILE_ROWS {
+                        sc[r] += x[r] * yc;
                     }
                 }
             }
-            for r in 0..4 {
-                let i = ib + r;
-                if i < N {
-                    if i >= jb {
-                        acc[(i, jb)] += s0[r];
-                    }
-                    if i > jb && jb + 1 < N {
-                        acc[(i, jb + 1)] += s1[r];
+            for (cc, sc) in s.iter().enumerate() {
+                let j = jb + cc;
+                for (r, v) in sc.iter().enumerate() {
+                    let i = ib + r;
+                    if i < N && j < N && i >= j {
+                        acc[(i, j)] += v;
                     }
                 }
             }
-            ib += 4;
+            ib += TILE_ROWS;
         }
-        jb += 2;
+        jb += TILE_COLS;
     }
 }
 
@@ -489,8 +570,11 @@ fn mirror_lower<const N: usize>(p: &mut SMatrix<f64, N, N>) {
 
 impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
     /// New filter at `x0` with covariance `p0` (must be finite and symmetric positive definite).
+    /// `p0` is symmetrised (`(P0 + P0^T) / 2`): the filter keeps `P` exactly symmetric from
+    /// then on.
     pub fn new(x0: S, p0: SMatrix<f64, N, N>, params: &UkfParams) -> Result<Self> {
         let w = UtWeights::new(params, N, "ukf")?;
+        let p0 = (p0 + p0.transpose()) * 0.5;
         if !all_finite(&p0) || Cholesky::new(p0).is_none() {
             return Err(crate::error::NanoauvError::NotPositiveDefinite {
                 name: "ukf.p0".into(),
@@ -606,7 +690,15 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         // covariance in the tangent space of the mean, relative to point 0 (lower triangle)
         let mut p = SMatrix::<f64, N, N>::zeros();
         let d_bar2 = if exact {
-            add_outer_lower2(&mut p, &dp, &dm);
+            add_outer_lower2(&mut p, &dp, &dm, active);
+            // passive tail: (+c)(+c)^T + (-c)(-c)^T = 2 c c^T, nonzero in the trailing block
+            for j in active..N {
+                for k in active..N {
+                    for i in k..N {
+                        p[(i, k)] += 2.0 * (l[(i, j)] * l[(k, j)]);
+                    }
+                }
+            }
             d_bar
         } else {
             let e0 = mean.local(&y0);
@@ -618,14 +710,14 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
                 dm.set_column(j, &b);
                 d_bar2 += a + b;
             }
-            add_outer_lower2(&mut p, &dp, &dm);
+            add_outer_lower2(&mut p, &dp, &dm, N);
             d_bar2 * wi
         };
         let c0 = self.w.c0;
         for j in 0..N {
             let dj = d_bar2[j] * c0;
             for i in j..N {
-                p[(i, j)] = p[(i, j)] * wi + d_bar2[i] * dj + 0.5 * (q[(i, j)] + q[(j, i)]);
+                p[(i, j)] = p[(i, j)] * wi + d_bar2[i] * dj + q[(i, j)];
             }
         }
         mirror_lower(&mut p);
@@ -730,19 +822,147 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         if !all_finite(&nu) {
             return Err(Divergence::NonFinite);
         }
-        // K = Pxz S^-1  <=>  K^T = S^-1 Pxz^T = L^-T L^-1 Pxz^T with S = L L^T
-        let ls = chol_lower_scaled(&szz, 1.0).ok_or(Divergence::NotPositiveDefinite)?;
-        let kt = chol_solve_t(&ls, &pxz);
-        let x_new = self.x.retract(&(kt.transpose() * nu));
-        // P - K S K^T = P - Pxz K^T (lower triangle, mirrored)
-        let mut p_new = self.p;
-        for j in 0..N {
-            for i in j..N {
-                let mut v = 0.0;
-                for m in 0..M {
-                    v += pxz[(i, m)] * kt[(m, j)];
+        self.apply_gain(&pxz, &szz, &nu)?;
+        Ok(nu)
+    }
+}
+
+impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
+    /// Measurement update for a measurement model that depends only on the `B` tangent
+    /// coordinates `start..start + B` (a *block*, e.g. the attitude for a magnetometer or an
+    /// AHRS, the position for a USBL fix, the down position for a depth sensor): `h(x (+) dx)`
+    /// must not depend on `dx` outside the block.
+    ///
+    /// **Square root.** The UT accepts any matrix square root of `(N + lambda) P`; this update
+    /// uses the lower Cholesky factor of the covariance with the block ordered *first*. Its
+    /// first `B` columns are `S = A[:, b] L_b^-T` (`A = (N + lambda) sym(P)`,
+    /// `L_b = chol(A_bb)`, so the block rows of `S` are `L_b`), and every other column is zero in
+    /// the block rows: those `2 (N - B)` sigma points predict exactly `h(x)` and drop out of all
+    /// sums. The `2 B` remaining points are `x (+) (+-L_b e_j)` (only the block coordinates
+    /// matter to `h`), and the cross covariance is
+    /// `P_xz = W_i S D = W_i A[:, b] (L_b^-T D)` with `D` the `B x M` matrix of rows
+    /// `(z_+j - z_-j)^T`. So `h` is evaluated at `2 B + 1` points instead of `2 N + 1`, and only
+    /// a `B x B` factorisation is needed. For a linear `h` this equals [`Ukf::update`] up to
+    /// rounding; for a nonlinear `h` it is the same scaled UT with a different (equally valid)
+    /// square root: the two agree in the mean and covariance of `z` to the UT's order (and
+    /// the test `block_update_equals_full_update_of_block_first_state` checks that it is
+    /// bitwise the block-first full update).
+    ///
+    /// Only the block `P_bb` is checked for definiteness here ([`Divergence::NotPositiveDefinite`]);
+    /// an indefinite remainder is reported by the next full factorisation (the next
+    /// [`Ukf::predict`] or [`Ukf::status`]). A block outside the state (`start + B > N`, or
+    /// `B = 0`) is a programming error, reported as [`Divergence::NonFinite`] without touching
+    /// the state.
+    pub fn update_block<const B: usize, const M: usize>(
+        &mut self,
+        start: usize,
+        h: impl Fn(&S) -> SVector<f64, M>,
+        z: &SVector<f64, M>,
+        r: &SMatrix<f64, M, M>,
+        residual: impl Fn(&SVector<f64, M>, &SVector<f64, M>) -> SVector<f64, M>,
+    ) -> std::result::Result<SVector<f64, M>, Divergence> {
+        if B == 0 || start + B > N {
+            return Err(Divergence::NonFinite);
+        }
+        if !all_finite(z) || !all_finite(r) || !all_finite(&self.p) || !self.x.is_finite() {
+            return Err(Divergence::NonFinite);
+        }
+        let g2 = self.w.gamma * self.w.gamma;
+        let pbb = self.p.fixed_view::<B, B>(start, start).into_owned();
+        let lb = chol_lower_scaled(&pbb, g2).ok_or(Divergence::NotPositiveDefinite)?;
+        let z0 = h(&self.x);
+        if !all_finite(&z0) {
+            return Err(Divergence::NonFinite);
+        }
+        let wi = self.w.wi;
+        let mut dz_bar = SVector::<f64, M>::zeros();
+        let mut szz = SMatrix::<f64, M, M>::zeros();
+        // rows (z_+j - z_-j)^T
+        let mut diff = SMatrix::<f64, B, M>::zeros();
+        let mut c = SVector::<f64, N>::zeros();
+        for j in 0..B {
+            for i in 0..B {
+                c[start + i] = lb[(i, j)];
+            }
+            let a = residual(&h(&self.x.retract(&c)), &z0);
+            let b = residual(&h(&self.x.retract(&(-c))), &z0);
+            szz += a * a.transpose() + b * b.transpose();
+            dz_bar += a + b;
+            diff.set_row(j, &(a - b).transpose());
+        }
+        dz_bar *= wi;
+        szz *= wi;
+        szz += dz_bar * dz_bar.transpose() * self.w.c0;
+        szz += r;
+        // T = L_b^-T D (back substitution, upper-triangular L_b^T)
+        let mut t = diff;
+        for m in 0..M {
+            for i in (0..B).rev() {
+                let mut v = t[(i, m)];
+                for k in (i + 1)..B {
+                    v -= lb[(k, i)] * t[(k, m)];
                 }
-                p_new[(i, j)] = 0.5 * (self.p[(i, j)] + self.p[(j, i)]) - v;
+                t[(i, m)] = v / lb[(i, i)];
+            }
+        }
+        // P_xz = W_i (N + lambda) sym(P)[:, b] T
+        let mut pxz = SMatrix::<f64, N, M>::zeros();
+        let scale = wi * g2;
+        for m in 0..M {
+            for i in 0..N {
+                let mut v = 0.0;
+                for k in 0..B {
+                    let col = start + k;
+                    v += self.p[(i, col)] * t[(k, m)];
+                }
+                pxz[(i, m)] = v * scale;
+            }
+        }
+        symmetrise(&mut szz);
+        if !all_finite(&szz) || !all_finite(&pxz) {
+            return Err(Divergence::NonFinite);
+        }
+        let z_hat = z0 + dz_bar;
+        let nu = residual(z, &z_hat);
+        if !all_finite(&nu) {
+            return Err(Divergence::NonFinite);
+        }
+        self.apply_gain(&pxz, &szz, &nu)?;
+        Ok(nu)
+    }
+
+    /// Kalman correction with cross covariance `pxz`, innovation covariance `szz` and
+    /// innovation `nu`: `x (+) K nu`, `P - K S K^T = P - P_xz K^T` with `K = P_xz S^-1`
+    /// (lower triangle, mirrored). The state is changed only on success.
+    #[inline]
+    fn apply_gain<const M: usize>(
+        &mut self,
+        pxz: &SMatrix<f64, N, M>,
+        szz: &SMatrix<f64, M, M>,
+        nu: &SVector<f64, M>,
+    ) -> std::result::Result<(), Divergence> {
+        // K^T = S^-1 Pxz^T = L^-T L^-1 Pxz^T with S = L L^T
+        let ls = chol_lower_scaled(szz, 1.0).ok_or(Divergence::NotPositiveDefinite)?;
+        let kt = chol_solve_t(&ls, pxz);
+        let x_new = self.x.retract(&(kt.transpose() * nu));
+        // P - Pxz K^T by whole columns (vectorised; the upper triangle is then overwritten
+        // by the mirrored lower one)
+        let mut p_new = self.p;
+        {
+            let (ps, xs) = (p_new.as_mut_slice(), pxz.as_slice());
+            for j in 0..N {
+                let mut col = [0.0f64; N];
+                for m in 0..M {
+                    let k = kt[(m, j)];
+                    let xm = &xs[m * N..(m + 1) * N];
+                    for i in 0..N {
+                        col[i] += xm[i] * k;
+                    }
+                }
+                let pj = &mut ps[j * N..(j + 1) * N];
+                for i in 0..N {
+                    pj[i] -= col[i];
+                }
             }
         }
         mirror_lower(&mut p_new);
@@ -751,7 +971,7 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         }
         self.x = x_new;
         self.p = p_new;
-        Ok(nu)
+        Ok(())
     }
 }
 
@@ -877,6 +1097,127 @@ mod tests {
             worst < tol,
             "alpha {alpha}: max deviation UKF vs KF {worst:e}"
         );
+    }
+
+    /// A random symmetric positive definite N x N matrix.
+    fn random_spd<const N: usize>(rng: &mut ChaCha8Rng) -> SMatrix<f64, N, N> {
+        let a = SMatrix::<f64, N, N>::from_fn(|_, _| randn(rng));
+        a * a.transpose() * 0.1 + SMatrix::<f64, N, N>::identity() * 0.05
+    }
+
+    #[test]
+    fn block_update_equals_full_update_of_block_first_state() {
+        // update_block on a block b uses the Cholesky factor with b ordered first: it must be
+        // the full update of the state permuted so that b comes first, mapped back (to
+        // rounding), for a nonlinear h and both UT spreads.
+        const B0: usize = 2;
+        let perm = [2usize, 3, 4, 0, 1, 5]; // permuted index k holds original index perm[k]
+        let h = |x: &SVector<f64, 6>| {
+            SVector::<f64, 2>::new(
+                x[2].sin() * x[3] + x[4] * x[4],
+                (0.5 * x[3]).exp() - x[2] * x[4],
+            )
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for alpha in [1.0, 1e-3] {
+            for _ in 0..20 {
+                let x0 = SVector::<f64, 6>::from_fn(|_, _| randn(&mut rng));
+                let p0 = random_spd::<6>(&mut rng);
+                let z =
+                    h(&x0) + SVector::<f64, 2>::new(0.3 * randn(&mut rng), 0.3 * randn(&mut rng));
+                let r = SMatrix::<f64, 2, 2>::new(0.04, 0.01, 0.01, 0.09);
+                let mut blk = Ukf::new(x0, p0, &params(alpha)).unwrap();
+                let nu_b = blk
+                    .update_block::<3, 2>(B0, h, &z, &r, sub_residual)
+                    .unwrap();
+                let xp = SVector::<f64, 6>::from_fn(|k, _| x0[perm[k]]);
+                let pp = SMatrix::<f64, 6, 6>::from_fn(|i, j| p0[(perm[i], perm[j])]);
+                let unperm = |y: &SVector<f64, 6>| {
+                    let mut x = SVector::<f64, 6>::zeros();
+                    for k in 0..6 {
+                        x[perm[k]] = y[k];
+                    }
+                    x
+                };
+                let mut full = Ukf::new(xp, pp, &params(alpha)).unwrap();
+                let nu_f = full
+                    .update(|y| h(&unperm(y)), &z, &r, sub_residual)
+                    .unwrap();
+                let x_f = unperm(&full.x);
+                let p_f = SMatrix::<f64, 6, 6>::from_fn(|i, j| {
+                    let (a, b) = (
+                        perm.iter().position(|&v| v == i).unwrap(),
+                        perm.iter().position(|&v| v == j).unwrap(),
+                    );
+                    full.p[(a, b)]
+                });
+                assert!(
+                    (nu_b - nu_f).norm() <= 1e-12 * nu_f.norm().max(1.0),
+                    "alpha {alpha}"
+                );
+                assert!(
+                    (blk.x - x_f).norm() <= 1e-12 * (x_f - x0).norm().max(1e-3),
+                    "alpha {alpha}"
+                );
+                assert!((blk.p - p_f).norm() <= 1e-12 * p0.norm(), "alpha {alpha}");
+                // and it is not a trivial update
+                assert!((blk.x - x0).norm() > 1e-3);
+            }
+        }
+        // a block outside the state is refused without touching the filter
+        let mut u = Ukf::new(
+            SVector::<f64, 6>::zeros(),
+            SMatrix::identity(),
+            &params(1.0),
+        )
+        .unwrap();
+        let before = u.clone();
+        assert_eq!(
+            u.update_block::<3, 2>(4, h, &SVector::zeros(), &SMatrix::identity(), sub_residual),
+            Err(Divergence::NonFinite)
+        );
+        assert_eq!((u.x, u.p), (before.x, before.p));
+    }
+
+    #[test]
+    fn wide_kernels_are_bitwise_portable() {
+        // the run-time selected (AVX2 where available) builds equal the portable builds bitwise
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..50 {
+            let p = random_spd::<14>(&mut rng);
+            for ncols in [3, 9, 14] {
+                let a = chol_lower_scaled_cols(&p, 2.5, ncols).unwrap();
+                let b = chol_lower_scaled_cols_generic(&p, 2.5, ncols).unwrap();
+                assert_eq!(a.as_slice(), b.as_slice());
+            }
+            let l = chol_lower_scaled(&p, 1.0).unwrap();
+            assert!((l * l.transpose() - p).norm() < 1e-12 * p.norm());
+            let mut cols = [[0.0f64; TILE_MAX]; 22];
+            for c in cols.iter_mut() {
+                for v in c.iter_mut().take(14) {
+                    *v = randn(&mut rng);
+                }
+            }
+            let (mut a, mut b) = (
+                SMatrix::<f64, 14, 14>::zeros(),
+                SMatrix::<f64, 14, 14>::zeros(),
+            );
+            syrk_lower_padded(&mut a, &cols);
+            syrk_lower_padded_generic(&mut b, &cols);
+            assert_eq!(a.as_slice(), b.as_slice());
+            // and it is the lower triangle of sum c c^T
+            let mut want = SMatrix::<f64, 14, 14>::zeros();
+            for c in &cols {
+                let v = SVector::<f64, 14>::from_column_slice(&c[..14]);
+                want += v * v.transpose();
+            }
+            for j in 0..14 {
+                for i in 0..14 {
+                    let expect = if i >= j { want[(i, j)] } else { 0.0 };
+                    assert!((a[(i, j)] - expect).abs() < 1e-12 * want.norm());
+                }
+            }
+        }
     }
 
     #[test]

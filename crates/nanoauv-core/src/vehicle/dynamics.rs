@@ -266,7 +266,13 @@ impl Hydrodynamics {
     /// Restoring forces g(eta) (Fossen 2011 eq. 4.6, left-hand side sign convention).
     #[inline]
     pub fn restoring(&self, q: &Quat, trim: &Trim) -> Vec6 {
-        let k_b = q.inverse_transform_vector(&Vec3::z());
+        self.restoring_down_b(&q.inverse_transform_vector(&Vec3::z()), trim)
+    }
+
+    /// [`Hydrodynamics::restoring`] from the NED down axis in body coordinates
+    /// `k_b = C_n^b e_3` (the third row of `C_b^n`).
+    #[inline]
+    fn restoring_down_b(&self, k_b: &Vec3, trim: &Trim) -> Vec6 {
         let bb = self.b + trim.delta_buoyancy_n;
         let f_g = self.w * k_b;
         let f_b = -bb * k_b;
@@ -300,9 +306,44 @@ impl Hydrodynamics {
         current_n: &Vec3,
         current_dot_n: &Vec3,
     ) -> Vec6 {
-        let w = Vec3::new(nu[3], nu[4], nu[5]);
         let vc_b = q.inverse_transform_vector(current_n);
         let vcd_b = q.inverse_transform_vector(current_dot_n);
+        let k_b = q.inverse_transform_vector(&Vec3::z());
+        self.nu_dot_body(nu, &k_b, tau, trim, &vc_b, &vcd_b)
+    }
+
+    /// [`Hydrodynamics::nu_dot`] with the rotation given as the matrix `r_bn = C_b^n` (body to
+    /// NED), for callers that need the same rotation elsewhere (one matrix instead of three
+    /// quaternion rotations). Same equation; agrees with `nu_dot` to rounding.
+    #[inline]
+    pub fn nu_dot_rot(
+        &self,
+        nu: &Vec6,
+        r_bn: &Mat3,
+        tau: &Vec6,
+        trim: &Trim,
+        current_n: &Vec3,
+        current_dot_n: &Vec3,
+    ) -> Vec6 {
+        let vc_b = r_bn.tr_mul(current_n);
+        let vcd_b = r_bn.tr_mul(current_dot_n);
+        let k_b = Vec3::new(r_bn[(2, 0)], r_bn[(2, 1)], r_bn[(2, 2)]);
+        self.nu_dot_body(nu, &k_b, tau, trim, &vc_b, &vcd_b)
+    }
+
+    /// The body-frame core of [`Hydrodynamics::nu_dot`]: `k_b` is the NED down axis, `vc_b` the
+    /// current and `vcd_b` its NED time derivative, all in body coordinates.
+    #[inline]
+    fn nu_dot_body(
+        &self,
+        nu: &Vec6,
+        k_b: &Vec3,
+        tau: &Vec6,
+        trim: &Trim,
+        vc_b: &Vec3,
+        vcd_b: &Vec3,
+    ) -> Vec6 {
+        let w = Vec3::new(nu[3], nu[4], nu[5]);
         let nu_r = Vec6::new(
             nu[0] - vc_b.x,
             nu[1] - vc_b.y,
@@ -312,8 +353,9 @@ impl Hydrodynamics {
             nu[5],
         );
         // d/dt (C_n^b v_c) = -omega x (C_n^b v_c) + C_n^b v_c_dot
-        let a_c = vcd_b - w.cross(&vc_b);
-        let mut rhs = tau - self.c_rb_nu(nu) - self.c_a_nu(&nu_r) - self.restoring(q, trim);
+        let a_c = vcd_b - w.cross(vc_b);
+        let mut rhs =
+            tau - self.c_rb_nu(nu) - self.c_a_nu(&nu_r) - self.restoring_down_b(k_b, trim);
         for k in 0..6 {
             rhs[k] -= self.damping[k] * nu_r[k];
         }
