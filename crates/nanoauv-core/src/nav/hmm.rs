@@ -62,7 +62,7 @@ use super::params::HmmParams;
 use super::ukf::{quat_exp, quat_local, quat_retract, ManifoldState, Ukf};
 use crate::error::{check_positive, NanoauvError, Result};
 use crate::math::{euler_from_quat, euler_rate_matrix, wrap_pi, Quat, Vec3, Vec6};
-use crate::vehicle::{Hydrodynamics, Trim};
+use crate::vehicle::{Hydrodynamics, Trim, TrimTerms};
 
 /// Dimension of the HMM error state.
 pub const HMM_DIM: usize = 14;
@@ -166,7 +166,13 @@ impl ManifoldState<HMM_DIM> for HmmState {
 /// Explicit-Euler HMM prediction of one state (paper eq. 13), free function so that the UKF
 /// closure borrows only the hydrodynamic model.
 #[inline]
-fn hmm_step(hydro: &Hydrodynamics, x: &HmmState, tau: &Vec6, trim: &Trim, dt: f64) -> HmmState {
+fn hmm_step(
+    hydro: &Hydrodynamics,
+    x: &HmmState,
+    tau: &Vec6,
+    trim: &TrimTerms,
+    dt: f64,
+) -> HmmState {
     let current_n = Vec3::new(x.current_ne.x, x.current_ne.y, 0.0);
     // C_b^n once, for the current, the restoring forces and the position increment
     let r_bn = x.q.to_rotation_matrix().into_inner();
@@ -348,6 +354,7 @@ impl HmmUkf {
     pub fn predict(&mut self, tau: &Vec6, trim: &Trim) -> std::result::Result<(), Divergence> {
         let hydro = &self.hydro;
         let dt = self.dt;
+        let trim = &hydro.trim_terms(trim);
         // the position is passive in hmm_step: pos' = pos + dt C(q) nu1
         self.ukf.predict_with_passive_tail::<PASSIVE_TAIL>(
             |x| hmm_step(hydro, x, tau, trim, dt),
@@ -703,8 +710,8 @@ mod tests {
         let mut d = HmmVec::zeros();
         d.fixed_rows_mut::<3>(IPOS)
             .copy_from(&Vec3::new(0.7, -1.3, 0.4));
-        let lhs = hmm_step(&h, &x.retract(&d), &tau, &trim, DT);
-        let rhs = hmm_step(&h, &x, &tau, &trim, DT).retract(&d);
+        let lhs = hmm_step(&h, &x.retract(&d), &tau, &h.trim_terms(&trim), DT);
+        let rhs = hmm_step(&h, &x, &tau, &h.trim_terms(&trim), DT).retract(&d);
         assert!(lhs.local(&rhs).norm() < 1e-14);
         // ... makes the tail-skipping predict equal to the full one, with a correlated P
         let init = NavEstimate {
@@ -728,8 +735,11 @@ mod tests {
         }
         assert!(f.ukf.p[(IPOS, 0)].abs() > 1e-6 && f.ukf.p[(IPOS + 1, IATT + 2)].abs() > 1e-9);
         let mut full = f.ukf.clone();
-        full.predict(|x| hmm_step(&h, x, &tau, &trim, DT), &f.q_step)
-            .unwrap();
+        full.predict(
+            |x| hmm_step(&h, x, &tau, &h.trim_terms(&trim), DT),
+            &f.q_step,
+        )
+        .unwrap();
         f.predict(&tau, &trim).unwrap();
         let dx = full.x.local(&f.ukf.x).abs().max();
         let dp = (full.p - f.ukf.p).abs().max();
@@ -806,7 +816,7 @@ mod tests {
         let tau = turn_tau(&h, 0.5, 0.05);
         let x0 = f.state().clone();
         f.predict(&tau, &Trim::default()).unwrap();
-        let expect = hmm_step(&h, &x0, &tau, &Trim::default(), DT);
+        let expect = hmm_step(&h, &x0, &tau, &h.trim_terms(&Trim::default()), DT);
         assert!(
             expect.local(f.state()).norm() < 1e-9,
             "{:?}",

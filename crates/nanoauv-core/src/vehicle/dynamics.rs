@@ -64,6 +64,17 @@ impl Default for RigidBodyState {
     }
 }
 
+/// Trim-dependent constants of the Fossen model, from [`Hydrodynamics::trim_terms`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrimTerms {
+    /// CG relative to the CO including the movable-mass shift (body, m).
+    pub r_g: Vec3,
+    /// Buoyancy including the buoyancy engine, B + delta_B (N).
+    pub buoyancy_n: f64,
+    /// Mass of the displaced water, (B + delta_B) / g (kg), of the Froude-Krylov term.
+    pub displaced_mass_kg: f64,
+}
+
 /// Derived constant matrices of the Fossen model (truth or filter model).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Hydrodynamics {
@@ -74,6 +85,9 @@ pub struct Hydrodynamics {
     r_g: Vec3,
     r_b: Vec3,
     inertia: Mat3,
+    /// Diagonal of `inertia` (the inertia is diagonal about the CO, Fossen 2011 eq. 3.13 with
+    /// principal axes and `r_g` on the z axis).
+    inertia_diag: Vec3,
     m_rb: Mat6,
     added: [f64; 6],
     damping: [f64; 6],
@@ -126,6 +140,7 @@ impl Hydrodynamics {
             r_g,
             r_b: Vec3::zeros(),
             inertia,
+            inertia_diag: Vec3::new(i[0], i[1], i[2]),
             m_rb,
             added,
             damping,
@@ -236,7 +251,9 @@ impl Hydrodynamics {
         let w = Vec3::new(nu[3], nu[4], nu[5]);
         let wxv = w.cross(&v);
         let f = self.m * (wxv + w.cross(&w.cross(&self.r_g)));
-        let t = self.m * self.r_g.cross(&wxv) + w.cross(&(self.inertia * w));
+        // I w with the diagonal inertia (equal to the full product: the off-diagonal terms
+        // are exact zeros)
+        let t = self.m * self.r_g.cross(&wxv) + w.cross(&self.inertia_diag.component_mul(&w));
         Vec6::new(f.x, f.y, f.z, t.x, t.y, t.z)
     }
 
@@ -266,19 +283,34 @@ impl Hydrodynamics {
     /// Restoring forces g(eta) (Fossen 2011 eq. 4.6, left-hand side sign convention).
     #[inline]
     pub fn restoring(&self, q: &Quat, trim: &Trim) -> Vec6 {
-        self.restoring_down_b(&q.inverse_transform_vector(&Vec3::z()), trim)
+        self.restoring_down_b(
+            &q.inverse_transform_vector(&Vec3::z()),
+            &self.trim_terms(trim),
+        )
     }
 
     /// [`Hydrodynamics::restoring`] from the NED down axis in body coordinates
     /// `k_b = C_n^b e_3` (the third row of `C_b^n`).
     #[inline]
-    fn restoring_down_b(&self, k_b: &Vec3, trim: &Trim) -> Vec6 {
-        let bb = self.b + trim.delta_buoyancy_n;
+    fn restoring_down_b(&self, k_b: &Vec3, tt: &TrimTerms) -> Vec6 {
         let f_g = self.w * k_b;
-        let f_b = -bb * k_b;
+        let f_b = -tt.buoyancy_n * k_b;
         let f = f_g + f_b;
-        let t = self.r_g_trimmed(trim).cross(&f_g) + self.r_b.cross(&f_b);
+        let t = tt.r_g.cross(&f_g) + self.r_b.cross(&f_b);
         -Vec6::new(f.x, f.y, f.z, t.x, t.y, t.z)
+    }
+
+    /// The trim-dependent constants of [`Hydrodynamics::nu_dot`] (CG, buoyancy, displaced
+    /// water mass), to be computed once for a trim that is held over many evaluations (the
+    /// filter's sigma points); `nu_dot` computes them per call, with the same operations.
+    #[inline]
+    pub fn trim_terms(&self, trim: &Trim) -> TrimTerms {
+        let buoyancy_n = self.b + trim.delta_buoyancy_n;
+        TrimTerms {
+            r_g: self.r_g_trimmed(trim),
+            buoyancy_n,
+            displaced_mass_kg: buoyancy_n / self.g,
+        }
     }
 
     /// Potential energy of gravity and buoyancy relative to the CO at depth 0, J
@@ -309,26 +341,27 @@ impl Hydrodynamics {
         let vc_b = q.inverse_transform_vector(current_n);
         let vcd_b = q.inverse_transform_vector(current_dot_n);
         let k_b = q.inverse_transform_vector(&Vec3::z());
-        self.nu_dot_body(nu, &k_b, tau, trim, &vc_b, &vcd_b)
+        self.nu_dot_body(nu, &k_b, tau, &self.trim_terms(trim), &vc_b, &vcd_b)
     }
 
     /// [`Hydrodynamics::nu_dot`] with the rotation given as the matrix `r_bn = C_b^n` (body to
     /// NED), for callers that need the same rotation elsewhere (one matrix instead of three
     /// quaternion rotations). Same equation; agrees with `nu_dot` to rounding.
+    /// The trim enters through [`Hydrodynamics::trim_terms`].
     #[inline]
     pub fn nu_dot_rot(
         &self,
         nu: &Vec6,
         r_bn: &Mat3,
         tau: &Vec6,
-        trim: &Trim,
+        trim_terms: &TrimTerms,
         current_n: &Vec3,
         current_dot_n: &Vec3,
     ) -> Vec6 {
         let vc_b = r_bn.tr_mul(current_n);
         let vcd_b = r_bn.tr_mul(current_dot_n);
         let k_b = Vec3::new(r_bn[(2, 0)], r_bn[(2, 1)], r_bn[(2, 2)]);
-        self.nu_dot_body(nu, &k_b, tau, trim, &vc_b, &vcd_b)
+        self.nu_dot_body(nu, &k_b, tau, trim_terms, &vc_b, &vcd_b)
     }
 
     /// The body-frame core of [`Hydrodynamics::nu_dot`]: `k_b` is the NED down axis, `vc_b` the
@@ -339,7 +372,7 @@ impl Hydrodynamics {
         nu: &Vec6,
         k_b: &Vec3,
         tau: &Vec6,
-        trim: &Trim,
+        tt: &TrimTerms,
         vc_b: &Vec3,
         vcd_b: &Vec3,
     ) -> Vec6 {
@@ -354,8 +387,7 @@ impl Hydrodynamics {
         );
         // d/dt (C_n^b v_c) = -omega x (C_n^b v_c) + C_n^b v_c_dot
         let a_c = vcd_b - w.cross(vc_b);
-        let mut rhs =
-            tau - self.c_rb_nu(nu) - self.c_a_nu(&nu_r) - self.restoring_down_b(k_b, trim);
+        let mut rhs = tau - self.c_rb_nu(nu) - self.c_a_nu(&nu_r) - self.restoring_down_b(k_b, tt);
         for k in 0..6 {
             rhs[k] -= self.damping[k] * nu_r[k];
         }
@@ -363,9 +395,8 @@ impl Hydrodynamics {
             rhs[k] += self.added[k] * a_c[k];
         }
         if self.froude_krylov {
-            let rho_v = (self.b + trim.delta_buoyancy_n) / self.g;
             for k in 0..3 {
-                rhs[k] += rho_v * vcd_b[k];
+                rhs[k] += tt.displaced_mass_kg * vcd_b[k];
             }
         }
         self.m_inv * rhs

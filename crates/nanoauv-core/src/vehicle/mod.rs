@@ -8,7 +8,7 @@ pub mod mismatch;
 pub mod params;
 
 pub use actuators::{thrust_to_tau, Actuators, ThrusterCommand};
-pub use dynamics::{step_rk4, Hydrodynamics, RigidBodyState, Trim};
+pub use dynamics::{step_rk4, Hydrodynamics, RigidBodyState, Trim, TrimTerms};
 pub use mismatch::Mismatch;
 pub use params::{
     BuoyancyEngineParams, LambFactors, MovableMassParams, ThrusterParams, VehicleParams,
