@@ -24,6 +24,8 @@ pub type Mat6 = SMatrix<f64, 6, 6>;
 /// Unit quaternion q_b^n (body to NED).
 pub type Quat = UnitQuaternion<f64>;
 
+pub mod lanes;
+
 /// Wrap an angle to [-pi, pi).
 #[inline]
 pub fn wrap_pi(a: f64) -> f64 {

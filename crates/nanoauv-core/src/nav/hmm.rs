@@ -59,8 +59,11 @@ use nalgebra::{SMatrix, SVector, Vector2};
 
 use super::estimate::{Divergence, NavEstimate};
 use super::params::HmmParams;
-use super::ukf::{quat_exp, quat_local, quat_retract, ManifoldState, Ukf};
+use super::ukf::{quat_exp, quat_local, quat_log, quat_retract, ManifoldState, Ukf};
 use crate::error::{check_positive, NanoauvError, Result};
+use crate::math::lanes::{
+    lane_of, quat_conj_mul, quat_exp_series, quat_log_series, quat_mul, quat_to_matrix, F64x4, Real,
+};
 use crate::math::{euler_from_quat, euler_rate_matrix, wrap_pi, Quat, Vec3, Vec6};
 use crate::vehicle::{Hydrodynamics, Trim, TrimTerms};
 
@@ -163,6 +166,109 @@ impl ManifoldState<HMM_DIM> for HmmState {
     }
 }
 
+/// The HMM state in lane form (`T = f64` for one state, [`F64x4`] for four sigma points):
+/// body velocity, attitude quaternion `[w, x, y, z]`, horizontal current, NED position.
+#[derive(Debug, Clone, Copy)]
+struct HmmLanes<T> {
+    nu: [T; 6],
+    q: [T; 4],
+    current: [T; 2],
+    pos: [T; 3],
+}
+
+impl HmmLanes<f64> {
+    fn of(x: &HmmState) -> Self {
+        let q = x.q.quaternion();
+        Self {
+            nu: std::array::from_fn(|k| x.nu[k]),
+            q: [q.w, q.i, q.j, q.k],
+            current: [x.current_ne.x, x.current_ne.y],
+            pos: [x.pos_n.x, x.pos_n.y, x.pos_n.z],
+        }
+    }
+
+    fn state(&self) -> HmmState {
+        let [w, i, j, k] = self.q;
+        HmmState {
+            nu: Vec6::from(self.nu),
+            pos_n: Vec3::from(self.pos),
+            q: Quat::new_unchecked(nalgebra::Quaternion::new(w, i, j, k)),
+            current_ne: Vector2::new(self.current[0], self.current[1]),
+        }
+    }
+}
+
+/// The quaternion exponential and logarithm of the lane-generic HMM step: the shared series
+/// (`lanes::quat_exp_series`, `lanes::quat_log_series`) for every lane type; one `f64` also
+/// handles the angles outside the series ranges (libm, via [`quat_exp`]/[`quat_log`]), four
+/// lanes report them with `None` and are then evaluated one at a time.
+trait QuatMaps: Real {
+    fn exp_q(v: &[Self; 3]) -> Option<[Self; 4]>;
+    fn log_q(q: &[Self; 4]) -> Option<[Self; 3]>;
+}
+
+impl QuatMaps for f64 {
+    #[inline(always)]
+    fn exp_q(v: &[f64; 3]) -> Option<[f64; 4]> {
+        let e = quat_exp(&Vec3::from(*v));
+        let e = e.quaternion();
+        Some([e.w, e.i, e.j, e.k])
+    }
+    #[inline(always)]
+    fn log_q(q: &[f64; 4]) -> Option<[f64; 3]> {
+        let [w, i, j, k] = *q;
+        let l = quat_log(&Quat::new_unchecked(nalgebra::Quaternion::new(w, i, j, k)));
+        Some([l.x, l.y, l.z])
+    }
+}
+
+impl QuatMaps for F64x4 {
+    #[inline(always)]
+    fn exp_q(v: &[F64x4; 3]) -> Option<[F64x4; 4]> {
+        quat_exp_series(v)
+    }
+    #[inline(always)]
+    fn log_q(q: &[F64x4; 4]) -> Option<[F64x4; 3]> {
+        quat_log_series(q)
+    }
+}
+
+/// Explicit-Euler HMM prediction (paper eq. 13) in lane form: one rotation matrix `C_b^n(q)`
+/// serves the current, the restoring forces and the position increment.
+#[inline(always)]
+fn hmm_step_lanes<T: QuatMaps>(
+    hydro: &Hydrodynamics,
+    x: &HmmLanes<T>,
+    tau: &Vec6,
+    trim: &TrimTerms,
+    dt: f64,
+) -> Option<HmmLanes<T>> {
+    let r = quat_to_matrix(&x.q);
+    let [cn, ce] = x.current;
+    // current in body axes, C_n^b [u_c, v_c, 0]
+    let vc_b = [
+        r[0][0] * cn + r[1][0] * ce,
+        r[0][1] * cn + r[1][1] * ce,
+        r[0][2] * cn + r[1][2] * ce,
+    ];
+    let zero = T::splat(0.0);
+    // the current is a random walk in the filter: v_c_dot = 0
+    let nu_dot = hydro.nu_dot_lanes(&x.nu, &r[2], tau, trim, &vc_b, &[zero; 3]);
+    let dts = T::splat(dt);
+    let nu = x.nu;
+    let pos = std::array::from_fn(|i| {
+        x.pos[i] + dts * ((r[i][0] * nu[0] + r[i][1] * nu[1]) + r[i][2] * nu[2])
+    });
+    // q (x) exp(nu2 dt) (= quat_integrate, with the trig-free small-angle exp)
+    let dq = T::exp_q(&[nu[3] * dts, nu[4] * dts, nu[5] * dts])?;
+    Some(HmmLanes {
+        nu: std::array::from_fn(|k| nu[k] + dts * nu_dot[k]),
+        q: quat_mul(&x.q, &dq),
+        current: x.current,
+        pos,
+    })
+}
+
 /// Explicit-Euler HMM prediction of one state (paper eq. 13), free function so that the UKF
 /// closure borrows only the hydrodynamic model.
 #[inline]
@@ -173,19 +279,121 @@ fn hmm_step(
     trim: &TrimTerms,
     dt: f64,
 ) -> HmmState {
-    let current_n = Vec3::new(x.current_ne.x, x.current_ne.y, 0.0);
-    // C_b^n once, for the current, the restoring forces and the position increment
-    let r_bn = x.q.to_rotation_matrix().into_inner();
-    let nu_dot = hydro.nu_dot_rot(&x.nu, &r_bn, tau, trim, &current_n, &Vec3::zeros());
-    let nu1 = Vec3::new(x.nu[0], x.nu[1], x.nu[2]);
-    let nu2 = Vec3::new(x.nu[3], x.nu[4], x.nu[5]);
-    HmmState {
-        nu: x.nu + dt * nu_dot,
-        pos_n: x.pos_n + dt * (r_bn * nu1),
-        // = quat_integrate(q, nu2, dt) (q (x) exp(nu2 dt)) with the trig-free small-angle exp
-        q: x.q * quat_exp(&(nu2 * dt)),
-        current_ne: x.current_ne,
+    hmm_step_lanes(hydro, &HmmLanes::of(x), tau, trim, dt)
+        .expect("the f64 quaternion maps cover every angle")
+        .state()
+}
+
+/// `y0 (-) f(x (+) c)` for the lanes of `c` (the HMM sigma-point deviation), `None` if some
+/// lane is outside the series ranges of the quaternion maps.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn sigma_deviation_lanes<T: QuatMaps>(
+    hydro: &Hydrodynamics,
+    x: &HmmLanes<f64>,
+    y0: &HmmLanes<f64>,
+    c: &[T; HMM_DIM],
+    tau: &Vec6,
+    trim: &TrimTerms,
+    dt: f64,
+) -> Option<[T; HMM_DIM]> {
+    let s = T::splat;
+    // retract (HmmState::retract in lane form)
+    let dq = T::exp_q(&[c[IATT], c[IATT + 1], c[IATT + 2]])?;
+    let xs = HmmLanes {
+        nu: std::array::from_fn(|k| s(x.nu[k]) + c[k]),
+        q: quat_mul(&x.q.map(s), &dq),
+        current: [s(x.current[0]) + c[ICUR], s(x.current[1]) + c[ICUR + 1]],
+        pos: std::array::from_fn(|k| s(x.pos[k]) + c[IPOS + k]),
+    };
+    let y = hmm_step_lanes(hydro, &xs, tau, trim, dt)?;
+    // local (HmmState::local in lane form)
+    let att = T::log_q(&quat_conj_mul(&y0.q.map(s), &y.q))?;
+    let mut d = [s(0.0); HMM_DIM];
+    for k in 0..6 {
+        d[k] = y.nu[k] - s(y0.nu[k]);
     }
+    d[IATT..IATT + 3].copy_from_slice(&att);
+    d[ICUR] = y.current[0] - s(y0.current[0]);
+    d[ICUR + 1] = y.current[1] - s(y0.current[1]);
+    for k in 0..3 {
+        d[IPOS + k] = y.pos[k] - s(y0.pos[k]);
+    }
+    Some(d)
+}
+
+/// Sigma-point deviations of the HMM prediction, four sigma points per call of the lane
+/// code ([`F64x4`]); every lane is bitwise the one-point result, so the filter does not
+/// depend on how the points are grouped (a batch with a lane outside the quaternion series
+/// ranges, or the last partial batch, is evaluated one point at a time).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn hmm_sigma_deviations_generic(
+    hydro: &Hydrodynamics,
+    x: &HmmState,
+    y0: &HmmState,
+    offsets: &[HmmVec],
+    out: &mut [HmmVec],
+    tau: &Vec6,
+    trim: &TrimTerms,
+    dt: f64,
+) {
+    let (xl, yl) = (HmmLanes::of(x), HmmLanes::of(y0));
+    for (offs, outs) in offsets.chunks(4).zip(out.chunks_mut(4)) {
+        if let [c0, c1, c2, c3] = offs {
+            let c: [F64x4; HMM_DIM] = std::array::from_fn(|k| F64x4([c0[k], c1[k], c2[k], c3[k]]));
+            if let Some(d) = sigma_deviation_lanes(hydro, &xl, &yl, &c, tau, trim, dt) {
+                for (i, o) in outs.iter_mut().enumerate() {
+                    *o = HmmVec::from(lane_of(&d, i));
+                }
+                continue;
+            }
+        }
+        for (c, o) in offs.iter().zip(outs.iter_mut()) {
+            let c: [f64; HMM_DIM] = std::array::from_fn(|k| c[k]);
+            let d = sigma_deviation_lanes(hydro, &xl, &yl, &c, tau, trim, dt)
+                .expect("the f64 quaternion maps cover every angle");
+            *o = HmmVec::from(d);
+        }
+    }
+}
+
+/// [`hmm_sigma_deviations_generic`], compiled for AVX2 where the CPU has it (four lanes in one
+/// register; the same IEEE operations, bitwise the same results).
+#[allow(clippy::too_many_arguments)]
+fn hmm_sigma_deviations(
+    hydro: &Hydrodynamics,
+    x: &HmmState,
+    y0: &HmmState,
+    offsets: &[HmmVec],
+    out: &mut [HmmVec],
+    tau: &Vec6,
+    trim: &TrimTerms,
+    dt: f64,
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2")]
+        #[allow(clippy::too_many_arguments)]
+        fn wide256(
+            hydro: &Hydrodynamics,
+            x: &HmmState,
+            y0: &HmmState,
+            offsets: &[HmmVec],
+            out: &mut [HmmVec],
+            tau: &Vec6,
+            trim: &TrimTerms,
+            dt: f64,
+        ) {
+            hmm_sigma_deviations_generic(hydro, x, y0, offsets, out, tau, trim, dt)
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            unsafe { wide256(hydro, x, y0, offsets, out, tau, trim, dt) };
+            return;
+        }
+    }
+    hmm_sigma_deviations_generic(hydro, x, y0, offsets, out, tau, trim, dt)
 }
 
 /// UKF with the Fossen hydrodynamic prediction model (paper eq. 13) and AHRS, depth and USBL
@@ -355,9 +563,11 @@ impl HmmUkf {
         let hydro = &self.hydro;
         let dt = self.dt;
         let trim = &hydro.trim_terms(trim);
-        // the position is passive in hmm_step: pos' = pos + dt C(q) nu1
-        self.ukf.predict_with_passive_tail::<PASSIVE_TAIL>(
+        // the position is passive in hmm_step: pos' = pos + dt C(q) nu1; the sigma points
+        // are propagated four at a time
+        self.ukf.predict_with_deviations::<PASSIVE_TAIL>(
             |x| hmm_step(hydro, x, tau, trim, dt),
+            |x, y0, offsets, out| hmm_sigma_deviations(hydro, x, y0, offsets, out, tau, trim, dt),
             &self.q_step,
         )
     }
@@ -690,6 +900,54 @@ mod tests {
             wrap_pi_near(std::f64::consts::PI),
             wrap_pi(std::f64::consts::PI)
         );
+    }
+
+    #[test]
+    fn batched_sigma_points_equal_single_points_bitwise() {
+        // four sigma points per call of the lane code (AVX2 where available): every point is
+        // bitwise the point evaluated alone, whatever it is grouped with, including a group
+        // with an attitude offset outside the series range (evaluated one at a time) and the
+        // last partial group
+        let h = hydro();
+        let tau = turn_tau(&h, 0.5, 0.05);
+        let tt = h.trim_terms(&Trim {
+            delta_buoyancy_n: 0.01,
+            mass_x_m: 0.002,
+        });
+        let x = HmmState {
+            nu: Vec6::new(0.5, 0.02, 0.01, 0.01, -0.02, 0.05),
+            pos_n: Vec3::new(3.0, -4.0, 10.0),
+            q: quat_from_euler(&Vec3::new(0.1, 0.05, 2.0)),
+            current_ne: Vector2::new(0.05, -0.03),
+        };
+        let y0 = hmm_step(&h, &x, &tau, &tt, DT);
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let mut offsets: Vec<HmmVec> = (0..11)
+            .map(|_| HmmVec::from_fn(|_, _| 0.01 * rng.sample::<f64, _>(StandardNormal)))
+            .collect();
+        offsets[5][IATT] = 0.8; // |d_theta| > 0.5 rad: libm path for its group
+        let mut batched = vec![HmmVec::zeros(); offsets.len()];
+        hmm_sigma_deviations(&h, &x, &y0, &offsets, &mut batched, &tau, &tt, DT);
+        let mut portable = vec![HmmVec::zeros(); offsets.len()];
+        hmm_sigma_deviations_generic(&h, &x, &y0, &offsets, &mut portable, &tau, &tt, DT);
+        for (i, c) in offsets.iter().enumerate() {
+            let mut single = [HmmVec::zeros()];
+            hmm_sigma_deviations(
+                &h,
+                &x,
+                &y0,
+                std::slice::from_ref(c),
+                &mut single,
+                &tau,
+                &tt,
+                DT,
+            );
+            assert_eq!(batched[i], single[0], "point {i}");
+            assert_eq!(portable[i], single[0], "point {i}");
+            // and it is y0 (-) f(x (+) c) of the nalgebra state operations, to rounding
+            let want = y0.local(&hmm_step(&h, &x.retract(c), &tau, &tt, DT));
+            assert!((want - single[0]).norm() < 1e-13, "point {i}");
+        }
     }
 
     #[test]

@@ -37,6 +37,7 @@ use nalgebra::{Cholesky, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_nonnegative, check_range, Result};
+use crate::math::lanes::{quat_exp_series, quat_log_series};
 use crate::math::{Quat, Vec3};
 
 pub use super::estimate::Divergence;
@@ -171,25 +172,14 @@ pub fn quat_local(q: &Quat, other: &Quat) -> Vec3 {
 /// below 1e-19, i.e. exact to rounding; no `sqrt`, `sin`, `cos`); larger angles use libm.
 #[inline]
 pub fn quat_exp(v: &Vec3) -> Quat {
+    // the series is shared with the lane-generic sigma-point code (bitwise the same values)
+    if let Some(e) = quat_exp_series(&[v.x, v.y, v.z]) {
+        return Quat::new_unchecked(nalgebra::Quaternion::new(e[0], e[1], e[2], e[3]));
+    }
     let a2 = v.x * v.x + v.y * v.y + v.z * v.z;
-    let (c, s) = if a2 < 0.25 {
-        // h = |v|/2, h2 = h^2 <= 1/16: cos h = sum (-h2)^k/(2k)!, sin(h)/h = sum (-h2)^k/(2k+1)!,
-        // through k = 6 (next terms: h^14/14! < 5e-20, h^14/15! < 3e-21)
-        let h2 = 0.25 * a2;
-        // Estrin form (independent pairs combined by powers of h2): same polynomial, a short
-        // dependency chain instead of a 6-deep Horner chain
-        let h4 = h2 * h2;
-        let h8 = h4 * h4;
-        let c = ((1.0 - h2 * (1.0 / 2.0)) + h4 * (1.0 / 24.0 - h2 * (1.0 / 720.0)))
-            + h8 * ((1.0 / 40320.0 - h2 * (1.0 / 3628800.0)) + h4 * (1.0 / 479001600.0));
-        let sinc = ((1.0 - h2 * (1.0 / 6.0)) + h4 * (1.0 / 120.0 - h2 * (1.0 / 5040.0)))
-            + h8 * ((1.0 / 362880.0 - h2 * (1.0 / 39916800.0)) + h4 * (1.0 / 6227020800.0));
-        (c, 0.5 * sinc)
-    } else {
-        let angle = a2.sqrt();
-        let half = 0.5 * angle;
-        (half.cos(), half.sin() / angle)
-    };
+    let angle = a2.sqrt();
+    let half = 0.5 * angle;
+    let (c, s) = (half.cos(), half.sin() / angle);
     Quat::new_unchecked(nalgebra::Quaternion::new(c, s * v.x, s * v.y, s * v.z))
 }
 
@@ -203,24 +193,19 @@ pub fn quat_exp(v: &Vec3) -> Quat {
 #[inline]
 pub fn quat_log(q: &Quat) -> Vec3 {
     let qq = q.quaternion();
+    // the series is shared with the lane-generic sigma-point code (bitwise the same values)
+    if let Some(l) = quat_log_series(&[qq.w, qq.i, qq.j, qq.k]) {
+        return Vec3::new(l[0], l[1], l[2]);
+    }
     let (w, v) = if qq.w < 0.0 {
         (-qq.w, Vec3::new(-qq.i, -qq.j, -qq.k))
     } else {
         (qq.w, Vec3::new(qq.i, qq.j, qq.k))
     };
-    let vn2 = v.x * v.x + v.y * v.y + v.z * v.z;
-    if vn2 < 0.0225 * w * w {
-        let inv_w = 1.0 / w;
-        let t2 = vn2 * inv_w * inv_w;
-        // Estrin form of sum_{k<=9} (-t2)^k / (2k+1) (short dependency chain)
-        let t4 = t2 * t2;
-        let t8 = t4 * t4;
-        let series = ((1.0 - t2 * (1.0 / 3.0)) + t4 * (1.0 / 5.0 - t2 * (1.0 / 7.0)))
-            + t8 * ((1.0 / 9.0 - t2 * (1.0 / 11.0)) + t4 * (1.0 / 13.0 - t2 * (1.0 / 15.0)))
-            + (t8 * t8) * (1.0 / 17.0 - t2 * (1.0 / 19.0));
-        return v * (2.0 * inv_w * series);
+    let vn = v.norm();
+    if vn == 0.0 {
+        return Vec3::zeros();
     }
-    let vn = vn2.sqrt();
     let angle = 2.0 * vn.atan2(w);
     v * (angle / vn)
 }
@@ -634,19 +619,53 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         f: impl Fn(&S) -> S,
         q: &SMatrix<f64, N, N>,
     ) -> std::result::Result<(), Divergence> {
+        self.predict_with_deviations::<K>(
+            &f,
+            |x, y0, offsets, out| {
+                for (o, c) in out.iter_mut().zip(offsets) {
+                    *o = y0.local(&f(&x.retract(c)));
+                }
+            },
+            q,
+        )
+    }
+
+    /// [`Ukf::predict_with_passive_tail`] with the propagation of the sigma points supplied by
+    /// the caller, for process models that evaluate several sigma points at once (SIMD
+    /// lanes): `f` propagates the centre `x` to `y0 = f(x)`, and
+    /// `deviations(x, y0, offsets, out)` must set `out[i] = y0 (-) f(x (+) offsets[i])` for
+    /// every `i` (the offsets are `+c_0, -c_0, +c_1, -c_1, ...` for the non-passive Cholesky
+    /// columns `c_j`). With that contract it is the same filter step.
+    pub fn predict_with_deviations<const K: usize>(
+        &mut self,
+        f: impl Fn(&S) -> S,
+        deviations: impl FnOnce(&S, &S, &[SVector<f64, N>], &mut [SVector<f64, N>]),
+        q: &SMatrix<f64, N, N>,
+    ) -> std::result::Result<(), Divergence> {
         let l = self.sigma_offsets()?;
         let y0 = f(&self.x);
         if !y0.is_finite() {
             return Err(Divergence::NonFinite);
         }
         let active = N - K.min(N);
-        // propagated deviations relative to the propagated centre point
+        // sigma offsets +c_j, -c_j and their propagated deviations from the propagated centre
+        let mut offsets = [[SVector::<f64, N>::zeros(); 2]; N];
+        for (j, pair) in offsets.iter_mut().enumerate().take(active) {
+            let c = col_of(&l, j);
+            *pair = [c, -c];
+        }
+        let mut devs = [[SVector::<f64, N>::zeros(); 2]; N];
+        deviations(
+            &self.x,
+            &y0,
+            offsets[..active].as_flattened(),
+            devs[..active].as_flattened_mut(),
+        );
         let mut dp = SMatrix::<f64, N, N>::zeros();
         let mut dm = SMatrix::<f64, N, N>::zeros();
-        for j in 0..active {
-            let c = col_of(&l, j);
-            dp.set_column(j, &y0.local(&f(&self.x.retract(&c))));
-            dm.set_column(j, &y0.local(&f(&self.x.retract(&(-c)))));
+        for (j, [a, b]) in devs.iter().enumerate().take(active) {
+            dp.set_column(j, a);
+            dm.set_column(j, b);
         }
         // passive tail: the deviations are the offsets themselves
         for j in active..N {

@@ -29,6 +29,7 @@
 
 use super::{Mismatch, VehicleParams};
 use crate::error::{NanoauvError, Result};
+use crate::math::lanes::{cross, Real};
 use crate::math::{skew, Mat3, Mat6, Quat, Vec3, Vec6};
 use nalgebra::{Quaternion, UnitQuaternion};
 use serde::{Deserialize, Serialize};
@@ -243,33 +244,6 @@ impl Hydrodynamics {
         c
     }
 
-    /// C_RB(nu) nu without forming the matrix:
-    /// `[m w x v + m w x (w x r_g); m r_g x (w x v) + w x (I w)]`.
-    #[inline]
-    fn c_rb_nu(&self, nu: &Vec6) -> Vec6 {
-        let v = Vec3::new(nu[0], nu[1], nu[2]);
-        let w = Vec3::new(nu[3], nu[4], nu[5]);
-        let wxv = w.cross(&v);
-        let f = self.m * (wxv + w.cross(&w.cross(&self.r_g)));
-        // I w with the diagonal inertia (equal to the full product: the off-diagonal terms
-        // are exact zeros)
-        let t = self.m * self.r_g.cross(&wxv) + w.cross(&self.inertia_diag.component_mul(&w));
-        Vec6::new(f.x, f.y, f.z, t.x, t.y, t.z)
-    }
-
-    /// C_A(nu_r) nu_r without forming the matrix: `[w_r x (A11 v_r); v_r x (A11 v_r) + w_r x (A22 w_r)]`.
-    #[inline]
-    fn c_a_nu(&self, nu_r: &Vec6) -> Vec6 {
-        let a = &self.added;
-        let v = Vec3::new(nu_r[0], nu_r[1], nu_r[2]);
-        let w = Vec3::new(nu_r[3], nu_r[4], nu_r[5]);
-        let av = Vec3::new(a[0] * v.x, a[1] * v.y, a[2] * v.z);
-        let aw = Vec3::new(a[3] * w.x, a[4] * w.y, a[5] * w.z);
-        let f = w.cross(&av);
-        let t = v.cross(&av) + w.cross(&aw);
-        Vec6::new(f.x, f.y, f.z, t.x, t.y, t.z)
-    }
-
     /// CG including the movable-mass shift.
     #[inline]
     pub fn r_g_trimmed(&self, trim: &Trim) -> Vec3 {
@@ -376,30 +350,85 @@ impl Hydrodynamics {
         vc_b: &Vec3,
         vcd_b: &Vec3,
     ) -> Vec6 {
-        let w = Vec3::new(nu[3], nu[4], nu[5]);
-        let nu_r = Vec6::new(
-            nu[0] - vc_b.x,
-            nu[1] - vc_b.y,
-            nu[2] - vc_b.z,
-            nu[3],
-            nu[4],
-            nu[5],
-        );
+        let a3 = |v: &Vec3| [v.x, v.y, v.z];
+        let nu_a: [f64; 6] = std::array::from_fn(|k| nu[k]);
+        let out = self.nu_dot_lanes(&nu_a, &a3(k_b), tau, tt, &a3(vc_b), &a3(vcd_b));
+        Vec6::from(out)
+    }
+
+    /// Lane-generic body-frame acceleration (the one implementation of the equation of motion
+    /// in the module docs, Fossen 2011 eq. 6.3 with the current terms): `nu`, the NED down
+    /// axis `k_b`, the current `vc_b` and its NED time derivative `vcd_b` in body coordinates,
+    /// for one state (`T = f64`) or four sigma points at once
+    /// ([`F64x4`](crate::math::lanes::F64x4)). Each lane is
+    /// computed with the same operations as the `f64` version (bitwise the same result).
+    ///
+    /// `M nu_dot = tau - C_RB(nu) nu - C_A(nu_r) nu_r - D nu_r - g(eta) + M_A a_c + rho V a_w`
+    /// with `nu_r = nu - [vc_b; 0]`, `a_c = vcd_b - omega x vc_b` and the Froude-Krylov term
+    /// `rho V vcd_b` (when enabled).
+    #[inline(always)]
+    pub fn nu_dot_lanes<T: Real>(
+        &self,
+        nu: &[T; 6],
+        k_b: &[T; 3],
+        tau: &Vec6,
+        tt: &TrimTerms,
+        vc_b: &[T; 3],
+        vcd_b: &[T; 3],
+    ) -> [T; 6] {
+        let s = T::splat;
+        let s3 = |v: &Vec3| [s(v.x), s(v.y), s(v.z)];
+        let add3 = |a: [T; 3], b: [T; 3]| [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
+        let scale3 = |k: T, a: [T; 3]| [k * a[0], k * a[1], k * a[2]];
+        let v = [nu[0], nu[1], nu[2]];
+        let w = [nu[3], nu[4], nu[5]];
+        let vr = [nu[0] - vc_b[0], nu[1] - vc_b[1], nu[2] - vc_b[2]];
         // d/dt (C_n^b v_c) = -omega x (C_n^b v_c) + C_n^b v_c_dot
-        let a_c = vcd_b - w.cross(vc_b);
-        let mut rhs = tau - self.c_rb_nu(nu) - self.c_a_nu(&nu_r) - self.restoring_down_b(k_b, tt);
+        let wxc = cross(&w, vc_b);
+        let a_c = [vcd_b[0] - wxc[0], vcd_b[1] - wxc[1], vcd_b[2] - wxc[2]];
+        // C_RB(nu) nu = [m w x v + m w x (w x r_g); m r_g x (w x v) + w x (I w)]
+        let m = s(self.m);
+        let r_g = s3(&self.r_g);
+        let wxv = cross(&w, &v);
+        let f_rb = scale3(m, add3(wxv, cross(&w, &cross(&w, &r_g))));
+        let i_d = &self.inertia_diag;
+        let iw = [s(i_d.x) * w[0], s(i_d.y) * w[1], s(i_d.z) * w[2]];
+        let t_rb = add3(scale3(m, cross(&r_g, &wxv)), cross(&w, &iw));
+        // C_A(nu_r) nu_r = [w x (A11 v_r); v_r x (A11 v_r) + w x (A22 w)] (diagonal M_A)
+        let a = &self.added;
+        let av = [s(a[0]) * vr[0], s(a[1]) * vr[1], s(a[2]) * vr[2]];
+        let aw = [s(a[3]) * w[0], s(a[4]) * w[1], s(a[5]) * w[2]];
+        let f_a = cross(&w, &av);
+        let t_a = add3(cross(&vr, &av), cross(&w, &aw));
+        // restoring forces g = -[f_g + f_b; r_g x f_g + r_b x f_b] (Fossen 2011 eq. 4.6)
+        let f_g = scale3(s(self.w), *k_b);
+        let f_b = scale3(s(-tt.buoyancy_n), *k_b);
+        let f_r = add3(f_g, f_b);
+        let t_r = add3(cross(&s3(&tt.r_g), &f_g), cross(&s3(&self.r_b), &f_b));
+        let crb = [f_rb[0], f_rb[1], f_rb[2], t_rb[0], t_rb[1], t_rb[2]];
+        let ca = [f_a[0], f_a[1], f_a[2], t_a[0], t_a[1], t_a[2]];
+        let g = [-f_r[0], -f_r[1], -f_r[2], -t_r[0], -t_r[1], -t_r[2]];
+        let nu_r = [vr[0], vr[1], vr[2], w[0], w[1], w[2]];
+        let mut rhs: [T; 6] = std::array::from_fn(|k| ((s(tau[k]) - crb[k]) - ca[k]) - g[k]);
         for k in 0..6 {
-            rhs[k] -= self.damping[k] * nu_r[k];
+            rhs[k] = rhs[k] - s(self.damping[k]) * nu_r[k];
         }
         for k in 0..3 {
-            rhs[k] += self.added[k] * a_c[k];
+            rhs[k] = rhs[k] + s(self.added[k]) * a_c[k];
         }
         if self.froude_krylov {
             for k in 0..3 {
-                rhs[k] += tt.displaced_mass_kg * vcd_b[k];
+                rhs[k] = rhs[k] + s(tt.displaced_mass_kg) * vcd_b[k];
             }
         }
-        self.m_inv * rhs
+        // M^-1 rhs
+        std::array::from_fn(|i| {
+            let mut acc = s(self.m_inv[(i, 0)]) * rhs[0];
+            for (k, r) in rhs.iter().enumerate().skip(1) {
+                acc = acc + s(self.m_inv[(i, k)]) * *r;
+            }
+            acc
+        })
     }
 }
 
@@ -753,10 +782,41 @@ mod tests {
 
     #[test]
     fn matrix_and_vector_forms_agree() {
+        // nu_dot (the lane-generic vector form) against the equation of motion assembled from
+        // the matrices C_RB, C_A, D and g (Fossen 2011 eq. 6.3 with the current terms)
         let h = hydro();
         let nu = Vec6::new(0.4, 0.1, -0.05, 0.3, -0.2, 0.25);
-        assert!((h.c_rb(&nu) * nu - h.c_rb_nu(&nu)).norm() < 1e-14);
-        assert!((h.c_a(&nu) * nu - h.c_a_nu(&nu)).norm() < 1e-14);
+        let q = quat_from_euler(&Vec3::new(0.2, -0.3, 1.1));
+        let tau = Vec6::new(1.5, -0.2, 0.4, 0.05, -0.1, 0.2);
+        let trim = Trim {
+            delta_buoyancy_n: 0.3,
+            mass_x_m: 0.01,
+        };
+        let cur = Vec3::new(0.1, -0.05, 0.02);
+        let cur_dot = Vec3::new(0.01, 0.02, -0.005);
+        let vc_b = q.inverse_transform_vector(&cur);
+        let vcd_b = q.inverse_transform_vector(&cur_dot);
+        let nu_r = nu - Vec6::new(vc_b.x, vc_b.y, vc_b.z, 0.0, 0.0, 0.0);
+        let w = Vec3::new(nu[3], nu[4], nu[5]);
+        let a_c = vcd_b - w.cross(&vc_b);
+        let d = Vec6::from(h.damping());
+        let ma = h.added_mass();
+        let mut rhs = tau
+            - h.c_rb(&nu) * nu
+            - h.c_a(&nu_r) * nu_r
+            - d.component_mul(&nu_r)
+            - h.restoring(&q, &trim);
+        let rho_v = (h.buoyancy() + trim.delta_buoyancy_n) / h.gravity();
+        for k in 0..3 {
+            rhs[k] += ma[k] * a_c[k] + rho_v * vcd_b[k];
+        }
+        let want = h.mass_matrix_inv() * rhs;
+        let got = h.nu_dot(&nu, &q, &tau, &trim, &cur, &cur_dot);
+        assert!((got - want).norm() < 1e-12 * want.norm(), "{got} vs {want}");
+        // the rotation-matrix form is the same function
+        let r_bn = q.to_rotation_matrix().into_inner();
+        let got_rot = h.nu_dot_rot(&nu, &r_bn, &tau, &h.trim_terms(&trim), &cur, &cur_dot);
+        assert!((got_rot - want).norm() < 1e-12 * want.norm());
         // M symmetric positive definite, M * M^-1 = I
         let m = h.mass_matrix();
         assert!((m - m.transpose()).norm() < 1e-15);

@@ -1,0 +1,306 @@
+//! Lane-generic scalar arithmetic: the same code evaluates one value (`f64`) or four
+//! independent values side by side ([`F64x4`], one per SIMD lane), used to propagate four
+//! sigma points at once.
+//!
+//! Every operation of [`F64x4`] is the IEEE operation of `f64` applied lane by lane (no
+//! reassociation, no fused multiply-add: Rust never contracts `a * b + c`), so a lane's result
+//! is bitwise the `f64` result of the same generic code, whichever lanes it shares a batch
+//! with; `lanes_equal_scalar_bitwise` checks it. Branches that depend on the data (the series
+//! ranges of the quaternion exponential and logarithm) are decided for all lanes together:
+//! [`Real::all_lt`] is true only if every lane satisfies the condition, otherwise the caller
+//! falls back to one lane at a time.
+//!
+//! Quaternions are `[w, x, y, z]` arrays (Hamilton convention, as nalgebra).
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// A scalar type that is either one `f64` or several independent `f64` lanes.
+pub trait Real:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    /// Every lane set to `v`.
+    fn splat(v: f64) -> Self;
+    /// True if `a < b` in every lane.
+    fn all_lt(a: Self, b: Self) -> bool;
+    /// `x` where `s >= 0` (or NaN), `-x` where `s < 0`, lane by lane.
+    fn neg_where_negative(s: Self, x: Self) -> Self;
+}
+
+impl Real for f64 {
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn all_lt(a: Self, b: Self) -> bool {
+        a < b
+    }
+    #[inline(always)]
+    fn neg_where_negative(s: Self, x: Self) -> Self {
+        if s < 0.0 {
+            -x
+        } else {
+            x
+        }
+    }
+}
+
+/// Four `f64` lanes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(transparent)]
+pub struct F64x4(pub [f64; 4]);
+
+impl F64x4 {
+    /// Lane `i`.
+    #[inline(always)]
+    pub fn lane(self, i: usize) -> f64 {
+        self.0[i]
+    }
+}
+
+macro_rules! lanewise {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl $tr for F64x4 {
+            type Output = F64x4;
+            #[inline(always)]
+            fn $f(self, o: F64x4) -> F64x4 {
+                let (a, b) = (self.0, o.0);
+                F64x4([a[0] $op b[0], a[1] $op b[1], a[2] $op b[2], a[3] $op b[3]])
+            }
+        }
+    };
+}
+lanewise!(Add, add, +);
+lanewise!(Sub, sub, -);
+lanewise!(Mul, mul, *);
+lanewise!(Div, div, /);
+
+impl Neg for F64x4 {
+    type Output = F64x4;
+    #[inline(always)]
+    fn neg(self) -> F64x4 {
+        let a = self.0;
+        F64x4([-a[0], -a[1], -a[2], -a[3]])
+    }
+}
+
+impl Real for F64x4 {
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        F64x4([v; 4])
+    }
+    #[inline(always)]
+    fn all_lt(a: Self, b: Self) -> bool {
+        (a.0[0] < b.0[0]) & (a.0[1] < b.0[1]) & (a.0[2] < b.0[2]) & (a.0[3] < b.0[3])
+    }
+    #[inline(always)]
+    fn neg_where_negative(s: Self, x: Self) -> Self {
+        let mut out = x.0;
+        for (o, sv) in out.iter_mut().zip(s.0) {
+            if sv < 0.0 {
+                *o = -*o;
+            }
+        }
+        F64x4(out)
+    }
+}
+
+/// `a x b`.
+#[inline(always)]
+pub fn cross<T: Real>(a: &[T; 3], b: &[T; 3]) -> [T; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// Hamilton product `a (x) b` of `[w, x, y, z]` quaternions.
+#[inline(always)]
+pub fn quat_mul<T: Real>(a: &[T; 4], b: &[T; 4]) -> [T; 4] {
+    [
+        a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+        a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+        a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+        a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
+    ]
+}
+
+/// `a^* (x) b` (conjugate of `a` times `b`; `a^-1 (x) b` for a unit quaternion `a`).
+#[inline(always)]
+pub fn quat_conj_mul<T: Real>(a: &[T; 4], b: &[T; 4]) -> [T; 4] {
+    quat_mul(&[a[0], -a[1], -a[2], -a[3]], b)
+}
+
+/// Rotation matrix `C(q)` (rows) of a unit quaternion: `C v = q (x) [0, v] (x) q^*`.
+#[inline(always)]
+pub fn quat_to_matrix<T: Real>(q: &[T; 4]) -> [[T; 3]; 3] {
+    let [w, x, y, z] = *q;
+    let two = T::splat(2.0);
+    let (ww, xx, yy, zz) = (w * w, x * x, y * y, z * z);
+    [
+        [
+            ww + xx - yy - zz,
+            two * (x * y - w * z),
+            two * (x * z + w * y),
+        ],
+        [
+            two * (x * y + w * z),
+            ww - xx + yy - zz,
+            two * (y * z - w * x),
+        ],
+        [
+            two * (x * z - w * y),
+            two * (y * z + w * x),
+            ww - xx - yy + zz,
+        ],
+    ]
+}
+
+/// `|v|^2 < QUAT_EXP_SERIES_MAX` selects the series form of [`quat_exp_series`].
+pub const QUAT_EXP_SERIES_MAX: f64 = 0.25;
+
+/// Exponential map of a rotation vector `v` with `|v|^2 < 0.25` (`|v| < 0.5` rad):
+/// `[cos(|v|/2), sin(|v|/2) v / |v|]` with both functions as their Taylor polynomials in
+/// `h2 = |v|^2 / 4` through `h2^6` (truncation below 1e-19, exact to rounding; no `sqrt`,
+/// `sin`, `cos`), in Estrin form (a short dependency chain). `None` if some lane is outside
+/// the series range.
+#[inline(always)]
+pub fn quat_exp_series<T: Real>(v: &[T; 3]) -> Option<[T; 4]> {
+    let a2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    if !T::all_lt(a2, T::splat(QUAT_EXP_SERIES_MAX)) {
+        return None;
+    }
+    let s = T::splat;
+    let h2 = s(0.25) * a2;
+    let h4 = h2 * h2;
+    let h8 = h4 * h4;
+    let c = ((s(1.0) - h2 * s(1.0 / 2.0)) + h4 * (s(1.0 / 24.0) - h2 * s(1.0 / 720.0)))
+        + h8 * ((s(1.0 / 40320.0) - h2 * s(1.0 / 3628800.0)) + h4 * s(1.0 / 479001600.0));
+    let sinc = ((s(1.0) - h2 * s(1.0 / 6.0)) + h4 * (s(1.0 / 120.0) - h2 * s(1.0 / 5040.0)))
+        + h8 * ((s(1.0 / 362880.0) - h2 * s(1.0 / 39916800.0)) + h4 * s(1.0 / 6227020800.0));
+    let sh = s(0.5) * sinc;
+    Some([c, sh * v[0], sh * v[1], sh * v[2]])
+}
+
+/// `|v|^2 < QUAT_LOG_SERIES_MAX w^2` selects the series form of [`quat_log_series`].
+pub const QUAT_LOG_SERIES_MAX: f64 = 0.0225;
+
+/// Logarithm map of a unit quaternion `q = [w, v]` to the rotation vector of the shortest
+/// rotation (the double cover resolved by `w >= 0`), for `|v| < 0.15 |w|` (angles below
+/// 0.3 rad): `(2 / |w|) sum_{k<=9} (-t^2)^k / (2k + 1) v` with `t = |v| / |w|` (truncation
+/// below 2e-18, exact to rounding; `atan2(|v|, |w|) / |v|` without `sqrt` and `atan2`). `None`
+/// if some lane is outside the series range.
+#[inline(always)]
+pub fn quat_log_series<T: Real>(q: &[T; 4]) -> Option<[T; 3]> {
+    let w = T::neg_where_negative(q[0], q[0]);
+    let v = [
+        T::neg_where_negative(q[0], q[1]),
+        T::neg_where_negative(q[0], q[2]),
+        T::neg_where_negative(q[0], q[3]),
+    ];
+    let s = T::splat;
+    let vn2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    if !T::all_lt(vn2, s(QUAT_LOG_SERIES_MAX) * w * w) {
+        return None;
+    }
+    let inv_w = s(1.0) / w;
+    let t2 = vn2 * inv_w * inv_w;
+    let t4 = t2 * t2;
+    let t8 = t4 * t4;
+    let series = ((s(1.0) - t2 * s(1.0 / 3.0)) + t4 * (s(1.0 / 5.0) - t2 * s(1.0 / 7.0)))
+        + t8 * ((s(1.0 / 9.0) - t2 * s(1.0 / 11.0)) + t4 * (s(1.0 / 13.0) - t2 * s(1.0 / 15.0)))
+        + (t8 * t8) * (s(1.0 / 17.0) - t2 * s(1.0 / 19.0));
+    let k = s(2.0) * inv_w * series;
+    Some([v[0] * k, v[1] * k, v[2] * k])
+}
+
+/// Lane `i` of an array of [`F64x4`].
+#[inline(always)]
+pub fn lane_of<const K: usize>(a: &[F64x4; K], i: usize) -> [f64; K] {
+    std::array::from_fn(|k| a[k].0[i])
+}
+
+/// Pack four `f64` arrays into one array of [`F64x4`].
+#[inline(always)]
+pub fn pack<const K: usize>(l: [&[f64; K]; 4]) -> [F64x4; K] {
+    std::array::from_fn(|k| F64x4([l[0][k], l[1][k], l[2][k], l[3][k]]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn lanes_equal_scalar_bitwise() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..1000 {
+            let vs: [[f64; 3]; 4] =
+                std::array::from_fn(|_| std::array::from_fn(|_| rng.random_range(-0.16..0.16)));
+            let packed = pack([&vs[0], &vs[1], &vs[2], &vs[3]]);
+            let e4 = quat_exp_series(&packed).unwrap();
+            let m4 = quat_to_matrix(&e4);
+            let l4 = quat_log_series(&quat_conj_mul(&e4, &quat_mul(&e4, &e4))).unwrap();
+            for (i, v) in vs.iter().enumerate() {
+                let e1 = quat_exp_series(v).unwrap();
+                assert_eq!(lane_of(&e4, i), e1);
+                let m1 = quat_to_matrix(&e1);
+                for r in 0..3 {
+                    assert_eq!(lane_of(&m4[r], i), m1[r]);
+                }
+                let l1 = quat_log_series(&quat_conj_mul(&e1, &quat_mul(&e1, &e1))).unwrap();
+                assert_eq!(lane_of(&l4, i), l1);
+                // log(exp(v)) = v to rounding
+                for k in 0..3 {
+                    assert!((l1[k] - v[k]).abs() < 1e-15);
+                }
+            }
+        }
+        // one lane out of the series range refuses the whole batch
+        let v = [
+            [0.1, 0.0, 0.0],
+            [0.1, 0.0, 0.0],
+            [0.1, 0.0, 0.0],
+            [0.6, 0.0, 0.0],
+        ];
+        assert!(quat_exp_series(&pack([&v[0], &v[1], &v[2], &v[3]])).is_none());
+        // the double cover: q and -q give the same rotation vector
+        let q = quat_exp_series(&[0.1, -0.2, 0.05]).unwrap();
+        let mq = [-q[0], -q[1], -q[2], -q[3]];
+        assert_eq!(quat_log_series(&q), quat_log_series(&mq));
+    }
+
+    #[test]
+    fn quaternion_helpers_match_nalgebra() {
+        use crate::math::Quat;
+        use nalgebra::{Quaternion, Vector3};
+        let a = Quat::from_scaled_axis(Vector3::new(0.3, -0.1, 0.7));
+        let b = Quat::from_scaled_axis(Vector3::new(-0.2, 0.4, 0.1));
+        let arr = |q: &Quat| [q.w, q.i, q.j, q.k];
+        let p = quat_mul(&arr(&a), &arr(&b));
+        let want = a * b;
+        for (x, y) in p.iter().zip(arr(&want)) {
+            assert!((x - y).abs() < 1e-15);
+        }
+        let c = quat_conj_mul(&arr(&a), &arr(&b));
+        let want = a.inverse() * b;
+        for (x, y) in c.iter().zip(arr(&want)) {
+            assert!((x - y).abs() < 1e-15);
+        }
+        let m = quat_to_matrix(&arr(&a));
+        let want = a.to_rotation_matrix().into_inner();
+        for r in 0..3 {
+            for k in 0..3 {
+                assert!((m[r][k] - want[(r, k)]).abs() < 1e-15);
+            }
+        }
+        let _ = Quaternion::<f64>::identity();
+    }
+}
