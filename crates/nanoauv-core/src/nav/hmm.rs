@@ -256,13 +256,19 @@ fn hmm_step_lanes<T: QuatMaps>(
     let nu_dot = hydro.nu_dot_lanes(&x.nu, &r[2], tau, trim, &vc_b, &[zero; 3]);
     let dts = T::splat(dt);
     let nu = x.nu;
-    let pos = std::array::from_fn(|i| {
-        x.pos[i] + dts * ((r[i][0] * nu[0] + r[i][1] * nu[1]) + r[i][2] * nu[2])
-    });
+    // (plain loops, not array::from_fn: the lane code must inline completely)
+    let mut pos = x.pos;
+    for (i, p) in pos.iter_mut().enumerate() {
+        *p = *p + dts * ((r[i][0] * nu[0] + r[i][1] * nu[1]) + r[i][2] * nu[2]);
+    }
+    let mut nu_next = nu;
+    for (n, a) in nu_next.iter_mut().zip(nu_dot) {
+        *n = *n + dts * a;
+    }
     // q (x) exp(nu2 dt) (= quat_integrate, with the trig-free small-angle exp)
     let dq = T::exp_q(&[nu[3] * dts, nu[4] * dts, nu[5] * dts])?;
     Some(HmmLanes {
-        nu: std::array::from_fn(|k| nu[k] + dts * nu_dot[k]),
+        nu: nu_next,
         q: quat_mul(&x.q, &dq),
         current: x.current,
         pos,
@@ -300,15 +306,25 @@ fn sigma_deviation_lanes<T: QuatMaps>(
     let s = T::splat;
     // retract (HmmState::retract in lane form)
     let dq = T::exp_q(&[c[IATT], c[IATT + 1], c[IATT + 2]])?;
+    let mut nu = [s(0.0); 6];
+    for k in 0..6 {
+        nu[k] = s(x.nu[k]) + c[k];
+    }
+    let xq = [s(x.q[0]), s(x.q[1]), s(x.q[2]), s(x.q[3])];
     let xs = HmmLanes {
-        nu: std::array::from_fn(|k| s(x.nu[k]) + c[k]),
-        q: quat_mul(&x.q.map(s), &dq),
+        nu,
+        q: quat_mul(&xq, &dq),
         current: [s(x.current[0]) + c[ICUR], s(x.current[1]) + c[ICUR + 1]],
-        pos: std::array::from_fn(|k| s(x.pos[k]) + c[IPOS + k]),
+        pos: [
+            s(x.pos[0]) + c[IPOS],
+            s(x.pos[1]) + c[IPOS + 1],
+            s(x.pos[2]) + c[IPOS + 2],
+        ],
     };
     let y = hmm_step_lanes(hydro, &xs, tau, trim, dt)?;
     // local (HmmState::local in lane form)
-    let att = T::log_q(&quat_conj_mul(&y0.q.map(s), &y.q))?;
+    let y0q = [s(y0.q[0]), s(y0.q[1]), s(y0.q[2]), s(y0.q[3])];
+    let att = T::log_q(&quat_conj_mul(&y0q, &y.q))?;
     let mut d = [s(0.0); HMM_DIM];
     for k in 0..6 {
         d[k] = y.nu[k] - s(y0.nu[k]);

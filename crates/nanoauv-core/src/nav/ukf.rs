@@ -661,6 +661,33 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
             offsets[..active].as_flattened(),
             devs[..active].as_flattened_mut(),
         );
+        let exact = S::MEAN_ITERATIONS <= 1;
+        let wi = self.w.wi;
+        if exact && N <= TILE_MAX {
+            // Single-step mean straight from the deviations (a non-finite deviation makes the
+            // mean and the matching diagonal entry of the covariance non-finite, which the
+            // final check catches); the passive-tail pairs +-c sum to exactly zero.
+            let mut d_bar = SVector::<f64, N>::zeros();
+            let mut cols = [[0.0f64; TILE_MAX]; 2 * TILE_MAX];
+            for (j, [a, b]) in devs.iter().enumerate().take(active) {
+                d_bar += a + b;
+                cols[2 * j][..N].copy_from_slice(a.as_slice());
+                cols[2 * j + 1][..N].copy_from_slice(b.as_slice());
+            }
+            d_bar *= wi;
+            let mean = y0.retract(&d_bar);
+            let mut p = SMatrix::<f64, N, N>::zeros();
+            syrk_lower_padded(&mut p, &cols[..2 * active]);
+            // passive tail: (+c)(+c)^T + (-c)(-c)^T = 2 c c^T, nonzero in the trailing block
+            for j in active..N {
+                for k in active..N {
+                    for i in k..N {
+                        p[(i, k)] += 2.0 * (l[(i, j)] * l[(k, j)]);
+                    }
+                }
+            }
+            return self.finish_predict(mean, p, &d_bar, q);
+        }
         let mut dp = SMatrix::<f64, N, N>::zeros();
         let mut dm = SMatrix::<f64, N, N>::zeros();
         for (j, [a, b]) in devs.iter().enumerate().take(active) {
@@ -673,7 +700,6 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
             dp.set_column(j, &c);
             dm.set_column(j, &(-c));
         }
-        let exact = S::MEAN_ITERATIONS <= 1;
         // Single-step mean: a non-finite deviation makes the matching diagonal entry of the
         // new covariance (a sum of its square with finite or equally non-finite terms) and the
         // mean non-finite, which the final check catches; the Gauss-Newton path retracts the
@@ -681,7 +707,6 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         if !exact && (!all_finite(&dp) || !all_finite(&dm)) {
             return Err(Divergence::NonFinite);
         }
-        let wi = self.w.wi;
         // first mean estimate in the tangent space of y0
         let mut d_bar = SVector::<f64, N>::zeros();
         // (the passive-tail pairs +-c sum to exactly zero)
@@ -709,15 +734,7 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         // covariance in the tangent space of the mean, relative to point 0 (lower triangle)
         let mut p = SMatrix::<f64, N, N>::zeros();
         let d_bar2 = if exact {
-            add_outer_lower2(&mut p, &dp, &dm, active);
-            // passive tail: (+c)(+c)^T + (-c)(-c)^T = 2 c c^T, nonzero in the trailing block
-            for j in active..N {
-                for k in active..N {
-                    for i in k..N {
-                        p[(i, k)] += 2.0 * (l[(i, j)] * l[(k, j)]);
-                    }
-                }
-            }
+            add_outer_lower2(&mut p, &dp, &dm, N);
             d_bar
         } else {
             let e0 = mean.local(&y0);
@@ -732,11 +749,25 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
             add_outer_lower2(&mut p, &dp, &dm, N);
             d_bar2 * wi
         };
-        let c0 = self.w.c0;
+        self.finish_predict(mean, p, &d_bar2, q)
+    }
+
+    /// Last step of the time update: `P = W_i sum (outer products) + c0 d_bar d_bar^T + Q` from
+    /// the accumulated lower triangle `p` (outer products, unweighted) and the mean offset
+    /// `d_bar`, mirrored; the new state is taken only if everything is finite.
+    #[inline]
+    fn finish_predict(
+        &mut self,
+        mean: S,
+        mut p: SMatrix<f64, N, N>,
+        d_bar: &SVector<f64, N>,
+        q: &SMatrix<f64, N, N>,
+    ) -> std::result::Result<(), Divergence> {
+        let (wi, c0) = (self.w.wi, self.w.c0);
         for j in 0..N {
-            let dj = d_bar2[j] * c0;
+            let dj = d_bar[j] * c0;
             for i in j..N {
-                p[(i, j)] = p[(i, j)] * wi + d_bar2[i] * dj + q[(i, j)];
+                p[(i, j)] = p[(i, j)] * wi + d_bar[i] * dj + q[(i, j)];
             }
         }
         mirror_lower(&mut p);

@@ -409,9 +409,11 @@ impl Hydrodynamics {
         let ca = [f_a[0], f_a[1], f_a[2], t_a[0], t_a[1], t_a[2]];
         let g = [-f_r[0], -f_r[1], -f_r[2], -t_r[0], -t_r[1], -t_r[2]];
         let nu_r = [vr[0], vr[1], vr[2], w[0], w[1], w[2]];
-        let mut rhs: [T; 6] = std::array::from_fn(|k| ((s(tau[k]) - crb[k]) - ca[k]) - g[k]);
+        // (plain loops, not array::from_fn: the lane code must inline completely to be
+        // compiled with the caller's target features)
+        let mut rhs = [s(0.0); 6];
         for k in 0..6 {
-            rhs[k] = rhs[k] - s(self.damping[k]) * nu_r[k];
+            rhs[k] = (((s(tau[k]) - crb[k]) - ca[k]) - g[k]) - s(self.damping[k]) * nu_r[k];
         }
         for k in 0..3 {
             rhs[k] = rhs[k] + s(self.added[k]) * a_c[k];
@@ -422,13 +424,15 @@ impl Hydrodynamics {
             }
         }
         // M^-1 rhs
-        std::array::from_fn(|i| {
+        let mut out = [s(0.0); 6];
+        for (i, o) in out.iter_mut().enumerate() {
             let mut acc = s(self.m_inv[(i, 0)]) * rhs[0];
             for (k, r) in rhs.iter().enumerate().skip(1) {
                 acc = acc + s(self.m_inv[(i, k)]) * *r;
             }
-            acc
-        })
+            *o = acc;
+        }
+        out
     }
 }
 
