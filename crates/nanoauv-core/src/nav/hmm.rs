@@ -134,8 +134,8 @@ impl ManifoldState<HMM_DIM> for HmmState {
         let mut d = HmmVec::zeros();
         let a = quat_local(&self.q, &other.q);
         let s = d.as_mut_slice();
-        for i in 0..6 {
-            s[i] = other.nu[i] - self.nu[i];
+        for (si, (o, m)) in s.iter_mut().zip(other.nu.iter().zip(self.nu.iter())) {
+            *si = o - m;
         }
         s[IATT] = a.x;
         s[IATT + 1] = a.y;
@@ -326,8 +326,8 @@ fn sigma_deviation_lanes<T: QuatMaps>(
     let y0q = [s(y0.q[0]), s(y0.q[1]), s(y0.q[2]), s(y0.q[3])];
     let att = T::log_q(&quat_conj_mul(&y0q, &y.q))?;
     let mut d = [s(0.0); HMM_DIM];
-    for k in 0..6 {
-        d[k] = y.nu[k] - s(y0.nu[k]);
+    for (dk, (yk, y0k)) in d.iter_mut().zip(y.nu.iter().zip(y0.nu.iter())) {
+        *dk = *yk - s(*y0k);
     }
     d[IATT..IATT + 3].copy_from_slice(&att);
     d[ICUR] = y.current[0] - s(y0.current[0]);
@@ -479,6 +479,7 @@ fn ahrs_h(q: &Quat, e_ref: &Vec3, (s_r, c_r): (f64, f64), (s_y, c_y): (f64, f64)
     let qq = q.quaternion();
     let (w, i, j, k) = (qq.w, qq.i, qq.j, qq.k);
     let c20 = 2.0 * (i * k - w * j);
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // also true for NaN
     if !(c20.abs() < 1.0) {
         let e = euler_from_quat(q);
         return Vec3::new(

@@ -382,6 +382,7 @@ fn chol_lower_scaled_cols_generic<const N: usize>(
             }
         }
         let d = col[j];
+        #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN is not positive definite either
         if !(d > 0.0) {
             return None;
         }

@@ -145,6 +145,7 @@ impl SimConfig {
             ("usbl.rate_hz", self.usbl.rate_hz),
         ] {
             let every = steps_per_s / rate;
+            #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN rates are refused too
             if !(rate > 0.0) || (every - every.round()).abs() > 1e-6 || every.round() < 1.0 {
                 return Err(NanoauvError::param(
                     name,
