@@ -1,7 +1,7 @@
 """The main job: tune both filters with Bayesian optimisation and PSO, as in the paper.
 
     python examples/compare_bo_pso.py                 # default scale, about 5 minutes on 2 cores
-    python examples/compare_bo_pso.py --paper         # the paper's scale (hours; see README)
+    python examples/compare_bo_pso.py --paper         # the paper's scale (about 30 minutes on 2 cores)
     python examples/compare_bo_pso.py --out out/compare --workers 2
 
 Default scale: SINS open loop with 3 BO runs and 3 PSO runs of 75 evaluations each (PSO: 15
