@@ -14,6 +14,40 @@
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
+/// Defines `$name`, which runs `$generic` compiled for AVX2 where the CPU has it (checked at
+/// run time, a cached atomic load) and the portable build otherwise.
+///
+/// The AVX2 build performs the same IEEE multiplications and additions in the same order, only
+/// in wider registers (Rust never contracts `a * b + c` into a fused multiply-add), so the
+/// results are bitwise identical whichever build runs (`wide_kernels_are_bitwise_portable` in
+/// `nav/ukf.rs` and `batched_sigma_points_equal_single_points_bitwise` in `nav/hmm.rs` check
+/// it). An AVX-512 build was measured too: faster in isolation, but 8 % slower in the closed
+/// loop (`profile_run hmm`), where the scalar code between the kernels lets the 512-bit units
+/// power down and every call pays their wake-up.
+macro_rules! wide_dispatch {
+    ($(#[$m:meta])* $vis:vis fn $name:ident $(<const $g:ident: usize>)?
+        ($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty = $generic:ident;) => {
+        $(#[$m])*
+        #[inline]
+        $vis fn $name $(<const $g: usize>)? ($($arg: $ty),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2")]
+                #[allow(clippy::too_many_arguments)]
+                fn wide256 $(<const $g: usize>)? ($($arg: $ty),*) -> $ret {
+                    $generic $(::<$g>)? ($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU supports AVX2, checked just above.
+                    return unsafe { wide256 $(::<$g>)? ($($arg),*) };
+                }
+            }
+            $generic $(::<$g>)? ($($arg),*)
+        }
+    };
+}
+pub(crate) use wide_dispatch;
+
 /// A scalar type that is either one `f64` or several independent `f64` lanes.
 pub trait Real:
     Copy

@@ -62,7 +62,8 @@ use super::params::HmmParams;
 use super::ukf::{quat_exp, quat_local, quat_log, quat_retract, ManifoldState, Ukf};
 use crate::error::{check_positive, NanoauvError, Result};
 use crate::math::lanes::{
-    lane_of, quat_conj_mul, quat_exp_series, quat_log_series, quat_mul, quat_to_matrix, F64x4, Real,
+    lane_of, quat_conj_mul, quat_exp_series, quat_log_series, quat_mul, quat_to_matrix,
+    wide_dispatch, F64x4, Real,
 };
 use crate::math::{euler_from_quat, euler_rate_matrix, wrap_pi, Quat, Vec3, Vec6};
 use crate::vehicle::{Hydrodynamics, Trim, TrimTerms};
@@ -374,42 +375,20 @@ fn hmm_sigma_deviations_generic(
     }
 }
 
-/// [`hmm_sigma_deviations_generic`], compiled for AVX2 where the CPU has it (four lanes in one
-/// register; the same IEEE operations, bitwise the same results).
-#[allow(clippy::too_many_arguments)]
-fn hmm_sigma_deviations(
-    hydro: &Hydrodynamics,
-    x: &HmmState,
-    y0: &HmmState,
-    offsets: &[HmmVec],
-    out: &mut [HmmVec],
-    tau: &Vec6,
-    trim: &TrimTerms,
-    dt: f64,
-) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        #[target_feature(enable = "avx2")]
-        #[allow(clippy::too_many_arguments)]
-        fn wide256(
-            hydro: &Hydrodynamics,
-            x: &HmmState,
-            y0: &HmmState,
-            offsets: &[HmmVec],
-            out: &mut [HmmVec],
-            tau: &Vec6,
-            trim: &TrimTerms,
-            dt: f64,
-        ) {
-            hmm_sigma_deviations_generic(hydro, x, y0, offsets, out, tau, trim, dt)
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, checked just above.
-            unsafe { wide256(hydro, x, y0, offsets, out, tau, trim, dt) };
-            return;
-        }
-    }
-    hmm_sigma_deviations_generic(hydro, x, y0, offsets, out, tau, trim, dt)
+wide_dispatch! {
+    /// [`hmm_sigma_deviations_generic`], compiled for AVX2 where the CPU has it (four lanes in
+    /// one register; the same IEEE operations, bitwise the same results).
+    #[allow(clippy::too_many_arguments)]
+    fn hmm_sigma_deviations(
+        hydro: &Hydrodynamics,
+        x: &HmmState,
+        y0: &HmmState,
+        offsets: &[HmmVec],
+        out: &mut [HmmVec],
+        tau: &Vec6,
+        trim: &TrimTerms,
+        dt: f64,
+    ) -> () = hmm_sigma_deviations_generic;
 }
 
 /// UKF with the Fossen hydrodynamic prediction model (paper eq. 13) and AHRS, depth and USBL

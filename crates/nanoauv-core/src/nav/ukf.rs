@@ -37,41 +37,10 @@ use nalgebra::{Cholesky, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_nonnegative, check_range, Result};
-use crate::math::lanes::{quat_exp_series, quat_log_series};
+use crate::math::lanes::{quat_exp_series, quat_log_series, wide_dispatch};
 use crate::math::{Quat, Vec3};
 
 pub use super::estimate::Divergence;
-
-/// Defines `$name`, which runs `$generic` compiled for AVX2 where the CPU has it (checked at
-/// run time, a cached atomic load) and the portable build otherwise.
-///
-/// The AVX2 build performs the same IEEE multiplications and additions in the same order, only
-/// in wider registers (Rust never contracts `a * b + c` into a fused multiply-add), so the
-/// results are bitwise identical whichever build runs (`wide_kernels_are_bitwise_portable`
-/// checks it). An AVX-512 build was measured too: faster in isolation, but 8 % slower in the
-/// closed loop (`profile_run hmm`), where the scalar code between the kernels lets the
-/// 512-bit units power down and every call pays their wake-up.
-macro_rules! wide_dispatch {
-    ($(#[$m:meta])* $vis:vis fn $name:ident<const N: usize>($($arg:ident: $ty:ty),*) -> $ret:ty
-        = $generic:ident;) => {
-        $(#[$m])*
-        #[inline]
-        $vis fn $name<const N: usize>($($arg: $ty),*) -> $ret {
-            #[cfg(target_arch = "x86_64")]
-            {
-                #[target_feature(enable = "avx2")]
-                fn wide256<const N: usize>($($arg: $ty),*) -> $ret {
-                    $generic::<N>($($arg),*)
-                }
-                if std::arch::is_x86_feature_detected!("avx2") {
-                    // SAFETY: the CPU supports AVX2, checked just above.
-                    return unsafe { wide256::<N>($($arg),*) };
-                }
-            }
-            $generic::<N>($($arg),*)
-        }
-    };
-}
 
 /// Parameters of the scaled unscented transform.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -781,8 +750,9 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
     }
 
     /// Measurement update with measurement model `h`, measurement `z`, noise `r` and the
-    /// measurement residual `residual(a, b) = a (-) b` (e.g. wrapping angle components).
-    /// Returns the innovation `residual(z, z_hat)`.
+    /// measurement residual `residual(a, b) = a (-) b` (e.g. wrapping angle components), with
+    /// sigma points from the full Cholesky factor (2N + 1 points): [`Ukf::update_block`] with
+    /// the whole state as the block. Returns the innovation `residual(z, z_hat)`.
     pub fn update<const M: usize>(
         &mut self,
         h: impl Fn(&S) -> SVector<f64, M>,
@@ -790,95 +760,9 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         r: &SMatrix<f64, M, M>,
         residual: impl Fn(&SVector<f64, M>, &SVector<f64, M>) -> SVector<f64, M>,
     ) -> std::result::Result<SVector<f64, M>, Divergence> {
-        self.update_leading(N, h, z, r, residual)
+        self.update_block::<N, M>(0, h, z, r, residual)
     }
 
-    /// [`Ukf::update`] for a measurement model that depends only on the leading `support`
-    /// tangent coordinates: `h(x (+) dx)` must not depend on `dx[support..]` (e.g. a
-    /// magnetometer only sees the attitude block). Because the sigma-point offsets are the
-    /// columns of the LOWER-triangular Cholesky factor, columns `j >= support` have zeros in
-    /// rows `0..support`: their sigma points predict exactly `h(x)`, contribute exactly zero to
-    /// every sum and are skipped. Only those leading `support` columns of the factor are
-    /// computed (they are bitwise the columns of the full factor, so the result is identical to
-    /// [`Ukf::update`]). Consequently, for `support < N` only the leading `support x support`
-    /// block of `P` is checked for definiteness here ([`Divergence::NotPositiveDefinite`]); an
-    /// indefinite trailing Schur complement is reported by the next full factorisation (the
-    /// next [`Ukf::predict`], full-support update or [`Ukf::status`]).
-    pub fn update_leading<const M: usize>(
-        &mut self,
-        support: usize,
-        h: impl Fn(&S) -> SVector<f64, M>,
-        z: &SVector<f64, M>,
-        r: &SMatrix<f64, M, M>,
-        residual: impl Fn(&SVector<f64, M>, &SVector<f64, M>) -> SVector<f64, M>,
-    ) -> std::result::Result<SVector<f64, M>, Divergence> {
-        if !all_finite(z) || !all_finite(r) {
-            return Err(Divergence::NonFinite);
-        }
-        let ncols = support.min(N);
-        // only the first `ncols` Cholesky columns are used and computed (bitwise equal to
-        // those of the full factor); see the doc comment for the definiteness check
-        if !all_finite(&self.p) || !self.x.is_finite() {
-            return Err(Divergence::NonFinite);
-        }
-        let l = chol_lower_scaled_cols(&self.p, self.w.gamma * self.w.gamma, ncols)
-            .ok_or(Divergence::NotPositiveDefinite)?;
-        let z0 = h(&self.x);
-        if !all_finite(&z0) {
-            return Err(Divergence::NonFinite);
-        }
-        let wi = self.w.wi;
-        let mut dz_bar = SVector::<f64, M>::zeros();
-        let mut szz = SMatrix::<f64, M, M>::zeros();
-        // (a_j - b_j) as rows: pxz = L * diff
-        let mut diff = SMatrix::<f64, N, M>::zeros();
-        for j in 0..ncols {
-            let c = col_of(&l, j);
-            let a = residual(&h(&self.x.retract(&c)), &z0);
-            let b = residual(&h(&self.x.retract(&(-c))), &z0);
-            szz += a * a.transpose() + b * b.transpose();
-            dz_bar += a + b;
-            // state deviations are exactly +-c about x (their weighted mean is 0), so the
-            // d_bar terms cancel in the cross covariance
-            diff.set_row(j, &(a - b).transpose());
-        }
-        dz_bar *= wi;
-        szz *= wi;
-        szz += dz_bar * dz_bar.transpose() * self.w.c0;
-        szz += r;
-        // pxz = wi L diff; rows >= ncols of diff are zero: only the first ncols columns of L
-        let mut pxz = SMatrix::<f64, N, M>::zeros();
-        {
-            let ls = l.as_slice();
-            for m in 0..M {
-                let mut acc = [0.0f64; N];
-                for j in 0..ncols {
-                    let djm = diff[(j, m)];
-                    let lj = &ls[j * N..(j + 1) * N];
-                    for i in 0..N {
-                        acc[i] += lj[i] * djm;
-                    }
-                }
-                for i in 0..N {
-                    pxz[(i, m)] = acc[i] * wi;
-                }
-            }
-        }
-        symmetrise(&mut szz);
-        if !all_finite(&szz) || !all_finite(&pxz) {
-            return Err(Divergence::NonFinite);
-        }
-        let z_hat = z0 + dz_bar;
-        let nu = residual(z, &z_hat);
-        if !all_finite(&nu) {
-            return Err(Divergence::NonFinite);
-        }
-        self.apply_gain(&pxz, &szz, &nu)?;
-        Ok(nu)
-    }
-}
-
-impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
     /// Measurement update for a measurement model that depends only on the `B` tangent
     /// coordinates `start..start + B` (a *block*, e.g. the attitude for a magnetometer or an
     /// AHRS, the position for a USBL fix, the down position for a depth sensor): `h(x (+) dx)`
@@ -893,11 +777,12 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
     /// matter to `h`), and the cross covariance is
     /// `P_xz = W_i S D = W_i A[:, b] (L_b^-T D)` with `D` the `B x M` matrix of rows
     /// `(z_+j - z_-j)^T`. So `h` is evaluated at `2 B + 1` points instead of `2 N + 1`, and only
-    /// a `B x B` factorisation is needed. For a linear `h` this equals [`Ukf::update`] up to
-    /// rounding; for a nonlinear `h` it is the same scaled UT with a different (equally valid)
-    /// square root: the two agree in the mean and covariance of `z` to the UT's order (and
-    /// the test `block_update_equals_full_update_of_block_first_state` checks that it is
-    /// bitwise the block-first full update).
+    /// a `B x B` factorisation is needed. For a linear `h` this equals the full update
+    /// ([`Ukf::update`], the whole state as the block) up to rounding; for a nonlinear `h` it
+    /// is the same scaled UT with a different (equally valid) square root: the two agree in the
+    /// mean and covariance of `z` to the UT's order (the test
+    /// `block_update_equals_full_update_of_block_first_state` checks that it is the full
+    /// update of the block-first state, to rounding).
     ///
     /// Only the block `P_bb` is checked for definiteness here ([`Divergence::NotPositiveDefinite`]);
     /// an indefinite remainder is reported by the next full factorisation (the next
