@@ -315,9 +315,10 @@ pub fn chol_lower_scaled<const N: usize>(
 wide_dispatch! {
     /// The first `ncols` columns of the lower Cholesky factor `L` of `s P` for a symmetric `P`
     /// (the result depends on its lower triangle only; the remaining columns are returned as
-    /// zeros), or `None` if the leading `ncols x ncols` block is not positive definite (for `ncols = N`: if the matrix is not positive definite). The first
-    /// `ncols` columns of `L` depend only on the first `ncols` columns of `P` and are bitwise the
-    /// same as those of the full factorisation.
+    /// zeros), or `None` if the leading `ncols x ncols` block is not positive definite (for
+    /// `ncols = N`: if the matrix is not positive definite). The first `ncols` columns of `L`
+    /// depend only on the first `ncols` columns of `P` and are bitwise the same as those of the
+    /// full factorisation.
     ///
     /// Left-looking column loop (whole fixed-length column updates, which unroll and vectorise)
     /// in the square-root-free `L D L^T` arrangement: with `c_k = L_k sqrt(d_k)` the unscaled
@@ -415,8 +416,8 @@ fn add_outer_lower<const N: usize, const K: usize>(
 /// Largest dimension handled by the register-tiled [`add_outer_lower2`] kernel.
 const TILE_MAX: usize = 16;
 
-/// `acc += sum_{k < ncols} (a_k a_k^T + b_k b_k^T)` over the first `ncols` columns of `a` and
-/// `b` (lower triangle; the upper triangle is left for [`mirror_lower`]).
+/// `acc += sum_k (a_k a_k^T + b_k b_k^T)` over the columns of `a` and `b` (lower triangle; the
+/// upper triangle is left for [`mirror_lower`]).
 ///
 /// For `N <= 16` the columns are copied into zero-padded 16-row arrays and the lower triangle
 /// is covered by 8x4 tiles (6 tiles for N = 14): the 32 sums of a tile live in registers
@@ -429,25 +430,20 @@ fn add_outer_lower2<const N: usize>(
     acc: &mut SMatrix<f64, N, N>,
     a: &SMatrix<f64, N, N>,
     b: &SMatrix<f64, N, N>,
-    ncols: usize,
 ) {
-    let ncols = ncols.min(N);
     if N > TILE_MAX {
-        // (large states: column axpy kernel over the leading columns)
-        let (mut a2, mut b2) = (*a, *b);
-        a2.columns_mut(ncols, N - ncols).fill(0.0);
-        b2.columns_mut(ncols, N - ncols).fill(0.0);
-        add_outer_lower(acc, &a2);
-        add_outer_lower(acc, &b2);
+        // (large states: column axpy kernel)
+        add_outer_lower(acc, a);
+        add_outer_lower(acc, b);
         return;
     }
     let mut cols = [[0.0f64; TILE_MAX]; TILE_MAX * 2];
     let (sa, sb) = (a.as_slice(), b.as_slice());
-    for k in 0..ncols {
+    for k in 0..N {
         cols[2 * k][..N].copy_from_slice(&sa[k * N..(k + 1) * N]);
         cols[2 * k + 1][..N].copy_from_slice(&sb[k * N..(k + 1) * N]);
     }
-    syrk_lower_padded(acc, &cols[..2 * ncols]);
+    syrk_lower_padded(acc, &cols[..2 * N]);
 }
 
 wide_dispatch! {
@@ -704,7 +700,7 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         // covariance in the tangent space of the mean, relative to point 0 (lower triangle)
         let mut p = SMatrix::<f64, N, N>::zeros();
         let d_bar2 = if exact {
-            add_outer_lower2(&mut p, &dp, &dm, N);
+            add_outer_lower2(&mut p, &dp, &dm);
             d_bar
         } else {
             let e0 = mean.local(&y0);
@@ -716,7 +712,7 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
                 dm.set_column(j, &b);
                 d_bar2 += a + b;
             }
-            add_outer_lower2(&mut p, &dp, &dm, N);
+            add_outer_lower2(&mut p, &dp, &dm);
             d_bar2 * wi
         };
         self.finish_predict(mean, p, &d_bar2, q)
