@@ -117,10 +117,10 @@ def main() -> int:
     ap.add_argument("--top", type=int, default=10)
     args = ap.parse_args()
     files, fns = rooms()
-    print(f"| file | lines (without tests) |\n|---|---|")
+    print("| file | lines (without tests) |\n|---|---|")
     for name, n in files[: args.top]:
         print(f"| `{name}` | {n} |")
-    print(f"\n| function | lines |\n|---|---|")
+    print("\n| function | lines |\n|---|---|")
     for name, n in fns[: args.top]:
         print(f"| `{name}` | {n} |")
     bad = [f"{n} has {k} lines (at most {MAX_FILE})" for n, k in files if k > MAX_FILE]
