@@ -19,13 +19,26 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol, TypeVar
 
 import numpy as np
+import numpy.typing as npt
 
-__all__ = ["InProcessExecutor", "DaskExecutor", "get_executor", "merge_results", "EXECUTORS"]
+if TYPE_CHECKING:
+    from distributed import Client, LocalCluster
+
+__all__ = ["Executor", "InProcessExecutor", "DaskExecutor", "get_executor", "merge_results", "EXECUTORS"]
 
 EXECUTORS = ("inprocess", "dask")
+
+_E = TypeVar("_E", bound="_Base")
+
+
+class Executor(Protocol):
+    """What ``executor=`` must provide: ``run_jobs`` with the return value of ``_core.evaluate``."""
+
+    def run_jobs(self, a: npt.ArrayLike, job_p: Sequence[int], job_t: Sequence[str], job_s: Sequence[int], *,
+                 progress: bool = False, **kw: Any) -> dict[str, Any]: ...
 
 
 def merge_results(parts: Sequence[dict[str, Any]]) -> dict[str, Any]:
@@ -66,10 +79,10 @@ class _Base:
     def close(self) -> None:  # pragma: no cover - trivial
         pass
 
-    def __enter__(self):
+    def __enter__(self: _E) -> _E:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
 
@@ -81,7 +94,8 @@ class InProcessExecutor(_Base):
     def __init__(self, threads: int | None = None) -> None:
         self.threads = _check_threads("threads", threads)
 
-    def run_jobs(self, a, job_p, job_t, job_s, *, progress: bool = False, **kw) -> dict[str, Any]:
+    def run_jobs(self, a: npt.ArrayLike, job_p: Sequence[int], job_t: Sequence[str], job_s: Sequence[int], *,
+                 progress: bool = False, **kw: Any) -> dict[str, Any]:
         from ._api import _run_jobs
 
         if self.threads is not None:
@@ -114,6 +128,8 @@ class DaskExecutor(_Base):
     """
 
     name = "dask"
+    client: Client | None
+    _cluster: LocalCluster | None
 
     def __init__(self, scheduler: str | None = None, n_workers: int = 2, chunk_size: int | None = None, *,
                  processes: bool = True, threads_per_task: int | None = None) -> None:
@@ -142,13 +158,19 @@ class DaskExecutor(_Base):
                 raise ValueError(f"scheduler must be an address such as 'tcp://127.0.0.1:8786', got {scheduler!r}")
             self.client = Client(scheduler)
 
+    def _live_client(self) -> Client:
+        if self.client is None:
+            raise RuntimeError("this DaskExecutor is closed")
+        return self.client
+
     def _n_threads(self) -> int:
         try:
-            return max(1, sum(self.client.nthreads().values()))
+            return max(1, sum(self._live_client().nthreads().values()))
         except Exception:  # pragma: no cover - defensive
             return 2
 
-    def run_jobs(self, a, job_p, job_t, job_s, *, progress: bool = False, **kw) -> dict[str, Any]:
+    def run_jobs(self, a: npt.ArrayLike, job_p: Sequence[int], job_t: Sequence[str], job_s: Sequence[int], *,
+                 progress: bool = False, **kw: Any) -> dict[str, Any]:
         from distributed import as_completed
 
         n = len(job_p)
@@ -162,8 +184,9 @@ class DaskExecutor(_Base):
         job_t = [str(x) for x in job_t]
         job_s = [int(x) for x in job_s]
         bounds = _chunks(n, size)
+        client = self._live_client()
         futures = [
-            self.client.submit(_evaluate_chunk, a, job_p[lo:hi], job_t[lo:hi], job_s[lo:hi], kw, pure=False)
+            client.submit(_evaluate_chunk, a, job_p[lo:hi], job_t[lo:hi], job_s[lo:hi], kw, pure=False)
             for lo, hi in bounds
         ]
         index = {f.key: i for i, f in enumerate(futures)}
@@ -199,7 +222,8 @@ class DaskExecutor(_Base):
         return f"DaskExecutor({where!r}, chunk_size={self.chunk_size})"
 
 
-def get_executor(name: str | None, scheduler: str | None = None, workers: int | None = None):
+def get_executor(name: str | None, scheduler: str | None = None,
+                 workers: int | None = None) -> InProcessExecutor | DaskExecutor:
     """``"inprocess"`` (``workers`` = rayon threads) or ``"dask"`` (``workers`` = local workers, or
     the running cluster at ``scheduler``)."""
     if name is None or name == "inprocess":

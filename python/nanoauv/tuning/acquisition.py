@@ -7,11 +7,14 @@ All functions work on the *normalised* input space (unit cube) and on the
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from scipy.linalg import cho_factor
 from scipy.spatial.distance import cdist
 from scipy.special import erfcx, log_ndtr, ndtr
+
+from .base import FloatArray
 
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 _SQRT_HALF_PI = math.sqrt(0.5 * math.pi)
@@ -27,7 +30,7 @@ class Posterior:
     times faster than ``gp.predict`` on thousands of candidates.
     """
 
-    def __init__(self, gp) -> None:
+    def __init__(self, gp: Any) -> None:
         k = gp.kernel_.k1  # Product(ConstantKernel, RBF)
         self.c = float(k.k1.constant_value)
         self.ls = np.atleast_1d(np.asarray(k.k2.length_scale, dtype=float))
@@ -37,17 +40,17 @@ class Posterior:
         self.y_mean = float(np.asarray(gp.y_train_mean_).reshape(-1)[0])
         self.y_std = float(np.asarray(gp.y_train_std_).reshape(-1)[0])
 
-    def cross(self, U: np.ndarray) -> np.ndarray:
+    def cross(self, U: FloatArray) -> FloatArray:
         return self.c * np.exp(-0.5 * cdist(np.atleast_2d(U) / self.ls, self.Xs, "sqeuclidean"))
 
-    def predict(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def predict(self, U: FloatArray) -> tuple[FloatArray, FloatArray]:
         Ks = self.cross(U)
         mean = Ks @ self.alpha
         var = self.c - np.einsum("ij,ij->i", Ks @ self.K_inv, Ks)
         var = np.maximum(var, 1e-12 * self.c)
         return mean * self.y_std + self.y_mean, np.sqrt(var) * self.y_std
 
-    def sample(self, U: np.ndarray, n_samples: int, rng: np.random.Generator) -> np.ndarray:
+    def sample(self, U: FloatArray, n_samples: int, rng: np.random.Generator) -> FloatArray:
         """Joint posterior samples at U, shape (n_samples, len(U))."""
         U = np.atleast_2d(U)
         Ks = self.cross(U)
@@ -71,7 +74,7 @@ class Posterior:
         return f.T * self.y_std + self.y_mean
 
 
-def log_h(z: np.ndarray) -> np.ndarray:
+def log_h(z: FloatArray) -> FloatArray:
     """``log(z * Phi(z) + phi(z))``, numerically stable for very negative z (LogEI)."""
     z = np.asarray(z, dtype=float)
     out = np.empty_like(z)
@@ -92,24 +95,24 @@ def log_h(z: np.ndarray) -> np.ndarray:
     return out
 
 
-def log_expected_improvement(mu: np.ndarray, sd: np.ndarray, best: float, xi: float = 0.0) -> np.ndarray:
+def log_expected_improvement(mu: FloatArray, sd: FloatArray, best: float, xi: float = 0.0) -> FloatArray:
     """log EI for minimisation: ``E[max(best - xi - f, 0)]``."""
     z = (best - xi - mu) / sd
     return np.log(sd) + log_h(z)
 
 
-def log_prob_feasible(mu_g: np.ndarray, sd_g: np.ndarray, g_max: float) -> np.ndarray:
+def log_prob_feasible(mu_g: FloatArray, sd_g: FloatArray, g_max: float) -> FloatArray:
     return log_ndtr((g_max - mu_g) / sd_g)
 
 
 def cmes(
-    mu: np.ndarray,
-    sd: np.ndarray,
-    y_star: np.ndarray,
-    mu_g: np.ndarray | None = None,
-    sd_g: np.ndarray | None = None,
+    mu: FloatArray,
+    sd: FloatArray,
+    y_star: FloatArray,
+    mu_g: FloatArray | None = None,
+    sd_g: FloatArray | None = None,
     g_max: float | None = None,
-) -> np.ndarray:
+) -> FloatArray:
     """Constrained max-value entropy search (Perrone et al. 2019), minimisation.
 
     For independent GPs on f and g and a sample ``y*`` of the feasible

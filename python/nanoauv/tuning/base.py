@@ -26,10 +26,16 @@ import math
 import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal, overload
 
 import numpy as np
+import numpy.typing as npt
 import pandas as pd
+
+#: Array of float64 (parameter vectors and matrices, outcomes J and g).
+FloatArray = npt.NDArray[np.float64]
+#: Array of booleans (crash flags, feasibility masks).
+BoolArray = npt.NDArray[np.bool_]
 
 DEFAULT_BOUNDS: tuple[tuple[float, float], ...] = ((-3.0, 3.0),) * 5
 DEFAULT_BUDGET = 225
@@ -39,7 +45,7 @@ DEFAULT_BUDGET = 225
 class Best:
     """The best feasible, non-crashed evaluation told so far."""
 
-    x: np.ndarray
+    x: FloatArray
     J: float
     g: float
     index: int
@@ -48,7 +54,7 @@ class Best:
         return {"x": self.x.tolist(), "J": self.J, "g": self.g, "index": self.index}
 
 
-def validate_bounds(bounds: Any) -> np.ndarray:
+def validate_bounds(bounds: Any) -> FloatArray:
     """Return bounds as a float array of shape (d, 2) or raise ValueError('bounds ...')."""
     if bounds is None:
         bounds = DEFAULT_BOUNDS
@@ -69,6 +75,10 @@ def validate_bounds(bounds: Any) -> np.ndarray:
     return arr
 
 
+@overload
+def validate_positive_int(name: str, value: Any, *, allow_none: Literal[False] = ...) -> int: ...
+@overload
+def validate_positive_int(name: str, value: Any, *, allow_none: bool) -> int | None: ...
 def validate_positive_int(name: str, value: Any, *, allow_none: bool = False) -> int | None:
     if value is None and allow_none:
         return None
@@ -132,7 +142,7 @@ class Optimizer(abc.ABC):
     def __init__(
         self,
         *,
-        bounds: Sequence[tuple[float, float]] | np.ndarray | None = None,
+        bounds: Sequence[tuple[float, float]] | FloatArray | None = None,
         budget: int = DEFAULT_BUDGET,
         seed: int = 0,
         g_max: float | None = None,
@@ -143,11 +153,11 @@ class Optimizer(abc.ABC):
         self.seed = validate_seed(seed)
         self.g_max = validate_g_max(g_max)
         self.param_names = param_names(self.dim)
-        self._X: list[np.ndarray] = []
+        self._X: list[FloatArray] = []
         self._J: list[float] = []
         self._g: list[float] = []
         self._crashed: list[bool] = []
-        self._pending: list[np.ndarray] = []
+        self._pending: list[FloatArray] = []
 
     # ------------------------------------------------------------------ info
     @property
@@ -183,7 +193,7 @@ class Optimizer(abc.ABC):
         }
 
     # ------------------------------------------------------------------ ask
-    def ask(self, n: int = 1) -> np.ndarray:
+    def ask(self, n: int = 1) -> FloatArray:
         """Propose ``n`` points, an array of shape ``(n, d)``.
 
         The points are remembered as pending until told; pending points
@@ -201,7 +211,7 @@ class Optimizer(abc.ABC):
         return X
 
     @abc.abstractmethod
-    def _ask(self, n: int) -> np.ndarray:
+    def _ask(self, n: int) -> FloatArray:
         """Return n new points; the pending list holds earlier untold proposals."""
 
     # ------------------------------------------------------------------ tell
@@ -216,7 +226,9 @@ class Optimizer(abc.ABC):
         self._before_tell(X)
         self._record(X, Jv, gv, cv)
 
-    def _normalise(self, x: Any, J: Any, g: Any, crashed: Any):
+    def _normalise(
+        self, x: Any, J: Any, g: Any, crashed: Any
+    ) -> tuple[FloatArray, FloatArray, FloatArray, BoolArray]:
         X = self._check_x(x)
         n = X.shape[0]
         Jv = self._check_vector("J", J, n)
@@ -236,7 +248,7 @@ class Optimizer(abc.ABC):
         gv = np.where(cv, np.nan, gv)
         return X, Jv, gv, cv
 
-    def _record(self, X: np.ndarray, Jv: np.ndarray, gv: np.ndarray, cv: np.ndarray) -> None:
+    def _record(self, X: FloatArray, Jv: FloatArray, gv: FloatArray, cv: BoolArray) -> None:
         for i in range(X.shape[0]):
             self._remove_pending(X[i])
             self._X.append(X[i].copy())
@@ -245,19 +257,19 @@ class Optimizer(abc.ABC):
             self._crashed.append(bool(cv[i]))
         self._after_tell(X, Jv, gv, cv)
 
-    def _before_tell(self, X: np.ndarray) -> None:  # noqa: B027 (optional hook)
+    def _before_tell(self, X: FloatArray) -> None:  # noqa: B027 (optional hook)
         """Hook: validate told points before anything is recorded."""
 
-    def _after_tell(self, X: np.ndarray, J: np.ndarray, g: np.ndarray, crashed: np.ndarray) -> None:  # noqa: B027
+    def _after_tell(self, X: FloatArray, J: FloatArray, g: FloatArray, crashed: BoolArray) -> None:  # noqa: B027
         """Hook called after the evaluations were appended."""
 
-    def _remove_pending(self, x: np.ndarray) -> None:
+    def _remove_pending(self, x: FloatArray) -> None:
         for i, p in enumerate(self._pending):
             if np.array_equal(p, x) or np.allclose(p, x, rtol=0.0, atol=1e-12):
                 del self._pending[i]
                 return
 
-    def _check_x(self, x: Any) -> np.ndarray:
+    def _check_x(self, x: Any) -> FloatArray:
         try:
             X = np.asarray(x, dtype=float)
         except (TypeError, ValueError):
@@ -275,7 +287,7 @@ class Optimizer(abc.ABC):
         return np.clip(X, self.bounds[:, 0], self.bounds[:, 1])
 
     @staticmethod
-    def _check_vector(name: str, v: Any, n: int) -> np.ndarray:
+    def _check_vector(name: str, v: Any, n: int) -> FloatArray:
         try:
             arr = np.asarray(v, dtype=float)
         except (TypeError, ValueError):
@@ -288,7 +300,7 @@ class Optimizer(abc.ABC):
         return arr
 
     # ------------------------------------------------------------------ results
-    def feasible_mask(self) -> np.ndarray:
+    def feasible_mask(self) -> BoolArray:
         crashed = np.asarray(self._crashed, dtype=bool)
         ok = ~crashed
         if self.g_max is not None:
@@ -329,10 +341,10 @@ class Optimizer(abc.ABC):
         return df
 
     # ------------------------------------------------------------------ helpers
-    def _to_unit(self, X: np.ndarray) -> np.ndarray:
+    def _to_unit(self, X: FloatArray) -> FloatArray:
         return (X - self.bounds[:, 0]) / (self.bounds[:, 1] - self.bounds[:, 0])
 
-    def _from_unit(self, U: np.ndarray) -> np.ndarray:
+    def _from_unit(self, U: FloatArray) -> FloatArray:
         return self.bounds[:, 0] + U * (self.bounds[:, 1] - self.bounds[:, 0])
 
     def __repr__(self) -> str:

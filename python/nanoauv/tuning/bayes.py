@@ -50,19 +50,45 @@ is proposed while ``k < n_initial``.
 from __future__ import annotations
 
 import warnings
-from typing import Any
+from collections.abc import Callable
+from typing import Any, TypedDict
 
 import numpy as np
 from scipy.optimize import minimize
 from scipy.stats import qmc
 
 from .acquisition import Posterior, cmes, log_expected_improvement, log_prob_feasible
-from .base import DEFAULT_BUDGET, Optimizer, child_rng, validate_positive_int
+from .base import (
+    DEFAULT_BUDGET,
+    BoolArray,
+    FloatArray,
+    Optimizer,
+    child_rng,
+    validate_positive_int,
+)
 
 _ACQUISITIONS = ("cei", "ei", "cmes")
 _DESIGNS = ("sobol", "lhs", "random")
 _LIARS = ("min", "mean", "max")
 _Y_TRANSFORMS = (None, "log")
+
+#: An acquisition function: one value per row of a matrix of unit-cube points (larger is better).
+Acquisition = Callable[[FloatArray], FloatArray]
+
+
+class _TrainingBase(TypedDict):
+    U: FloatArray
+    yJ: FloatArray
+    ok: BoolArray
+    feasible: BoolArray
+
+
+class _Training(_TrainingBase, total=False):
+    """Training data of the GPs (:meth:`BayesianOptimizer._training`): unit-cube inputs, J with
+    virtual data for crashes, the non-crashed and the feasible masks; ``yg`` (g with virtual
+    data) only with a constraint."""
+
+    yg: FloatArray
 
 
 class _LbfgsHyper:
@@ -71,7 +97,9 @@ class _LbfgsHyper:
     def __init__(self, maxiter: int) -> None:
         self.maxiter = maxiter
 
-    def __call__(self, obj_func, initial_theta, bounds):
+    def __call__(
+        self, obj_func: Callable[..., Any], initial_theta: FloatArray, bounds: FloatArray
+    ) -> tuple[FloatArray, float]:
         res = minimize(
             obj_func, initial_theta, method="L-BFGS-B", jac=True, bounds=bounds,
             options={"maxiter": self.maxiter},
@@ -181,7 +209,7 @@ class BayesianOptimizer(Optimizer):
 
         self.space = Space([Real(float(lo), float(hi)) for lo, hi in self.bounds])
         self._design = self._make_design()
-        self._theta_cache: dict[tuple[str, int], np.ndarray | None] = {}
+        self._theta_cache: dict[tuple[str, int], FloatArray | None] = {}
 
     def config(self) -> dict[str, Any]:
         cfg = super().config()
@@ -205,7 +233,7 @@ class BayesianOptimizer(Optimizer):
         return cfg
 
     # ------------------------------------------------------------------ design
-    def _make_design(self) -> np.ndarray:
+    def _make_design(self) -> FloatArray:
         from skopt.sampler import Lhs, Sobol
 
         n = self.n_initial
@@ -223,7 +251,7 @@ class BayesianOptimizer(Optimizer):
         return np.clip(X, self.bounds[:, 0], self.bounds[:, 1])
 
     # ------------------------------------------------------------------ GP
-    def _kernel(self, theta: np.ndarray | None):
+    def _kernel(self, theta: FloatArray | None) -> Any:
         from skopt.learning.gaussian_process.kernels import (
             RBF,
             ConstantKernel,
@@ -237,7 +265,9 @@ class BayesianOptimizer(Optimizer):
             k = k.clone_with_theta(theta)
         return k
 
-    def _fit(self, U: np.ndarray, y: np.ndarray, theta: np.ndarray | None, optimise: bool, restarts: int, rs: int):
+    def _fit(
+        self, U: FloatArray, y: FloatArray, theta: FloatArray | None, optimise: bool, restarts: int, rs: int
+    ) -> tuple[Any, FloatArray]:
         """Fit skopt's GP; return (gp, theta incl. the white-noise level).
 
         With ``optimise`` the marginal likelihood is maximised from ``theta``
@@ -245,11 +275,11 @@ class BayesianOptimizer(Optimizer):
         a warm start is given, also from the default hyperparameters; the
         better fit wins. ``restarts`` adds skopt/sklearn random restarts.
         """
-        starts: list[np.ndarray | None] = [theta]
+        starts: list[FloatArray | None] = [theta]
         if optimise and theta is not None:
             starts.append(None)
         maxiter = 15000 if theta is None else self.hyper_maxiter
-        best = None
+        best: tuple[float, Any] | None = None
         for th0 in starts:
             gp = self._fit_one(U, y, th0, optimise, restarts, rs, maxiter)
             lml = float(getattr(gp, "log_marginal_likelihood_value_", 0.0))
@@ -263,7 +293,16 @@ class BayesianOptimizer(Optimizer):
         th[-1] = np.log(max(float(gp.noise_ or 1e-8), 1e-8))
         return gp, th
 
-    def _fit_one(self, U, y, theta, optimise, restarts, rs, maxiter):
+    def _fit_one(
+        self,
+        U: FloatArray,
+        y: FloatArray,
+        theta: FloatArray | None,
+        optimise: bool,
+        restarts: int,
+        rs: int,
+        maxiter: int,
+    ) -> Any:
         from skopt.learning import GaussianProcessRegressor
 
         optimizer: Any = None
@@ -282,7 +321,7 @@ class BayesianOptimizer(Optimizer):
             gp.fit(U, y)
         return gp
 
-    def _training(self, m: int) -> dict[str, np.ndarray] | None:
+    def _training(self, m: int) -> _Training | None:
         """Training data from the first m told evaluations (virtual data for crashes)."""
         if m == 0:
             return None
@@ -295,15 +334,13 @@ class BayesianOptimizer(Optimizer):
             return None
         yJ = np.log(np.maximum(J, 1e-300)) if self.y_transform == "log" else J.copy()
         yJ[crashed] = np.max(yJ[ok])
-        data = {"U": self._to_unit(X), "yJ": yJ, "ok": ok}
+        data: _Training = {"U": self._to_unit(X), "yJ": yJ, "ok": ok, "feasible": ok}
         if self.g_max is not None:
             yg = g.copy()
             yg[crashed] = np.max(yg[ok])
             data["yg"] = yg
             with np.errstate(invalid="ignore"):
                 data["feasible"] = ok & (g <= self.g_max)
-        else:
-            data["feasible"] = ok
         return data
 
     def _checkpoints(self, m: int) -> list[int]:
@@ -322,11 +359,11 @@ class BayesianOptimizer(Optimizer):
                 return cps
             cps.append(nxt)
 
-    def _theta(self, which: str, m: int) -> np.ndarray | None:
+    def _theta(self, which: str, m: int) -> FloatArray | None:
         """Hyperparameters for the model of `which` ("J" or "g") given m told points."""
         key_id = 0 if which == "J" else 1
         checkpoints = self._checkpoints(m)
-        prev: np.ndarray | None = None
+        prev: FloatArray | None = None
         for c in checkpoints:
             key = (which, c)
             if key not in self._theta_cache:
@@ -343,7 +380,7 @@ class BayesianOptimizer(Optimizer):
         return prev
 
     # ------------------------------------------------------------------ ask
-    def _ask(self, n: int) -> np.ndarray:
+    def _ask(self, n: int) -> FloatArray:
         from threadpoolctl import threadpool_limits
 
         # Small dense algebra (n <= a few hundred): multithreaded BLAS only adds
@@ -352,8 +389,8 @@ class BayesianOptimizer(Optimizer):
         with threadpool_limits(limits=self.blas_threads, user_api="blas"):
             return self._ask_impl(n)
 
-    def _ask_impl(self, n: int) -> np.ndarray:
-        out: list[np.ndarray] = []
+    def _ask_impl(self, n: int) -> FloatArray:
+        out: list[FloatArray] = []
         for _ in range(n):
             k = self.n_told + self.n_pending + len(out)
             if k < self.n_initial:
@@ -362,7 +399,7 @@ class BayesianOptimizer(Optimizer):
                 out.append(self._propose(self._pending + out))
         return np.array(out)
 
-    def _propose(self, pending: list[np.ndarray]) -> np.ndarray:
+    def _propose(self, pending: list[FloatArray]) -> FloatArray:
         m = self.n_told
         rng = child_rng(self.seed, m, len(pending), 1)
         data = self._training(m)
@@ -386,7 +423,8 @@ class BayesianOptimizer(Optimizer):
 
         if len(P):
             finite = yJ[data["ok"]]
-            lie = {"min": np.min, "mean": np.mean, "max": np.max}[self.liar](finite)
+            liar_value: dict[str, Callable[[FloatArray], Any]] = {"min": np.min, "mean": np.mean, "max": np.max}
+            lie = liar_value[self.liar](finite)
             yJ = np.concatenate([yJ, np.full(len(P), lie)])
         gp_J, _ = self._fit(np.vstack([U, P]), yJ, thJ, thJ is None, 0, 0)
         post_J = Posterior(gp_J)
@@ -425,17 +463,24 @@ class BayesianOptimizer(Optimizer):
                     u_best, v_best = np.clip(res.x, 0.0, 1.0), -res.fun
         return self._from_unit(u_best)
 
-    def _make_acquisition(self, post_J: Posterior, post_g: Posterior | None, best: float | None, C, rng):
-        g_max = self.g_max
+    def _make_acquisition(
+        self,
+        post_J: Posterior,
+        post_g: Posterior | None,
+        best: float | None,
+        C: FloatArray,
+        rng: np.random.Generator,
+    ) -> Acquisition:
+        g_max = self.g_max  # not None whenever post_g is given (the constraint GP)
 
-        def log_pof(U):
-            if post_g is None:
+        def log_pof(U: FloatArray) -> FloatArray | float:
+            if post_g is None or g_max is None:
                 return 0.0
             mg, sg = post_g.predict(U)
             return log_prob_feasible(mg, sg, g_max)
 
         if self.acquisition == "cei":
-            def acq_cei(U):
+            def acq_cei(U: FloatArray) -> FloatArray:
                 if best is None:
                     return np.broadcast_to(log_pof(U), (len(U),)).astype(float)
                 mu, sd = post_J.predict(U)
@@ -452,7 +497,7 @@ class BayesianOptimizer(Optimizer):
         pick = np.concatenate([low, rng.choice(rest, size=n_s - n_low, replace=False)])
         S = C[pick]
         f_s = post_J.sample(S, self.cmes_samples, rng)
-        if post_g is not None:
+        if post_g is not None and g_max is not None:
             g_s = post_g.sample(S, self.cmes_samples, rng)
             f_s = np.where(g_s <= g_max, f_s, np.inf)
         y_star = f_s.min(axis=1)
@@ -462,7 +507,7 @@ class BayesianOptimizer(Optimizer):
             y_star = np.minimum(y_star, best)
         y_star = y_star - 1e-9 * max(1.0, abs(post_J.y_std))
 
-        def acq_cmes(U):
+        def acq_cmes(U: FloatArray) -> FloatArray:
             mu, sd = post_J.predict(U)
             if post_g is None:
                 return cmes(mu, sd, y_star)

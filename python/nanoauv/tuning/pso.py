@@ -149,7 +149,7 @@ from typing import Any
 
 import numpy as np
 
-from .base import DEFAULT_BUDGET, Optimizer, child_rng, validate_positive_int
+from .base import DEFAULT_BUDGET, BoolArray, FloatArray, Optimizer, child_rng, validate_positive_int
 
 
 def pso_options(section: dict[str, Any]) -> dict[str, Any]:
@@ -190,7 +190,7 @@ class _FromDefaults:
 _DEFAULT: Any = _FromDefaults()
 
 
-def reflect(position: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
+def reflect(position: FloatArray, lb: FloatArray, ub: FloatArray) -> FloatArray:
     """Fold positions into [lb, ub] by repeated mirror reflection at the bounds (``boundary="fold"``)."""
     w = ub - lb
     t = np.mod(position - lb, 2.0 * w)
@@ -201,13 +201,13 @@ def reflect(position: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
 class SwarmState:
     """State of the swarm (attribute names as in pyswarms' ``Swarm``)."""
 
-    position: np.ndarray
-    velocity: np.ndarray
-    pbest_pos: np.ndarray
-    pbest_cost: np.ndarray
-    best_pos: np.ndarray
+    position: FloatArray
+    velocity: FloatArray
+    pbest_pos: FloatArray
+    pbest_cost: FloatArray
+    best_pos: FloatArray
     best_cost: float
-    current_cost: np.ndarray
+    current_cost: FloatArray
 
 
 def _finite_number(name: str, value: Any, *, nonneg: bool = False) -> float:
@@ -304,7 +304,7 @@ class ParticleSwarmOptimizer(Optimizer):
         lb, ub = self.bounds[:, 0], self.bounds[:, 1]
         width = ub - lb
         if self.velocity_limit is not None:
-            self._vmax: np.ndarray | None = self.velocity_limit.copy()
+            self._vmax: FloatArray | None = self.velocity_limit.copy()
         elif self.velocity_limit_fraction is not None:
             self._vmax = self.velocity_limit_fraction * width
         else:
@@ -329,11 +329,11 @@ class ParticleSwarmOptimizer(Optimizer):
         )
         self.iteration = 0
         self._viol_max = 0.0
-        self._asked = np.zeros(n, dtype=bool)
-        self._told = np.zeros(n, dtype=bool)
-        self._it_J = np.full(n, np.nan)
-        self._it_g = np.full(n, np.nan)
-        self._it_crashed = np.zeros(n, dtype=bool)
+        self._asked: BoolArray = np.zeros(n, dtype=bool)
+        self._told: BoolArray = np.zeros(n, dtype=bool)
+        self._it_J: FloatArray = np.full(n, np.nan)
+        self._it_g: FloatArray = np.full(n, np.nan)
+        self._it_crashed: BoolArray = np.zeros(n, dtype=bool)
         self._match_idx: int | None = None
         self._start_iteration()
 
@@ -354,7 +354,7 @@ class ParticleSwarmOptimizer(Optimizer):
         w = float(options["w"])
         return {"c1": float(options["c1"]), "c2": float(options["c2"]), "inertia_start": w, "inertia_end": w}
 
-    def _limit(self, name: str, value: Any) -> np.ndarray | None:
+    def _limit(self, name: str, value: Any) -> FloatArray | None:
         if value is None:
             return None
         try:
@@ -379,7 +379,7 @@ class ParticleSwarmOptimizer(Optimizer):
         return {"c1": self.c1, "c2": self.c2, "w": self.inertia_weight(self.iteration)}
 
     @property
-    def vmax(self) -> np.ndarray | None:
+    def vmax(self) -> FloatArray | None:
         """Per-axis velocity limit in parameter units (None: no limit)."""
         return None if self._vmax is None else self._vmax.copy()
 
@@ -429,7 +429,8 @@ class ParticleSwarmOptimizer(Optimizer):
     def _start_iteration(self) -> None:
         lb, ub = self.bounds[:, 0], self.bounds[:, 1]
         pos = self._swarm.position
-        self._eval_pos = np.clip(pos, lb, ub)
+        self._eval_pos: FloatArray = np.clip(pos, lb, ub)
+        self._askable: BoolArray
         if self.boundary == "soft":
             self._askable = np.all((pos >= lb) & (pos <= ub), axis=1)
         else:
@@ -441,13 +442,13 @@ class ParticleSwarmOptimizer(Optimizer):
         self._it_g[:] = np.nan
         self._it_crashed[:] = False
 
-    def _ask(self, n: int) -> np.ndarray:
+    def _ask(self, n: int) -> FloatArray:
         free = np.flatnonzero(self._askable & ~self._asked & ~self._told)[:n]
         self._asked[free] = True
         return self._eval_pos[free].copy()
 
     # ------------------------------------------------------------------ tell
-    def _match(self, x: np.ndarray) -> int:
+    def _match(self, x: FloatArray) -> int:
         tol = 1e-12 * (self.bounds[:, 1] - self.bounds[:, 0])
         close = np.all(np.abs(self._eval_pos - x) <= tol, axis=1) & self._askable & ~self._told
         idx = np.flatnonzero(close)
@@ -465,7 +466,7 @@ class ParticleSwarmOptimizer(Optimizer):
             self._match_idx = self._match(X[i])
             self._record(X[i : i + 1], Jv[i : i + 1], gv[i : i + 1], cv[i : i + 1])
 
-    def _after_tell(self, X, J, g, crashed) -> None:
+    def _after_tell(self, X: FloatArray, J: FloatArray, g: FloatArray, crashed: BoolArray) -> None:
         j = self._match_idx
         assert j is not None
         self._match_idx = None
@@ -478,7 +479,7 @@ class ParticleSwarmOptimizer(Optimizer):
             self._advance()
 
     # ------------------------------------------------------------------ update
-    def _violations(self) -> np.ndarray:
+    def _violations(self) -> FloatArray:
         """Box (``'penalize'`` only) plus constraint violation of each particle of the iteration."""
         lb, ub = self.bounds[:, 0], self.bounds[:, 1]
         pos = self._swarm.position
@@ -491,7 +492,7 @@ class ParticleSwarmOptimizer(Optimizer):
             viol += np.maximum(np.nan_to_num(gv, nan=0.0), 0.0)
         return viol
 
-    def _penalised_costs(self, viol: np.ndarray) -> np.ndarray:
+    def _penalised_costs(self, viol: FloatArray) -> FloatArray:
         all_J = np.asarray(self._J, dtype=float)
         finite = all_J[np.isfinite(all_J)]
         worst = float(finite.max()) if finite.size else None
@@ -511,7 +512,9 @@ class ParticleSwarmOptimizer(Optimizer):
             elif self._it_crashed[j]:
                 cost[j] = _BIG if worst is None else worst + 2.0 + self._viol_max
             elif viol[j] > 0.0:
-                cost[j] = worst + 1.0 + viol[j]  # type: ignore[operator]
+                # evaluated and not crashed, so its J is finite and among those told: worst is set
+                assert worst is not None
+                cost[j] = worst + 1.0 + viol[j]
             else:
                 cost[j] = self._it_J[j]
         return cost

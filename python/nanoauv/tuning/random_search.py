@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from .base import DEFAULT_BUDGET, Optimizer
+from .base import DEFAULT_BUDGET, FloatArray, Optimizer
 
 
 class RandomSearch(Optimizer):
@@ -31,12 +31,12 @@ class RandomSearch(Optimizer):
         self._rng = np.random.default_rng(self.seed)
         self._stream = np.empty((0, self.dim))
 
-    def _point(self, k: int) -> np.ndarray:
+    def _point(self, k: int) -> FloatArray:
         while self._stream.shape[0] <= k:
             block = self._rng.uniform(size=(64, self.dim))
             self._stream = np.vstack([self._stream, block])
         return self._from_unit(self._stream[k])
 
-    def _ask(self, n: int) -> np.ndarray:
+    def _ask(self, n: int) -> FloatArray:
         k0 = self.n_told + self.n_pending
         return np.array([self._point(k0 + i) for i in range(n)])
