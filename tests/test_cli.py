@@ -12,6 +12,7 @@ import pandas as pd
 import pytest
 
 import nanoauv
+from nanoauv.storage import StudyStore
 
 try:
     import tomllib
@@ -133,13 +134,12 @@ def test_evaluate_matches_objective(tmp_path):
     assert len(pd.read_csv(tmp_path / "runs.csv")) == 2
 
 
-def test_montecarlo_and_report(tmp_path):
+def test_montecarlo_and_report(tmp_path, study_db):
     db = tmp_path / "study.db"
-    rows = [dict(filter="sins", loop=lp, study_name=f"sins-{lp}-{opt}-{i}", optimizer=opt, eval_index=k,
+    rows = [dict(filter="sins", loop=lp, study_name=f"sins-{lp}-{opt}-{i}", optimizer=opt,
                  a1=0.1 * k, a2=0, a3=0, a4=0, a5=0, J=2.0 - 0.1 * k + 0.05 * i, g=1.0, crashed=False)
             for lp in ("open", "closed") for opt in ("bo", "pso") for i in range(2) for k in range(5)]
-    with sqlite3.connect(db) as con:
-        pd.DataFrame(rows).to_sql("evaluations", con, index=False)
+    study_db(db, rows)
     mc_csv = tmp_path / "mc.csv"
     r = cli("montecarlo", "--db", db, "--n-seeds", "1", "--trajectories", "lawnmower", "--out", mc_csv,
             "--figure", tmp_path / "mcfig", "--formats", "png", "--no-progress")
@@ -163,12 +163,11 @@ def test_montecarlo_and_report(tmp_path):
     assert "SINS nominal" in (rep / "montecarlo_summary.md").read_text()
 
 
-def test_montecarlo_refuses_a_missing_tuned_case(tmp_path):
+def test_montecarlo_refuses_a_missing_tuned_case(tmp_path, study_db):
     db = tmp_path / "ol_only.db"
-    rows = [dict(filter="sins", loop="open", study_name="sins-open-bo-0", optimizer="bo", eval_index=k,
+    rows = [dict(filter="sins", loop="open", study_name="sins-open-bo-0", optimizer="bo",
                  a1=0.1 * k, a2=0, a3=0, a4=0, a5=0, J=2.0 - 0.1 * k, g=1.0, crashed=False) for k in range(3)]
-    with sqlite3.connect(db) as con:
-        pd.DataFrame(rows).to_sql("evaluations", con, index=False)
+    study_db(db, rows)
     args = ("montecarlo", "--db", db, "--n-seeds", "1", "--trajectories", "lawnmower", "--no-progress")
     r = cli(*args, "--out", tmp_path / "a.csv")
     assert r.returncode == 2 and "Traceback" not in r.stderr
@@ -250,10 +249,16 @@ def test_compare_smoke(tmp_path):
             "--formats", "png", "--no-progress", timeout=300)
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
-    assert out["budget"] == 2 and out["runs"] == 1 and out["n_seeds"] == 1
-    with sqlite3.connect(tmp_path / "cmp" / "study.db") as con:
-        names = [x[0] for x in con.execute("SELECT DISTINCT study_name FROM evaluations ORDER BY study_name")]
-    assert names == ["hmm-closed-bo-0", "hmm-open-bo-0", "sins-closed-bo-0", "sins-open-bo-0", "sins-open-pso-0"]
+    assert out["scale"] == "smoke" and out["profile"] == "paper"
+    assert out["main_budget"] == out["other_budget"] == 2 and out["main_runs"] == out["other_runs"] == 1
+    assert out["mc_seeds"] == 1
+    with StudyStore.open(tmp_path / "cmp" / "study.db") as store:
+        names = store.study_names()
+        settings = store.read_settings("sins-open-bo-0")
+    assert names == ["sins-open-bo-0", "sins-open-pso-0", "sins-closed-bo-0", "hmm-open-bo-0", "hmm-closed-bo-0"]
+    assert settings["trajectories"] == ["lawnmower"] and settings["outages"] is None  # None: the objective's
+    for name in ("table4.csv", "tuned_params.csv", "mann_whitney.json", "findings.csv", "compare.json"):
+        assert (tmp_path / "cmp" / name).is_file(), name
     mc = pd.read_csv(tmp_path / "cmp" / "montecarlo.csv")
     assert len(mc) == 6 and mc["config"].nunique() == 6
     for name in ("tuning_results.png", "montecarlo_boxplot.png", "convergence_sins_open.png"):

@@ -1,6 +1,5 @@
 """Monte Carlo validation: rows, agreement with single simulations, summary, configs from a study DB."""
 
-import sqlite3
 import warnings
 
 import numpy as np
@@ -85,12 +84,7 @@ def test_summary_quantiles_only_of_goal_reaching_runs():
     assert s["tracking_max_m"] == 4.0
 
 
-def _db(path, rows):
-    with sqlite3.connect(path) as con:
-        pd.DataFrame(rows).to_sql("evaluations", con, index=False)
-
-
-def test_paper_configs_from_database(tmp_path):
+def test_paper_configs_from_database(tmp_path, study_db):
     rows = [
         # SINS open loop: the lowest J violates g <= 3 deg, the next lowest crashed; the third is the best feasible.
         dict(filter="sins", loop="open", a1=1, a2=0, a3=0, a4=0, a5=0, J=0.3, g=4.0, crashed=False),
@@ -101,7 +95,7 @@ def test_paper_configs_from_database(tmp_path):
         dict(filter="hmm", loop="open", a1=0, a2=0, a3=0, a4=-2, a5=0, J=0.61, g=0.5, crashed=False),
     ]
     db = tmp_path / "study.db"
-    _db(db, rows)
+    study_db(db, rows)
     # A missing tuned case is never labelled tuned: an error naming it, or an explicit label.
     with pytest.raises(MissingStudyError, match="hmm closed-loop study.*HMM CL-tuned"):
         paper_configs(db)
@@ -123,8 +117,8 @@ def test_paper_configs_bad_database(tmp_path):
     with pytest.raises(FileNotFoundError):
         paper_configs(tmp_path / "missing.db")
     db = tmp_path / "empty.db"
-    sqlite3.connect(db).close()
-    with pytest.raises(ValueError, match="evaluations"):
+    db.write_bytes(b"")  # an empty SQLite file: no tables
+    with pytest.raises(ValueError, match="not a nanoauv study database.*evaluations"):
         paper_configs(db)
 
 

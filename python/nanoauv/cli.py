@@ -17,6 +17,10 @@ sections of ``nanoauv config --dump``) and two optional CLI-level tables::
     batch_size = 1
     runs = 5                         # optimisation runs per case (compare)
 
+The commands only parse and call the library: ``compare`` runs :func:`nanoauv.pipeline.run_compare`
+(the same study sizes, :data:`nanoauv.pipeline.SCALES`, as ``examples/compare_bo_pso.py``),
+``report`` :func:`nanoauv.report.build_report`.
+
 Command-line flags override the file. A missing file, malformed TOML, an unknown key, a wrong
 type or an out-of-range value is reported on one line on stderr (naming the key) with exit code 2.
 """
@@ -35,7 +39,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-__all__ = ["main", "run_compare", "build_report", "load_settings", "Settings", "SCALES", "PAPER_TUNING"]
+__all__ = ["main", "build_parser", "load_settings", "Settings", "CliError"]
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -44,22 +48,6 @@ else:  # pragma: no cover
 
 _TRAJECTORIES = ("spiral", "zigzag", "lawnmower")
 _OPTIMIZERS = ("bo", "pso", "random")
-
-#: Paper table 4: (nominal, best, worst) J per (filter, loop), m.
-PAPER_TUNING: dict[tuple[str, str], tuple[float, float, float]] = {
-    ("sins", "open"): (1.410, 0.544, 0.597),
-    ("sins", "closed"): (5.072, 1.366, 2.231),
-    ("hmm", "open"): (0.700, 0.608, 0.626),
-    ("hmm", "closed"): (2.439, 1.826, 2.162),
-}
-
-#: Study sizes of ``compare``: optimisation runs per case, evaluations per run, Monte Carlo seeds.
-SCALES: dict[str, dict[str, int]] = {
-    "paper": {"runs": 5, "budget": 225, "n_seeds": 120},
-    "default": {"runs": 2, "budget": 30, "n_seeds": 10},
-    "smoke": {"runs": 1, "budget": 3, "n_seeds": 1},
-}
-
 
 class CliError(ValueError):
     """A usage error reported as one line with exit code 2."""
@@ -190,22 +178,10 @@ def load_settings(path: str | None, profile: str | None = None) -> Settings:
 # helpers
 
 
-def _json_safe(v: Any) -> Any:
-    if isinstance(v, Mapping):
-        return {str(k): _json_safe(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_json_safe(x) for x in v]
-    if isinstance(v, np.ndarray):
-        return [_json_safe(x) for x in v.tolist()]
-    if isinstance(v, np.generic):
-        v = v.item()
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
-
-
 def _print_json(obj: Any) -> None:
-    print(json.dumps(_json_safe(obj), indent=2))
+    from .storage import jsonable
+
+    print(json.dumps(jsonable(obj), indent=2))
 
 
 class _Exec:
@@ -294,7 +270,9 @@ def cmd_simulate(args: argparse.Namespace, settings: Settings) -> int:
                 target = out / f"{name}.csv"
                 df.to_csv(target, index=False)
             written.append(str(target))
-        (out / "summary.json").write_text(json.dumps(_json_safe({"summary": run.summary, "settings": run.settings}),
+        from .storage import jsonable
+
+        (out / "summary.json").write_text(json.dumps(jsonable({"summary": run.summary, "settings": run.settings}),
                                                      indent=2))
         written.append(str(out / "summary.json"))
         if args.plot:
@@ -348,7 +326,7 @@ def _run_study(**kw):
 
 
 def _best_dict(study: Any) -> Any:
-    best = getattr(study, "best", None)
+    best: Any = getattr(study, "best", None)
     if hasattr(best, "as_dict"):
         return best.as_dict()
     if isinstance(best, pd.Series):
@@ -451,158 +429,12 @@ def cmd_ablation(args: argparse.Namespace, settings: Settings) -> int:
 
 
 # --------------------------------------------------------------------------------------------
-# report
-
-
-def _study_column(ev: pd.DataFrame) -> str | None:
-    for c in ("study_name", "study", "study_id", "run"):
-        if c in ev:
-            return c
-    return None
-
-
-def _order_column(ev: pd.DataFrame) -> str | None:
-    for c in ("eval_index", "evaluation", "iteration", "index", "id", "rowid"):
-        if c in ev:
-            return c
-    return None
-
-
-def read_evaluations(db: str | Path) -> pd.DataFrame:
-    """Table ``evaluations`` of a study database, normalised (see :func:`nanoauv.montecarlo.load_evaluations`)."""
-    from .montecarlo import _best_from_db
-
-    return _best_from_db(db)
-
-
-def tuning_table(ev: pd.DataFrame, nominal: Mapping[tuple[str, str], float] | None = None) -> pd.DataFrame:
-    """Per (filter, loop): best and worst over the optimisation runs of the best feasible J, the
-    nominal J, the number of runs and evaluations, the best vector, and the paper's values."""
-    nominal = dict(nominal or {})
-    scol = _study_column(ev)
-    rows = []
-    for (flt, lp), g in ev.groupby(["filter", "loop"], sort=True):
-        feas = g[g["feasible"]]
-        per_run = feas.groupby(scol)["J"].min() if scol else pd.Series([feas["J"].min()] if len(feas) else [])
-        best_row = feas.loc[feas["J"].idxmin()] if len(feas) else None
-        pn, pb, pw = PAPER_TUNING.get((flt, lp), (math.nan,) * 3)
-        rows.append({
-            "filter": flt, "loop": lp,
-            "nominal": float(nominal.get((flt, lp), math.nan)),
-            "best": float(per_run.min()) if len(per_run) else math.nan,
-            "worst": float(per_run.max()) if len(per_run) else math.nan,
-            "runs": int(g[scol].nunique()) if scol else 1,
-            "evaluations": len(g),
-            "feasible": int(g["feasible"].sum()),
-            "best_params": [] if best_row is None else [round(float(best_row[f"a{k}"]), 4) for k in range(1, 6)],
-            "paper_nominal": pn, "paper_best": pb, "paper_worst": pw,
-        })
-    return pd.DataFrame(rows)
-
-
-def convergence_histories(ev: pd.DataFrame, filter: str, loop: str) -> dict[str, list[np.ndarray]]:
-    """``{optimizer: [J values of each run in evaluation order (NaN if infeasible)]}`` for one case."""
-    g = ev[(ev["filter"] == filter) & (ev["loop"] == loop)]
-    scol, ocol = _study_column(g), _order_column(g)
-    opt = "optimizer" if "optimizer" in g else None
-    out: dict[str, list[np.ndarray]] = {}
-    groups = g.groupby([c for c in (opt, scol) if c], sort=True) if (opt or scol) else [(("all",), g)]
-    for key, h in groups:
-        key = key if isinstance(key, tuple) else (key,)
-        name = str(key[0]).upper() if opt else "optimiser"
-        if ocol:
-            h = h.sort_values(ocol, kind="stable")
-        out.setdefault(name, []).append(np.where(h["feasible"], h["J"], np.nan).astype(float))
-    return out
-
-
-def _markdown(df: pd.DataFrame) -> str:
-    cols = list(df.columns)
-    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for _, r in df.iterrows():
-        cells = []
-        for c in cols:
-            v = r[c]
-            cells.append(f"{v:.3f}" if isinstance(v, float) else str(v))
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
-
-
-def build_report(out_dir: str | Path, *, db: str | Path | None = None, montecarlo_csv: str | Path | None = None,
-                 simulate_figures: bool = True, formats: Sequence[str] = ("png", "pdf"), config: Any = None,
-                 outages: Any = None, trajectories: Sequence[str] = _TRAJECTORIES, threads: int | None = None,
-                 executor: Any = None, progress: bool = True, allan_duration_s: float = 600.0) -> list[str]:
-    """Tables and figures from a study database and/or a Monte Carlo CSV; returns the written files.
-
-    With ``simulate_figures`` it also runs the nominal objective of every case (for the tuning table
-    and the convergence figures' dashed lines), one closed-loop mission per trajectory (trajectory
-    figure, SINS CL-tuned or nominal), a SINS open-loop lawnmower (estimation-error figure) and a
-    static run (Allan-deviation figure).
-    """
-    from . import plots
-    from ._api import DEFAULT_OUTAGES, objective, simulate
-    from .montecarlo import paper_configs, summarize_monte_carlo
-
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    outages = DEFAULT_OUTAGES if outages is None else outages
-    written: list[str] = []
-    best: dict[str, dict[str, Any]] = {}
-    if db is not None:
-        ev = read_evaluations(db)
-        cases = sorted(set(zip(ev["filter"], ev["loop"])))
-        nominal: dict[tuple[str, str], float] = {}
-        uncensored: dict[tuple[str, str], float] = {}
-        if simulate_figures:
-            for flt, lp in cases:
-                o = objective(np.zeros(5), filter=flt, loop=lp, trajectories=trajectories, outages=outages,
-                              config=config, threads=threads, executor=executor, progress=False)
-                nominal[(flt, lp)] = float(o["J"].iloc[0])
-                uncensored[(flt, lp)] = float(o["J_uncensored"].iloc[0])
-        table = tuning_table(ev, nominal)
-        # J of the nominal vector even when one of its runs missed the goal (then `nominal` is NaN).
-        table.insert(3, "nominal_uncensored", [uncensored.get((f, lp), math.nan)
-                                               for f, lp in zip(table["filter"], table["loop"])])
-        table.to_csv(out / "tuning_results.csv", index=False)
-        (out / "tuning_results.md").write_text(_markdown(table))
-        written += [str(out / "tuning_results.csv"), str(out / "tuning_results.md")]
-        written += plots.plot_tuning_results(table, out / "tuning_results", formats=formats)
-        for flt, lp in cases:
-            hist = convergence_histories(ev, flt, lp)
-            written += plots.plot_convergence(hist, out / f"convergence_{flt}_{lp}",
-                                              nominal=nominal.get((flt, lp)), formats=formats,
-                                              title=f"{flt.upper()} {lp} loop")
-        import warnings
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            best = paper_configs(db, warn=False, allow_missing=True)
-    if montecarlo_csv is not None:
-        p = Path(montecarlo_csv)
-        if not p.is_file():
-            raise FileNotFoundError(f"Monte Carlo CSV not found: {montecarlo_csv}")
-        mc = pd.read_csv(p)
-        summ = summarize_monte_carlo(mc)
-        summ.to_csv(out / "montecarlo_summary.csv", index=False)
-        (out / "montecarlo_summary.md").write_text(_markdown(summ))
-        written += [str(out / "montecarlo_summary.csv"), str(out / "montecarlo_summary.md")]
-        written += plots.plot_monte_carlo(mc, out / "montecarlo_boxplot", formats=formats)
-    if simulate_figures:
-        cl = best.get("SINS CL-tuned", {"params": [0.0] * 5})["params"]
-        ol = best.get("SINS OL-tuned", {"params": [0.0] * 5})["params"]
-        runs = {t: simulate(t, navigation="sins", loop="closed", seed=0, outages=outages, config=config, params=cl)
-                for t in trajectories}
-        written += plots.plot_trajectories(runs, out / "trajectories", formats=formats)
-        run = simulate("lawnmower", navigation="sins", loop="open", seed=0, outages=outages, config=config, params=ol)
-        written += plots.plot_estimation_error(run, out / "estimation_error_sins_open", formats=formats)
-        static = simulate("static", duration_s=allan_duration_s, seed=0, outages=(), config=config)
-        cfg = config.to_dict() if hasattr(config, "to_dict") else None
-        written += plots.plot_allan(static, out / "allan", formats=formats, config=cfg)
-    return written
+# report and compare
 
 
 def cmd_report(args: argparse.Namespace, settings: Settings) -> int:
     from ._api import DEFAULT_OUTAGES
+    from .report import build_report
 
     if args.db is None and args.montecarlo is None and args.no_simulate:
         raise CliError("report: nothing to do (give --db and/or --montecarlo, or drop --no-simulate)")
@@ -620,93 +452,26 @@ def cmd_report(args: argparse.Namespace, settings: Settings) -> int:
     return 0
 
 
-# --------------------------------------------------------------------------------------------
-# compare
-
-
-def run_compare(out_dir: str | Path, scale: str = "default", *, runs: int | None = None, budget: int | None = None,
-                n_seeds: int | None = None, filters: Sequence[str] = ("sins", "hmm"),
-                loops: Sequence[str] = ("open", "closed"), pso_cases: Sequence[tuple[str, str]] = (("sins", "open"),),
-                seed: int = 0, config: Any = None, trajectories: Sequence[str] = _TRAJECTORIES,
-                outages: Any = None, mc_outages: Any = None, seed_base: int = 1000, batch_size: int = 1,
-                executor: Any = None, threads: int | None = None, progress: bool = True,
-                simulate_figures: bool = True, formats: Sequence[str] = ("png", "pdf")) -> dict[str, Any]:
-    """The paper's study end to end, written to ``out_dir``.
-
-    1. ``runs`` BO optimisations of ``budget`` evaluations for every (filter, loop) case, plus as many
-       PSO runs for ``pso_cases`` (paper fig. 5), all in ``out_dir/study.db``;
-    2. the Monte Carlo validation of the six configurations (nominal, OL-tuned, CL-tuned per filter;
-       ``n_seeds`` seeds per trajectory, outages of 10 s and 30 s) -> ``out_dir/montecarlo.csv``;
-    3. :func:`build_report` (tables and figures) into ``out_dir``.
-
-    ``scale``: ``"paper"`` (5 runs x 225 evaluations, 120 seeds), ``"default"`` (2 x 30, 10 seeds) or
-    ``"smoke"`` (1 x 3, 1 seed); ``runs``/``budget``/``n_seeds`` override it.
-    """
-    from ._api import DEFAULT_OUTAGES
-    from .montecarlo import MC_OUTAGES, monte_carlo, paper_configs, summarize_monte_carlo
-
-    if scale not in SCALES:
-        raise CliError(f"scale must be one of {', '.join(map(repr, SCALES))}; got {scale!r}")
-    sc = dict(SCALES[scale])
-    for k, v in (("runs", runs), ("budget", budget), ("n_seeds", n_seeds)):
-        if v is not None:
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise CliError(f"{k} must be an integer >= 1, got {v!r}")
-            sc[k] = v
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    db = out / "study.db"
-    outages = list(DEFAULT_OUTAGES if outages is None else outages)
-    mc_outages = list(MC_OUTAGES if mc_outages is None else mc_outages)
-    timings: dict[str, float] = {}
-    plan = [(flt, lp, "bo") for flt in filters for lp in loops]
-    plan += [(flt, lp, "pso") for flt, lp in pso_cases if flt in filters and lp in loops]
-    for flt, lp, opt in plan:
-        for i in range(sc["runs"]):
-            name = f"{flt}-{lp}-{opt}-{i}"
-            t0 = time.perf_counter()
-            _run_study(optimizer=opt, filter=flt, loop=lp, budget=sc["budget"], seed=seed + i,
-                       trajectories=list(trajectories), outages=outages, db=str(db),
-                       batch_size=batch_size, progress=progress, executor=executor, config=config,
-                       study_name=name, threads=threads)
-            timings[name] = time.perf_counter() - t0
-    configs = paper_configs(db)
-    t0 = time.perf_counter()
-    mc = monte_carlo(configs, trajectories=trajectories, n_seeds=sc["n_seeds"], outages=mc_outages,
-                     seed_base=seed_base, executor=executor, threads=threads, progress=progress, config=config)
-    timings["montecarlo"] = time.perf_counter() - t0
-    mc_csv = out / "montecarlo.csv"
-    mc.to_csv(mc_csv, index=False)
-    written = build_report(out, db=db, montecarlo_csv=mc_csv, simulate_figures=simulate_figures, formats=formats,
-                           config=config, outages=outages, trajectories=trajectories, threads=threads,
-                           executor=executor, progress=progress)
-    summary = {"scale": scale, **sc, "db": str(db), "montecarlo_csv": str(mc_csv), "written": written,
-               "timings_s": {k: round(v, 2) for k, v in timings.items()},
-               "configs": {k: {"filter": v["filter"], "params": v["params"], "J": v.get("J")} for k, v in configs.items()},
-               "montecarlo": summarize_monte_carlo(mc).to_dict(orient="records")}
-    (out / "compare.json").write_text(json.dumps(_json_safe(summary), indent=2))
-    return summary
-
-
 def cmd_compare(args: argparse.Namespace, settings: Settings) -> int:
-    from ._api import DEFAULT_OUTAGES
-    from .montecarlo import MC_OUTAGES
+    from .pipeline import run_compare
 
+    given = args.no_outages or args.outage or "outages" in settings.scenario
     with _Exec(args) as ex:
-        summary = run_compare(
+        result = run_compare(
             args.out, args.scale, runs=settings.pick("tuning", "runs", args.runs, None),
             budget=settings.pick("tuning", "budget", args.budget, None),
             n_seeds=settings.pick("scenario", "n_seeds", args.n_seeds, None),
             seed=settings.pick("tuning", "seed", args.seed, 0), config=settings.config,
-            trajectories=settings.pick("scenario", "trajectories", None, list(_TRAJECTORIES)),
-            outages=_outages_arg(args, settings, "outages", DEFAULT_OUTAGES),
-            mc_outages=settings.scenario.get("mc_outages", MC_OUTAGES),
+            trajectories=settings.scenario.get("trajectories"),
+            outages=_outages_arg(args, settings, "outages", ()) if given else None,
+            mc_outages=settings.scenario.get("mc_outages"),
             seed_base=settings.scenario.get("seed_base", 1000),
-            batch_size=settings.pick("tuning", "batch_size", None, 1),
+            batch_size=settings.pick("tuning", "batch_size", None, 1), montecarlo=not args.no_montecarlo,
             executor=ex.executor, threads=ex.threads, progress=_progress(args),
             simulate_figures=not args.no_simulate, formats=tuple(args.formats))
-    _print_json({k: summary[k] for k in ("scale", "runs", "budget", "n_seeds", "db", "montecarlo_csv", "timings_s",
-                                          "montecarlo")})
+    summary = result.summary()
+    _print_json({k: summary[k] for k in ("scale", "main_runs", "main_budget", "other_runs", "other_budget", "mc_seeds",
+                                          "profile", "db", "montecarlo_csv", "timings_s", "montecarlo")})
     return 0
 
 
@@ -764,7 +529,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help=outage_help)
         p.add_argument("--no-outages", action="store_true", help="no USBL outages")
 
-    formats = dict(nargs="+", choices=("png", "pdf", "svg"), default=["png", "pdf"], help="figure formats")
+    formats: dict[str, Any] = dict(nargs="+", choices=("png", "pdf", "svg"), default=["png", "pdf"],
+                                   help="figure formats")
 
     parser = argparse.ArgumentParser(prog="nanoauv", description=__doc__.split("\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -815,12 +581,16 @@ def build_parser() -> argparse.ArgumentParser:
     scenario_opts(p)
     p.set_defaults(func=cmd_tune)
 
+    from .pipeline import SCALES
+
     p = sub.add_parser("compare", parents=[common], help="the paper's study: BO/PSO tuning, Monte Carlo, report")
     p.add_argument("--out", default="compare", metavar="DIR")
-    p.add_argument("--scale", choices=tuple(SCALES), default="default")
-    p.add_argument("--runs", type=_positive_int, help="optimisation runs per case")
-    p.add_argument("--budget", type=_positive_int, help="evaluations per optimisation run")
+    p.add_argument("--scale", choices=tuple(SCALES), default="default",
+                   help="study size (nanoauv.pipeline.SCALES, as examples/compare_bo_pso.py)")
+    p.add_argument("--runs", type=_positive_int, help="optimisation runs per case (overrides the scale's)")
+    p.add_argument("--budget", type=_positive_int, help="evaluations per optimisation run (overrides the scale's)")
     p.add_argument("--n-seeds", type=_positive_int, help="Monte Carlo seeds per trajectory")
+    p.add_argument("--no-montecarlo", action="store_true", help="skip the Monte Carlo validation")
     p.add_argument("--seed", type=_nonneg_int)
     p.add_argument("--outage", nargs=2, type=float, action="append", metavar=("START_S", "DURATION_S"),
                    help="optimisation USBL outage (repeatable)")

@@ -11,16 +11,16 @@ so configurations can be compared run by run.
 from __future__ import annotations
 
 import math
-import sqlite3
+import os
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from ._api import FILTERS, LOOPS, TRAJECTORIES, evaluate
+from .storage import read_evaluations
 
 __all__ = [
     "monte_carlo",
@@ -182,103 +182,24 @@ def summarize_monte_carlo(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _best_from_db(db_path: str | Path) -> pd.DataFrame:
-    """Every evaluation of the study database (table ``evaluations``) with a ``feasible`` column.
-
-    ``filter``, ``loop``, ``optimizer`` and ``g_max`` come from table ``studies`` (the settings JSON
-    of :func:`nanoauv.study.run_study`) when ``evaluations`` does not carry them itself.
-    """
-    import json
-
-    path = Path(db_path)
-    if not path.is_file():
-        raise FileNotFoundError(f"study database not found: {db_path}")
-    con = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
-    try:
-        try:
-            ev = pd.read_sql_query("SELECT * FROM evaluations", con)
-        except (pd.errors.DatabaseError, sqlite3.Error) as e:
-            raise ValueError(f"{db_path}: no readable table `evaluations` ({e})") from None
-        try:
-            studies = pd.read_sql_query("SELECT study_name, settings FROM studies", con)
-        except (pd.errors.DatabaseError, sqlite3.Error):
-            studies = None
-    finally:
-        con.close()
-    if studies is not None and len(studies) and "study_name" in ev:
-        info = {}
-        for name, settings in zip(studies["study_name"], studies["settings"]):
-            try:
-                st = json.loads(settings)
-            except (TypeError, ValueError):
-                continue
-            info[name] = st
-        ev["_has_settings"] = ev["study_name"].isin(list(info))
-        for key in ("filter", "loop", "optimizer", "g_max"):
-            from_settings = ev["study_name"].map(lambda n, k=key: info.get(n, {}).get(k))
-            if key not in ev:
-                ev[key] = from_settings
-            else:
-                ev[key] = ev[key].where(ev[key].notna(), from_settings)
-    return load_evaluations(ev, source=str(db_path))
-
-
-def load_evaluations(ev: pd.DataFrame, source: str = "evaluations") -> pd.DataFrame:
-    """Normalise an ``evaluations`` table: columns ``filter, loop, a1..a5, J, g, crashed, feasible``.
-
-    Accepts the parameters as ``a1..a5`` or as a JSON list in ``params``. ``feasible`` is taken
-    from the table when present, else: J finite, not crashed and g <= ``g_max`` (the study's
-    ``g_max`` column when present, else 3 deg in open loop and unconstrained in closed loop).
-    """
-    import json
-
-    ev = ev.copy()
-    for col in ("filter", "loop", "J"):
-        if col not in ev:
-            raise ValueError(f"{source}: table `evaluations` has no column {col!r} (columns: {list(ev.columns)})")
-    if not all(f"a{k}" in ev for k in range(1, 6)):
-        if "params" not in ev:
-            raise ValueError(f"{source}: table `evaluations` has neither a1..a5 nor params")
-        vecs = np.array([json.loads(p) if isinstance(p, str) else list(p) for p in ev["params"]], dtype=float)
-        for k in range(5):
-            ev[f"a{k + 1}"] = vecs[:, k]
-    ev["J"] = pd.to_numeric(ev["J"], errors="coerce")
-    if "g" in ev:
-        ev["g"] = pd.to_numeric(ev["g"], errors="coerce")
-    crashed = ev["crashed"].astype(bool) if "crashed" in ev else pd.Series(False, index=ev.index)
-    if "feasible" in ev:
-        feas = ev["feasible"].astype(bool)
-    else:
-        gmax = np.where(ev["loop"] == "open", 3.0, np.inf)
-        if "g_max" in ev:
-            gm = pd.to_numeric(ev["g_max"], errors="coerce").to_numpy(float)
-            stored = ev["_has_settings"].to_numpy(bool) if "_has_settings" in ev else ev["g_max"].notna().to_numpy()
-            gmax = np.where(stored, np.where(np.isfinite(gm), gm, np.inf), gmax)  # stored None = unconstrained
-        g = ev["g"].to_numpy(float) if "g" in ev else np.zeros(len(ev))
-        with np.errstate(invalid="ignore"):
-            g_ok = np.isinf(gmax) | (g <= gmax)
-        feas = np.isfinite(ev["J"].to_numpy(float)) & ~crashed.to_numpy(bool) & g_ok
-    ev["feasible"] = np.asarray(feas, bool) & np.isfinite(ev["J"].to_numpy(float))
-    return ev
-
-
 class MissingStudyError(ValueError):
     """A tuned configuration was asked for but the study database has no feasible evaluation of it."""
 
 
-def paper_configs(db_path: str | Path, *, warn: bool = True, allow_missing: bool = False
+def paper_configs(db_path: str | os.PathLike[str], *, warn: bool = True, allow_missing: bool = False
                   ) -> dict[str, dict[str, Any]]:
     """The paper's six configurations from a study database (three per filter it holds studies of).
 
-    For each filter with at least one study in the database: ``"<FILTER> nominal"`` (a = 0), ``"<FILTER> OL-tuned"`` and ``"<FILTER> CL-tuned"``
-    (the best feasible vector of table ``evaluations`` for (filter, loop open / closed)). A case the
+    For each filter with at least one study in the database: ``"<FILTER> nominal"`` (a = 0),
+    ``"<FILTER> OL-tuned"`` and ``"<FILTER> CL-tuned"`` (the best feasible evaluation of the
+    database's studies of (filter, loop open / closed); of equal J, the first written). A case the
     database lacks is never labelled tuned: it raises :class:`MissingStudyError` naming it, or,
     with ``allow_missing``, is run with the nominal vector under the name
     ``"<FILTER> OL-tuned: nominal (no study)"`` (with a warning when ``warn``). Each value is a
     dict with ``filter``, ``params``, ``tuned_for`` (None / "open" / "closed") and ``J`` (the
     tuned objective).
     """
-    ev = _best_from_db(db_path)
+    ev = read_evaluations(db_path)
     out: dict[str, dict[str, Any]] = {}
     present = [f for f in FILTERS if (ev["filter"] == f).any()]
     if not present:

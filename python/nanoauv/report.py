@@ -1,8 +1,24 @@
-"""The paper's four findings as statistical tests on a study's results.
+"""The report of a tuning study: the paper's table 4, the tuning and Monte Carlo tables, the
+figures, and the paper's four findings as statistical tests.
 
-:func:`paper_findings` takes the best J of every optimisation run (one row per study, as
-``examples/compare_bo_pso.py`` writes to ``tuned_params.csv``) and the Monte Carlo runs
-(:func:`nanoauv.monte_carlo`) and tests, each with its test, sample sizes and two-sided p-value:
+Tables of a study database (:mod:`nanoauv.storage`, read with
+:func:`nanoauv.storage.read_evaluations`):
+
+- :func:`best_per_study`: the best feasible J and vector of every optimisation run
+  (``tuned_params.csv`` of the compare pipeline);
+- :func:`table4`: per case, the nominal J and the best and worst of the BO runs' best J beside the
+  paper's Table 4 (``tab:opt_results``, :data:`PAPER_TABLE4`);
+- :func:`tuning_table`: per case, best and worst over all runs, runs, evaluations, the best vector
+  (``tuning_results.csv`` of :func:`build_report`);
+- :func:`convergence_histories`: J in evaluation order of every run, for the convergence figures;
+- :func:`bo_pso_mann_whitney`: final best J of the BO against the PSO runs, SINS open loop
+  (``mann_whitney.json``).
+
+:func:`build_report` writes the tables (CSV and :func:`markdown_table`) and the paper's figures.
+
+:func:`paper_findings` takes the best J of every optimisation run (:func:`best_per_study`) and
+the Monte Carlo runs (:func:`nanoauv.monte_carlo`) and tests, each with its test, sample sizes and
+two-sided p-value:
 
 1. *tuning helps both filters*: goals reached, nominal vs CL-tuned (Fisher's exact test on the
    2x2 table), and the maximum tracking error of the goal-reaching runs, nominal vs CL-tuned
@@ -15,17 +31,44 @@
    (Fisher's exact test).
 
 The paper's own statement of each finding is in the ``paper`` column.
+
+J is in metres throughout: the RMS position error in open loop, the mean over the missions of the
+maximum tracking error in closed loop (``eq:generalOptProb``).
 """
 
 from __future__ import annotations
 
 import math
+import os
+import warnings
+from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-__all__ = ["paper_findings", "findings_markdown"]
+__all__ = [
+    "PAPER_TABLE4",
+    "best_per_study",
+    "bo_pso_mann_whitney",
+    "build_report",
+    "convergence_histories",
+    "findings_markdown",
+    "markdown_table",
+    "paper_findings",
+    "table4",
+    "tuning_table",
+]
+
+#: The paper's Table 4 (``tab:opt_results``): (nominal, best, worst of five BO runs) J per
+#: (filter, loop), m.
+PAPER_TABLE4: dict[tuple[str, str], tuple[float, float, float]] = {
+    ("sins", "open"): (1.410, 0.544, 0.597),
+    ("sins", "closed"): (5.072, 1.366, 2.231),
+    ("hmm", "open"): (0.700, 0.608, 0.626),
+    ("hmm", "closed"): (2.439, 1.826, 2.162),
+}
 
 PAPER_STATEMENTS = {
     "tuning helps": "tuned filters track significantly better and reach more goals (SINS 295 -> 344 of 360)",
@@ -145,3 +188,205 @@ def findings_markdown(tables: dict[str, pd.DataFrame]) -> str:
         what = test.split("(", 1)[1].rstrip(")") if "(" in test else test
         lines.append(f"| {f}: {c}, {what} | {PAPER_STATEMENTS[f]} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+# --------------------------------------------------------------------------------------------
+# tables of a study database
+
+
+def markdown_table(df: pd.DataFrame) -> str:
+    """A markdown table of ``df`` (floats with three decimals)."""
+    cols = list(df.columns)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for _, r in df.iterrows():
+        cells = []
+        for c in cols:
+            v = r[c]
+            cells.append(f"{v:.3f}" if isinstance(v, float) else str(v))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def best_per_study(ev: pd.DataFrame) -> pd.DataFrame:
+    """One row per study (by name): ``study, filter, loop, optimizer, evaluations, J_best, a1..a5``
+    of its best feasible evaluation (NaN if it has none)."""
+    feas = ev[ev["feasible"]]
+    rows = []
+    for name, g in ev.groupby("study_name", sort=True):
+        f = feas[feas["study_name"] == name]
+        first = g.iloc[0]
+        best = f.loc[f["J"].idxmin()] if len(f) else None
+        rows.append({"study": name, "filter": first["filter"], "loop": first["loop"], "optimizer": first["optimizer"],
+                     "evaluations": len(g), "J_best": math.nan if best is None else float(best["J"]),
+                     **{f"a{k}": (math.nan if best is None else float(best[f"a{k}"])) for k in range(1, 6)}})
+    return pd.DataFrame(rows)
+
+
+def table4(best: pd.DataFrame, nominal: Mapping[tuple[str, str], float]) -> pd.DataFrame:
+    """The paper's Table 4 beside ours: per case the nominal J (``nominal[(filter, loop)]``) and the
+    best and worst of the BO runs' ``J_best`` (:func:`best_per_study`)."""
+    rows = []
+    for (flt, lp), (pn, pb, pw) in PAPER_TABLE4.items():
+        bo = best[(best["filter"] == flt) & (best["loop"] == lp) & (best["optimizer"] == "bo")]["J_best"]
+        rows.append({"filter": flt.upper(), "loop": lp, "nominal_J_m": nominal[(flt, lp)],
+                     "bo_best_J_m": bo.min() if len(bo) else math.nan, "bo_worst_J_m": bo.max() if len(bo) else math.nan,
+                     "bo_runs": len(bo), "paper_nominal_m": pn, "paper_best_m": pb, "paper_worst_m": pw})
+    return pd.DataFrame(rows)
+
+
+def bo_pso_mann_whitney(best: pd.DataFrame) -> dict[str, Any]:
+    """Final best J of the BO runs against the PSO runs, SINS open loop (paper fig. 5): both samples,
+    the Mann-Whitney U statistic, the two-sided p-value and a one-line conclusion."""
+    case = best[(best["filter"] == "sins") & (best["loop"] == "open")]
+    bo = case[case["optimizer"] == "bo"]["J_best"].to_numpy(float)
+    pso = case[case["optimizer"] == "pso"]["J_best"].to_numpy(float)
+    u, p = _mw(bo, pso)
+    conclusion = ("not tested" if math.isnan(p) else
+                  "difference not significant at 5 %" if p >= 0.05 else "significant at 5 %")
+    return {"case": "sins open loop", "bo_final_J_m": bo.tolist(), "pso_final_J_m": pso.tolist(),
+            "U": u, "p_value": p, "conclusion": conclusion}
+
+
+def tuning_table(ev: pd.DataFrame, nominal: Mapping[tuple[str, str], float] | None = None) -> pd.DataFrame:
+    """Per (filter, loop): best and worst over the optimisation runs of the best feasible J, the
+    nominal J, the number of runs and evaluations, the best vector, and the paper's values."""
+    nominal = dict(nominal or {})
+    rows = []
+    for (flt, lp), g in ev.groupby(["filter", "loop"], sort=True):
+        feas = g[g["feasible"]]
+        per_run = feas.groupby("study_name")["J"].min()
+        best_row = feas.loc[feas["J"].idxmin()] if len(feas) else None
+        pn, pb, pw = PAPER_TABLE4.get((flt, lp), (math.nan,) * 3)
+        rows.append({
+            "filter": flt, "loop": lp,
+            "nominal": float(nominal.get((flt, lp), math.nan)),
+            "best": float(per_run.min()) if len(per_run) else math.nan,
+            "worst": float(per_run.max()) if len(per_run) else math.nan,
+            "runs": int(g["study_name"].nunique()),
+            "evaluations": len(g),
+            "feasible": int(g["feasible"].sum()),
+            "best_params": [] if best_row is None else [round(float(best_row[f"a{k}"]), 4) for k in range(1, 6)],
+            "paper_nominal": pn, "paper_best": pb, "paper_worst": pw,
+        })
+    return pd.DataFrame(rows)
+
+
+def convergence_histories(ev: pd.DataFrame, filter: str, loop: str) -> dict[str, list[np.ndarray]]:
+    """``{OPTIMIZER: [J values of each run in evaluation order (NaN if infeasible)]}`` for one case,
+    runs in study-name order."""
+    g = ev[(ev["filter"] == filter) & (ev["loop"] == loop)]
+    out: dict[str, list[np.ndarray]] = {}
+    for (opt, _name), h in g.groupby(["optimizer", "study_name"], sort=True):
+        h = h.sort_values("index", kind="stable")
+        out.setdefault(str(opt).upper(), []).append(np.where(h["feasible"], h["J"], np.nan).astype(float))
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# the report
+
+
+def build_report(out_dir: str | os.PathLike[str], *, db: str | os.PathLike[str] | None = None,
+                 montecarlo_csv: str | os.PathLike[str] | None = None, simulate_figures: bool = True,
+                 formats: Sequence[str] = ("png", "pdf"), config: Any = None, outages: Any = None,
+                 trajectories: Sequence[str] | None = None, threads: int | None = None, executor: Any = None,
+                 progress: bool = False, allan_duration_s: float = 600.0) -> list[str]:
+    """Tables and figures from a study database and/or a Monte Carlo CSV; returns the written files.
+
+    With ``simulate_figures`` it also runs the nominal objective of every case (for the tuning table
+    and the convergence figures' dashed lines), one closed-loop mission per trajectory (trajectory
+    figure, SINS CL-tuned or nominal), a SINS open-loop lawnmower (estimation-error figure) and a
+    static run (Allan-deviation figure). ``outages`` None: ``DEFAULT_OUTAGES``; ``trajectories``
+    None: all three.
+    """
+    from ._api import DEFAULT_OUTAGES, TRAJECTORIES
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    outages = DEFAULT_OUTAGES if outages is None else outages
+    trajectories = TRAJECTORIES if trajectories is None else trajectories
+    sim = {"config": config, "outages": outages, "trajectories": trajectories, "threads": threads,
+           "executor": executor, "progress": progress}
+    written: list[str] = []
+    best: dict[str, dict[str, Any]] = {}
+    if db is not None:
+        written += _report_study(out, db, formats, sim if simulate_figures else None)
+        from .montecarlo import paper_configs
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            best = paper_configs(db, warn=False, allow_missing=True)
+    if montecarlo_csv is not None:
+        written += _report_montecarlo(out, montecarlo_csv, formats)
+    if simulate_figures:
+        written += _report_simulations(out, best, formats, config=config, outages=outages, trajectories=trajectories,
+                                       allan_duration_s=allan_duration_s)
+    return written
+
+
+def _report_study(out: Path, db: str | os.PathLike[str], formats: Sequence[str],
+                  sim: dict[str, Any] | None) -> list[str]:
+    """``tuning_results.csv/.md/figure`` and one convergence figure per case (nominal J when ``sim``)."""
+    from . import plots
+    from ._api import objective
+    from .storage import read_evaluations
+
+    ev = read_evaluations(db)
+    cases = sorted(set(zip(ev["filter"], ev["loop"])))
+    nominal: dict[tuple[str, str], float] = {}
+    uncensored: dict[tuple[str, str], float] = {}
+    if sim is not None:
+        for flt, lp in cases:
+            o = objective(np.zeros(5), filter=flt, loop=lp, trajectories=sim["trajectories"], outages=sim["outages"],
+                          config=sim["config"], threads=sim["threads"], executor=sim["executor"],
+                          progress=sim["progress"])
+            nominal[(flt, lp)] = float(o["J"].iloc[0])
+            uncensored[(flt, lp)] = float(o["J_uncensored"].iloc[0])
+    table = tuning_table(ev, nominal)
+    # J of the nominal vector even when one of its runs missed the goal (then `nominal` is NaN).
+    table.insert(3, "nominal_uncensored", [uncensored.get((f, lp), math.nan)
+                                           for f, lp in zip(table["filter"], table["loop"])])
+    table.to_csv(out / "tuning_results.csv", index=False)
+    (out / "tuning_results.md").write_text(markdown_table(table))
+    written = [str(out / "tuning_results.csv"), str(out / "tuning_results.md")]
+    written += plots.plot_tuning_results(table, out / "tuning_results", formats=formats)
+    for flt, lp in cases:
+        hist = convergence_histories(ev, flt, lp)
+        written += plots.plot_convergence(hist, out / f"convergence_{flt}_{lp}", nominal=nominal.get((flt, lp)),
+                                          formats=formats, title=f"{flt.upper()} {lp} loop")
+    return written
+
+
+def _report_montecarlo(out: Path, montecarlo_csv: str | os.PathLike[str], formats: Sequence[str]) -> list[str]:
+    """``montecarlo_summary.csv/.md`` and the box plot."""
+    from . import plots
+    from .montecarlo import summarize_monte_carlo
+
+    p = Path(montecarlo_csv)
+    if not p.is_file():
+        raise FileNotFoundError(f"Monte Carlo CSV not found: {montecarlo_csv}")
+    mc = pd.read_csv(p)
+    summ = summarize_monte_carlo(mc)
+    summ.to_csv(out / "montecarlo_summary.csv", index=False)
+    (out / "montecarlo_summary.md").write_text(markdown_table(summ))
+    written = [str(out / "montecarlo_summary.csv"), str(out / "montecarlo_summary.md")]
+    return written + plots.plot_monte_carlo(mc, out / "montecarlo_boxplot", formats=formats)
+
+
+def _report_simulations(out: Path, best: Mapping[str, Mapping[str, Any]], formats: Sequence[str], *, config: Any,
+                        outages: Any, trajectories: Sequence[str], allan_duration_s: float) -> list[str]:
+    """The figures needing simulations: trajectories (SINS CL-tuned), estimation error (SINS
+    OL-tuned, lawnmower), Allan deviation (a static run)."""
+    from . import plots
+    from ._api import simulate
+
+    cl = best.get("SINS CL-tuned", {"params": [0.0] * 5})["params"]
+    ol = best.get("SINS OL-tuned", {"params": [0.0] * 5})["params"]
+    runs = {t: simulate(t, navigation="sins", loop="closed", seed=0, outages=outages, config=config, params=cl)
+            for t in trajectories}
+    written = plots.plot_trajectories(runs, out / "trajectories", formats=formats)
+    run = simulate("lawnmower", navigation="sins", loop="open", seed=0, outages=outages, config=config, params=ol)
+    written += plots.plot_estimation_error(run, out / "estimation_error_sins_open", formats=formats)
+    static = simulate("static", duration_s=allan_duration_s, seed=0, outages=(), config=config)
+    cfg = config.to_dict() if hasattr(config, "to_dict") else None
+    return written + plots.plot_allan(static, out / "allan", formats=formats, config=cfg)

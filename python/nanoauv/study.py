@@ -16,22 +16,15 @@ points), its stored members are told from the database and only the missing
 ones are evaluated. A mismatch between a re-asked point and the stored one
 raises ``RuntimeError``.
 
-Schema::
-
-    studies(study_name TEXT PRIMARY KEY, settings TEXT /* JSON */, created TEXT)
-    evaluations(study_name, "index", a1..a5, J, g, crashed, crash_reason,
-                metrics TEXT /* JSON: every other evaluator column */,
-                started, finished /* ISO 8601 UTC */, optimizer, seed,
-                PRIMARY KEY(study_name, "index"))
+The database schema (tables ``studies`` and ``evaluations``, its version row and migration) is
+documented and owned by :mod:`nanoauv.storage`; this module only reads and writes through
+:class:`~nanoauv.storage.StudyStore`.
 """
 
 from __future__ import annotations
 
-import datetime as _dt
-import json
 import math
 import os
-import sqlite3
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -39,6 +32,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .storage import Evaluation, StudyStore, jsonable, utc_now
 from .tuning import OPTIMIZERS, Best, Optimizer, make_optimizer
 from .tuning.base import param_names
 
@@ -50,31 +44,8 @@ _LOOPS = {
 # settings that may differ between a run and its resumption
 _NOT_COMPARED = ("evaluator", "created")
 
-Evaluator = Callable[[np.ndarray], pd.DataFrame]
-
-
-def _now() -> str:
-    return _dt.datetime.now(_dt.UTC).isoformat(timespec="microseconds")
-
-
-def _jsonable(value: Any) -> Any:
-    """Convert numpy scalars/arrays and tuples to plain JSON types."""
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, (np.bool_, bool)):
-        return bool(value)
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, (np.floating, float)):
-        v = float(value)
-        return v if math.isfinite(v) else None
-    if value is None or isinstance(value, (str, int)):
-        return value
-    return str(value)
+#: ``evaluate(x)`` or, with a true ``wants_indices`` attribute, ``evaluate(x, indices)``.
+Evaluator = Callable[..., pd.DataFrame]
 
 
 def normalise_loop(loop: str) -> str:
@@ -84,62 +55,10 @@ def normalise_loop(loop: str) -> str:
         raise ValueError(f"loop must be 'open' or 'closed', got {loop!r}") from None
 
 
-# ---------------------------------------------------------------------- database
-def _connect(db: str | os.PathLike) -> sqlite3.Connection:
-    con = sqlite3.connect(os.fspath(db), timeout=60.0, isolation_level=None)
-    con.execute("PRAGMA journal_mode=WAL")
-    con.execute("PRAGMA synchronous=NORMAL")
-    return con
-
-
-def _create_schema(con: sqlite3.Connection, dim: int) -> None:
-    names = param_names(dim)
-    cols = ", ".join(f"{n} REAL" for n in names)
-    con.execute(
-        "CREATE TABLE IF NOT EXISTS studies (study_name TEXT PRIMARY KEY, settings TEXT NOT NULL, created TEXT)"
-    )
-    con.execute(
-        f"""CREATE TABLE IF NOT EXISTS evaluations (
-            study_name TEXT NOT NULL, "index" INTEGER NOT NULL, {cols},
-            J REAL, g REAL, crashed INTEGER NOT NULL, crash_reason TEXT, metrics TEXT,
-            started TEXT, finished TEXT, optimizer TEXT, seed INTEGER,
-            PRIMARY KEY (study_name, "index"))"""
-    )
-    existing = {row[1] for row in con.execute("PRAGMA table_info(evaluations)")}
-    missing = [n for n in names if n not in existing]
-    for n in missing:  # a study of another dimension in the same file
-        con.execute(f"ALTER TABLE evaluations ADD COLUMN {n} REAL")
-
-
-def _read_rows(con: sqlite3.Connection, name: str, dim: int) -> list[dict[str, Any]]:
-    names = param_names(dim)
-    cur = con.execute(
-        f"""SELECT "index", {", ".join(names)}, J, g, crashed, crash_reason, metrics, started, finished
-            FROM evaluations WHERE study_name = ? ORDER BY "index" """,
-        (name,),
-    )
-    rows = []
-    for r in cur.fetchall():
-        rows.append(
-            {
-                "index": int(r[0]),
-                "x": np.array([np.nan if v is None else float(v) for v in r[1 : 1 + dim]]),
-                "J": np.nan if r[1 + dim] is None else float(r[1 + dim]),
-                "g": np.nan if r[2 + dim] is None else float(r[2 + dim]),
-                "crashed": bool(r[3 + dim]),
-                "crash_reason": r[4 + dim],
-                "metrics": json.loads(r[5 + dim]) if r[5 + dim] else {},
-                "started": r[6 + dim],
-                "finished": r[7 + dim],
-            }
-        )
-    return rows
-
-
 # ---------------------------------------------------------------------- Study
 @dataclass
 class Study:
-    """A tuning study stored in a SQLite database."""
+    """A tuning study stored in a SQLite database (:mod:`nanoauv.storage`)."""
 
     name: str
     db: str
@@ -147,16 +66,13 @@ class Study:
     optimizer: Optimizer | None = field(default=None, repr=False)
 
     @classmethod
-    def load(cls, db: str | os.PathLike, study_name: str) -> Study:
+    def load(cls, db: str | os.PathLike[str], study_name: str) -> Study:
         """Open a stored study (read-only use: history, best)."""
-        con = _connect(db)
-        try:
-            row = con.execute("SELECT settings FROM studies WHERE study_name = ?", (study_name,)).fetchone()
-        finally:
-            con.close()
-        if row is None:
+        with StudyStore.open(db) as store:
+            settings = store.read_settings(study_name)
+        if settings is None:
             raise ValueError(f"study_name {study_name!r} not found in {os.fspath(db)}")
-        return cls(name=study_name, db=os.fspath(db), settings=json.loads(row[0]))
+        return cls(name=study_name, db=os.fspath(db), settings=settings)
 
     @property
     def dim(self) -> int:
@@ -169,31 +85,15 @@ class Study:
     @property
     def history(self) -> pd.DataFrame:
         """index, a1..a5, J, g, crashed, crash_reason, feasible, best_so_far, metrics (dict), started, finished."""
-        con = _connect(self.db)
-        try:
-            rows = _read_rows(con, self.name, self.dim)
-        finally:
-            con.close()
+        with StudyStore.open(self.db) as store:
+            ev = store.read_evaluations(self.name)
         names = param_names(self.dim)
-        X = np.array([r["x"] for r in rows]).reshape(len(rows), self.dim)
-        df = pd.DataFrame({"index": [r["index"] for r in rows]})
-        for j, n in enumerate(names):
-            df[n] = X[:, j]
-        df["J"] = [r["J"] for r in rows]
-        df["g"] = [r["g"] for r in rows]
-        df["crashed"] = np.array([r["crashed"] for r in rows], dtype=bool)
-        df["crash_reason"] = [r["crash_reason"] for r in rows]
-        feas = ~df["crashed"].to_numpy()
-        if self.g_max is not None:
-            with np.errstate(invalid="ignore"):
-                feas = feas & (df["g"].to_numpy(dtype=float) <= self.g_max)
-        df["feasible"] = feas
-        cost = np.where(feas, df["J"].to_numpy(dtype=float), np.inf)
+        df = ev[["index", *names, "J", "g", "crashed", "crash_reason", "feasible"]].copy()
+        cost = np.where(df["feasible"].to_numpy(), df["J"].to_numpy(dtype=float), np.inf)
         bsf = np.minimum.accumulate(cost) if len(cost) else cost
         df["best_so_far"] = np.where(np.isfinite(bsf), bsf, np.nan)
-        df["metrics"] = [r["metrics"] for r in rows]
-        df["started"] = [r["started"] for r in rows]
-        df["finished"] = [r["finished"] for r in rows]
+        for c in ("metrics", "started", "finished"):
+            df[c] = ev[c]
         return df
 
     @property
@@ -209,11 +109,8 @@ class Study:
 
     @property
     def n_evaluations(self) -> int:
-        con = _connect(self.db)
-        try:
-            return int(con.execute("SELECT COUNT(*) FROM evaluations WHERE study_name = ?", (self.name,)).fetchone()[0])
-        finally:
-            con.close()
+        with StudyStore.open(self.db) as store:
+            return store.count_evaluations(self.name)
 
 
 # ---------------------------------------------------------------------- evaluator
@@ -299,7 +196,7 @@ def run_study(
     seed: int = 0,
     trajectories: Sequence[str] | None = None,
     outages: Any = None,
-    db: str | os.PathLike,
+    db: str | os.PathLike[str],
     batch_size: int = 1,
     progress: bool = True,
     evaluator: Evaluator | None = None,
@@ -346,43 +243,19 @@ def run_study(
         Extra constructor arguments for a string ``optimizer`` (e.g. ``{"n_particles": 10}``).
     """
     from .config import as_config
-    from .tuning.base import validate_positive_int, validate_seed
+    from .tuning.base import validate_seed
 
     cfg = as_config(config)
-    budget = validate_positive_int("budget", budget)
+    budget = _positive_int("budget", budget)
     seed = validate_seed(seed)
-    batch_size = validate_positive_int("batch_size", batch_size)
+    batch_size = _positive_int("batch_size", batch_size)
     loop_n = normalise_loop(loop)
     if g_max == "auto":
         g_eff = float(cfg["objective"]["g_max_deg"]) if loop_n == "open" else None
     else:
         g_eff = None if g_max is None else float(g_max)  # type: ignore[arg-type]
-
-    if isinstance(optimizer, Optimizer):
-        opt = optimizer
-        if opt.n_told or opt.n_pending:
-            raise ValueError("optimizer must be freshly constructed (no asks or tells) for run_study")
-        if opt.budget != budget:
-            raise ValueError(f"budget={budget} differs from the optimizer's budget={opt.budget}")
-        if opt.seed != seed:
-            raise ValueError(f"seed={seed} differs from the optimizer's seed={opt.seed}")
-        if g_max != "auto" and opt.g_max != g_eff:
-            raise ValueError(f"g_max={g_eff} differs from the optimizer's g_max={opt.g_max}")
-        opt_name = opt.name
-        if optimizer_options:
-            raise ValueError("optimizer_options only apply to a string optimizer")
-    else:
-        if optimizer not in OPTIMIZERS:
-            raise ValueError(f"optimizer must be one of {sorted(OPTIMIZERS)} or an Optimizer, got {optimizer!r}")
-        opt_name = str(optimizer)
-        options = dict(optimizer_options or {})
-        if opt_name == "bo":
-            options.setdefault("acquisition", cfg["tuner"]["bo_acquisition"])
-        elif opt_name == "pso" and "options" not in options:  # options= is the legacy constant-w form
-            from .tuning.pso import pso_options
-
-            options = {**pso_options(cfg["tuner"]["pso"]), **options}
-        opt = make_optimizer(opt_name, budget=budget, seed=seed, g_max=g_eff, **options)
+    opt, opt_name = _make_optimizer(optimizer, cfg, budget=budget, seed=seed, g_max=g_max, g_eff=g_eff,
+                                    optimizer_options=optimizer_options)
 
     name = study_name or f"{opt_name}-{filter}-{loop_n}-seed{seed}"
     fresh = cfg["objective"]["seeds"] == "fresh"
@@ -396,7 +269,7 @@ def run_study(
         )
     elif executor is not None:
         raise ValueError("executor only applies to the default evaluator")
-    settings = _jsonable(
+    settings = jsonable(
         {
             "optimizer": opt_name,
             "optimizer_config": opt.config(),
@@ -418,50 +291,80 @@ def run_study(
     )
 
     db_path = os.fspath(db)
-    con = _connect(db_path)
-    try:
-        _create_schema(con, opt.dim)
-        row = con.execute("SELECT settings FROM studies WHERE study_name = ?", (name,)).fetchone()
-        if row is None:
-            con.execute(
-                "INSERT INTO studies (study_name, settings, created) VALUES (?, ?, ?)",
-                (name, json.dumps(settings, sort_keys=True), _now()),
-            )
-        else:
-            stored = json.loads(row[0])
-            a = {k: v for k, v in stored.items() if k not in _NOT_COMPARED}
-            b = {k: v for k, v in settings.items() if k not in _NOT_COMPARED}
-            if a != b:
-                diff = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
-                raise ValueError(
-                    f"study {name!r} in {db_path} was created with different settings ({', '.join(diff)}); "
-                    "use another study_name or db"
-                )
-        done = _read_rows(con, name, opt.dim)
-        if [r["index"] for r in done] != list(range(len(done))):
-            raise ValueError(f"study {name!r}: stored evaluation indices are not contiguous")
-        if len(done) > budget:
-            raise ValueError(f"study {name!r} already holds {len(done)} evaluations > budget={budget}")
-
-        _drive(opt, con, name, opt_name, seed, done, batch_size, budget, evaluator, progress)
-    finally:
-        con.close()
+    with StudyStore.create(db_path, opt.dim) as store:
+        done = _open_study(store, name, settings, budget)
+        _drive(opt, store, name, opt_name, seed, done, batch_size, budget, evaluator, progress)
     return Study(name=name, db=db_path, settings=settings, optimizer=opt)
 
 
-def _tell_rows(opt: Optimizer, rows: list[dict[str, Any]]) -> None:
-    X = np.array([r["x"] for r in rows])
-    opt.tell(X, [r["J"] for r in rows], [r["g"] for r in rows], [r["crashed"] for r in rows])
+def _positive_int(name: str, value: Any) -> int:
+    from .tuning.base import validate_positive_int
+
+    v = validate_positive_int(name, value)
+    assert v is not None
+    return v
 
 
-def _drive(opt, con, name, opt_name, seed, done, batch_size, budget, evaluator, progress) -> None:
+def _make_optimizer(optimizer: str | Optimizer, cfg: Any, *, budget: int, seed: int, g_max: Any,
+                    g_eff: float | None, optimizer_options: dict[str, Any] | None) -> tuple[Optimizer, str]:
+    """The study's optimiser and its name: a checked fresh instance, or one made from the config's defaults."""
+    if isinstance(optimizer, Optimizer):
+        opt = optimizer
+        if opt.n_told or opt.n_pending:
+            raise ValueError("optimizer must be freshly constructed (no asks or tells) for run_study")
+        if opt.budget != budget:
+            raise ValueError(f"budget={budget} differs from the optimizer's budget={opt.budget}")
+        if opt.seed != seed:
+            raise ValueError(f"seed={seed} differs from the optimizer's seed={opt.seed}")
+        if g_max != "auto" and opt.g_max != g_eff:
+            raise ValueError(f"g_max={g_eff} differs from the optimizer's g_max={opt.g_max}")
+        if optimizer_options:
+            raise ValueError("optimizer_options only apply to a string optimizer")
+        return opt, opt.name
+    if optimizer not in OPTIMIZERS:
+        raise ValueError(f"optimizer must be one of {sorted(OPTIMIZERS)} or an Optimizer, got {optimizer!r}")
+    opt_name = str(optimizer)
+    options = dict(optimizer_options or {})
+    if opt_name == "bo":
+        options.setdefault("acquisition", cfg["tuner"]["bo_acquisition"])
+    elif opt_name == "pso" and "options" not in options:  # options= is the legacy constant-w form
+        from .tuning.pso import pso_options
+
+        options = {**pso_options(cfg["tuner"]["pso"]), **options}
+    return make_optimizer(opt_name, budget=budget, seed=seed, g_max=g_eff, **options), opt_name
+
+
+def _open_study(store: StudyStore, name: str, settings: dict[str, Any], budget: int) -> list[Evaluation]:
+    """Register the study, or check a stored one has the same settings; its stored evaluations."""
+    stored = store.read_settings(name)
+    if stored is None:
+        store.write_settings(name, settings)
+    else:
+        a = {k: v for k, v in stored.items() if k not in _NOT_COMPARED}
+        b = {k: v for k, v in settings.items() if k not in _NOT_COMPARED}
+        if a != b:
+            diff = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+            raise ValueError(
+                f"study {name!r} in {store.path} was created with different settings ({', '.join(diff)}); "
+                "use another study_name or db"
+            )
+    done = store.read_study(name, int(settings["dim"]))
+    if [r.index for r in done] != list(range(len(done))):
+        raise ValueError(f"study {name!r}: stored evaluation indices are not contiguous")
+    if len(done) > budget:
+        raise ValueError(f"study {name!r} already holds {len(done)} evaluations > budget={budget}")
+    return done
+
+
+def _tell_rows(opt: Optimizer, rows: list[Evaluation]) -> None:
+    X = np.array([r.x for r in rows])
+    opt.tell(X, [r.J for r in rows], [r.g for r in rows], [r.crashed for r in rows])
+
+
+def _drive(opt: Optimizer, store: StudyStore, name: str, opt_name: str, seed: int, done: list[Evaluation],
+           batch_size: int, budget: int, evaluator: Evaluator, progress: bool) -> None:
     from tqdm.auto import tqdm
 
-    names = param_names(opt.dim)
-    insert = (
-        f"""INSERT INTO evaluations (study_name, "index", {", ".join(names)}, J, g, crashed, crash_reason,
-            metrics, started, finished, optimizer, seed) VALUES ({", ".join(["?"] * (len(names) + 11))})"""
-    )
     pos = 0
     bar = tqdm(total=budget, initial=len(done), desc=name, disable=not progress, unit="eval")
     try:
@@ -476,7 +379,7 @@ def _drive(opt, con, name, opt_name, seed, done, batch_size, budget, evaluator, 
             X = opt.ask(n_ask)
             k = len(done) - pos  # stored members of an interrupted batch
             if k > 0:
-                stored = np.array([r["x"] for r in done[pos:]])
+                stored = np.array([r.x for r in done[pos:]])
                 if not np.allclose(X[:k], stored, rtol=0.0, atol=1e-9):
                     raise RuntimeError(
                         f"resuming study {name!r}: the optimiser re-proposed different points than stored "
@@ -485,12 +388,12 @@ def _drive(opt, con, name, opt_name, seed, done, batch_size, budget, evaluator, 
                 _tell_rows(opt, done[pos:])
                 pos = len(done)
             Xn = X[k:]
-            started = _now()
+            started = utc_now()
             if getattr(evaluator, "wants_indices", False):
                 res = _check_result(evaluator(Xn, list(range(opt.n_told, opt.n_told + len(Xn)))), len(Xn))
             else:
                 res = _check_result(evaluator(Xn), len(Xn))
-            finished = _now()
+            finished = utc_now()
             extra = [c for c in res.columns if c not in REQUIRED_COLUMNS]
             for i in range(len(Xn)):
                 rec = res.iloc[i]
@@ -500,22 +403,9 @@ def _drive(opt, con, name, opt_name, seed, done, batch_size, budget, evaluator, 
                     crashed = True
                 reason = rec["crash_reason"]
                 reason = None if reason is None or (isinstance(reason, float) and math.isnan(reason)) else str(reason)
-                metrics = json.dumps(_jsonable({c: rec[c] for c in extra}), sort_keys=True)
-                idx = opt.n_told
-                con.execute("BEGIN IMMEDIATE")
-                try:
-                    con.execute(
-                        insert,
-                        (
-                            name, idx, *[float(v) for v in Xn[i]],
-                            None if crashed else J, g if math.isfinite(g) and not crashed else None,
-                            int(crashed), reason, metrics, started, finished, opt_name, seed,
-                        ),
-                    )
-                    con.execute("COMMIT")
-                except BaseException:
-                    con.execute("ROLLBACK")
-                    raise
+                store.write_evaluation(name, opt.n_told, Xn[i], J=J, g=g, crashed=crashed, crash_reason=reason,
+                                       metrics={c: rec[c] for c in extra}, started=started, finished=finished,
+                                       optimizer=opt_name, seed=seed)
                 opt.tell(Xn[i], J, g, crashed)
                 bar.update(1)
                 best = opt.best

@@ -1,0 +1,253 @@
+"""The compare pipeline: the paper's study end to end (``examples/compare_bo_pso.py`` and
+``nanoauv compare`` both call :func:`run_compare`).
+
+1. **Tuning.** For the main case, SINS open loop, ``main_runs`` BO runs and as many PSO runs of
+   ``main_budget`` evaluations (paper fig. 5); for each other (filter, loop) case ``other_runs``
+   BO runs of ``other_budget``. Run ``i`` of a case is study ``"{filter}-{loop}-{optimizer}-{i}"``
+   with optimiser seed ``seed + i``, all in ``out_dir/study.db`` (:mod:`nanoauv.storage`);
+   re-running resumes.
+2. **Tables.** The nominal J of every case, the best of every run (``tuned_params.csv``), the
+   paper's Table 4 beside ours (``table4.csv``/``.md``), BO against PSO (``mann_whitney.json``)
+   and the convergence figure of the main case (``convergence_bo_pso.png``), from
+   :mod:`nanoauv.report`.
+3. **Monte Carlo.** The six configurations of :func:`nanoauv.paper_configs` in closed loop,
+   ``mc_seeds`` seeds per trajectory, the paper's 10 s and 30 s outages (``montecarlo.csv``).
+4. **Findings and report.** :func:`nanoauv.report.paper_findings` (``findings.csv``/``.md``) and
+   :func:`nanoauv.report.build_report` (the report's tables and figures); ``wall_time.json`` and
+   ``compare.json`` (the summary :meth:`CompareResult.summary`).
+
+:data:`SCALES` holds the study sizes: ``default`` (SINS open loop with 3 BO and 3 PSO runs of 75
+evaluations, one BO run of 50 for each other case, 10 Monte Carlo seeds; about 5 minutes on 2
+cores), ``paper`` (5 BO runs of 225 for every case, 5 PSO runs of 225 for SINS open loop, 120
+seeds; the paper's study) and ``smoke`` (a quick check).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["MAIN_CASE", "SCALES", "CompareResult", "Scale", "plan", "run_compare"]
+
+#: The case tuned by both BO and PSO (paper fig. 5).
+MAIN_CASE = ("sins", "open")
+#: The other cases, in the order they are tuned (BO only).
+_OTHER_CASES = (("sins", "closed"), ("hmm", "open"), ("hmm", "closed"))
+
+
+@dataclass(frozen=True)
+class Scale:
+    """Study sizes: runs and evaluations per run of the main and the other cases, Monte Carlo seeds
+    per trajectory."""
+
+    main_runs: int
+    main_budget: int
+    other_runs: int
+    other_budget: int
+    mc_seeds: int
+
+
+#: The study sizes of :func:`run_compare` (the ``--scale`` choices).
+SCALES: dict[str, Scale] = {
+    "default": Scale(main_runs=3, main_budget=75, other_runs=1, other_budget=50, mc_seeds=10),
+    "paper": Scale(main_runs=5, main_budget=225, other_runs=5, other_budget=225, mc_seeds=120),
+    "smoke": Scale(main_runs=2, main_budget=15, other_runs=1, other_budget=4, mc_seeds=1),
+}
+
+
+def plan(scale: Scale) -> list[tuple[str, str, str, int, int]]:
+    """(filter, loop, optimizer, run index, budget) of every study, in the order they run."""
+    out = []
+    flt, lp = MAIN_CASE
+    for i in range(scale.main_runs):
+        out.append((flt, lp, "bo", i, scale.main_budget))
+        out.append((flt, lp, "pso", i, scale.main_budget))
+    for flt, lp in _OTHER_CASES:
+        for i in range(scale.other_runs):
+            out.append((flt, lp, "bo", i, scale.other_budget))
+    return out
+
+
+@dataclass
+class CompareResult:
+    """What :func:`run_compare` computed and wrote."""
+
+    out_dir: Path
+    scale_name: str
+    scale: Scale
+    profile: str
+    db: Path
+    tuned: pd.DataFrame
+    table4: pd.DataFrame
+    mann_whitney: dict[str, Any]
+    findings: pd.DataFrame
+    configs: dict[str, dict[str, Any]] = field(default_factory=dict)
+    montecarlo: pd.DataFrame | None = None
+    montecarlo_csv: Path | None = None
+    written: list[str] = field(default_factory=list)
+    timings_s: dict[str, float] = field(default_factory=dict)
+    tuning_s: float = 0.0
+    montecarlo_s: float = 0.0
+    wall_s: float = 0.0
+
+    def summary(self) -> dict[str, Any]:
+        """The JSON-able summary written to ``compare.json``."""
+        from .montecarlo import summarize_monte_carlo
+        from .storage import jsonable
+
+        mc = None if self.montecarlo is None else summarize_monte_carlo(self.montecarlo).to_dict(orient="records")
+        return jsonable({
+            "scale": self.scale_name, **dataclasses.asdict(self.scale), "profile": self.profile,
+            "db": str(self.db), "montecarlo_csv": None if self.montecarlo_csv is None else str(self.montecarlo_csv),
+            "written": self.written, "timings_s": {k: round(v, 2) for k, v in self.timings_s.items()},
+            "wall_s": round(self.wall_s, 2), "tuning_s": round(self.tuning_s, 2),
+            "montecarlo_s": round(self.montecarlo_s, 2),
+            "configs": {k: {"filter": v["filter"], "params": v["params"], "J": v.get("J")}
+                        for k, v in self.configs.items()},
+            "table4": self.table4.to_dict(orient="records"), "mann_whitney": self.mann_whitney,
+            "findings": self.findings.to_dict(orient="records"), "montecarlo": mc,
+        })
+
+
+def resolve_scale(scale: str | Scale, *, runs: int | None = None, budget: int | None = None,
+                  n_seeds: int | None = None) -> Scale:
+    """A :data:`SCALES` entry (or a :class:`Scale`) with ``runs`` (main and other runs),
+    ``budget`` (main and other budget) and ``n_seeds`` (Monte Carlo seeds) overriding it."""
+    if isinstance(scale, Scale):
+        sc = scale
+    elif scale in SCALES:
+        sc = SCALES[scale]
+    else:
+        raise ValueError(f"scale must be one of {', '.join(map(repr, SCALES))}; got {scale!r}")
+    for k, v in (("runs", runs), ("budget", budget), ("n_seeds", n_seeds)):
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+            raise ValueError(f"{k} must be an integer >= 1, got {v!r}")
+    if runs is not None:
+        sc = dataclasses.replace(sc, main_runs=runs, other_runs=runs)
+    if budget is not None:
+        sc = dataclasses.replace(sc, main_budget=budget, other_budget=budget)
+    if n_seeds is not None:
+        sc = dataclasses.replace(sc, mc_seeds=n_seeds)
+    return sc
+
+
+def _given(**kw: Any) -> dict[str, Any]:
+    """The keyword arguments that are not None (None = the callee's default)."""
+    return {k: v for k, v in kw.items() if v is not None}
+
+
+def run_compare(out_dir: str | os.PathLike[str], scale: str | Scale = "default", *, runs: int | None = None,
+                budget: int | None = None, n_seeds: int | None = None, seed: int = 0, config: Any = None,
+                trajectories: Sequence[str] | None = None, outages: Any = None, mc_outages: Any = None,
+                seed_base: int = 1000, batch_size: int = 1, montecarlo: bool = True, executor: Any = None,
+                threads: int | None = None, progress: bool = True, simulate_figures: bool = True,
+                formats: Sequence[str] = ("png", "pdf")) -> CompareResult:
+    """The paper's study end to end, written to ``out_dir`` (see the module docstring).
+
+    ``scale``: a :data:`SCALES` name or a :class:`Scale`; ``runs``/``budget``/``n_seeds``
+    override it (:func:`resolve_scale`). ``config``: the simulation configuration (a
+    :class:`nanoauv.Config`, e.g. ``Config.profile("extended")``; None = the paper profile).
+    ``trajectories``/``outages``: the missions and USBL outages of the objective (None: its
+    defaults, all three trajectories and one 30 s outage); ``mc_outages``, ``seed_base``: the Monte
+    Carlo outages (None: the paper's 10 s and 30 s) and first seed. ``montecarlo=False`` skips the
+    validation (and the findings that need it). ``executor``/``threads``/``progress`` as for
+    :func:`nanoauv.evaluate`; ``formats`` of the report's figures; ``simulate_figures`` as for
+    :func:`nanoauv.report.build_report`.
+    """
+    from ._api import TRAJECTORIES
+    from .config import as_config
+    from .montecarlo import MC_OUTAGES, monte_carlo, paper_configs
+    from .report import build_report
+    from .study import run_study
+
+    sc = resolve_scale(scale, runs=runs, budget=budget, n_seeds=n_seeds)
+    profile = as_config(config).base_profile
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    db = out / "study.db"
+    sim = _given(threads=threads, config=config, executor=executor)
+    scenario = _given(trajectories=None if trajectories is None else list(trajectories),
+                      outages=None if outages is None else list(outages))
+    t_start = time.perf_counter()
+    timings: dict[str, float] = {}
+    for flt, lp, opt, i, n in plan(sc):
+        name = f"{flt}-{lp}-{opt}-{i}"
+        t0 = time.perf_counter()
+        run_study(optimizer=opt, filter=flt, loop=lp, budget=n, seed=seed + i, db=str(db), study_name=name,
+                  batch_size=batch_size, progress=progress, threads=threads, config=config, executor=executor,
+                  **scenario)
+        timings[name] = time.perf_counter() - t0
+    t_tuning = time.perf_counter() - t_start
+
+    written, tables = _tables(out, db, sim, scenario)
+    t_mc, mc, mc_csv, configs = 0.0, None, None, {}
+    if montecarlo:
+        t0 = time.perf_counter()
+        configs = paper_configs(db, warn=False)
+        mc = monte_carlo(configs, trajectories=TRAJECTORIES if trajectories is None else trajectories,
+                         n_seeds=sc.mc_seeds, outages=MC_OUTAGES if mc_outages is None else mc_outages,
+                         seed_base=seed_base, progress=progress, **sim)
+        mc_csv = out / "montecarlo.csv"
+        mc.to_csv(mc_csv, index=False)
+        written.append(str(mc_csv))
+        t_mc = time.perf_counter() - t0
+        timings["montecarlo"] = t_mc
+    findings = _findings(out, tables["tuned"], mc, profile)
+    written += [str(out / "findings.csv"), str(out / "findings.md")]
+    written += build_report(out, db=db, montecarlo_csv=mc_csv, simulate_figures=simulate_figures, formats=formats,
+                            config=config, outages=outages, trajectories=trajectories, threads=threads,
+                            executor=executor, progress=False)
+    result = CompareResult(out_dir=out, scale_name=scale if isinstance(scale, str) else "custom", scale=sc,
+                           profile=profile, db=db, tuned=tables["tuned"], table4=tables["table4"],
+                           mann_whitney=tables["mann_whitney"], findings=findings, configs=configs, montecarlo=mc,
+                           montecarlo_csv=mc_csv, written=written, timings_s=timings, tuning_s=t_tuning,
+                           montecarlo_s=t_mc, wall_s=time.perf_counter() - t_start)
+    (out / "wall_time.json").write_text(json.dumps({"profile": profile, "wall_s": result.wall_s,
+                                                    "tuning_s": t_tuning, "montecarlo_s": t_mc}, indent=2))
+    (out / "compare.json").write_text(json.dumps(result.summary(), indent=2))
+    result.written += [str(out / "wall_time.json"), str(out / "compare.json")]
+    return result
+
+
+def _tables(out: Path, db: Path, sim: dict[str, Any], scenario: dict[str, Any]) -> tuple[list[str], dict[str, Any]]:
+    """Nominal J per case; ``tuned_params.csv``, ``table4.csv/.md``, ``mann_whitney.json``,
+    ``convergence_bo_pso.png``."""
+    from . import plots, report
+    from ._api import objective
+    from .storage import read_evaluations
+
+    nominal = {}
+    for flt, lp in report.PAPER_TABLE4:
+        o = objective(np.zeros(5), filter=flt, loop=lp, **scenario, **sim)
+        nominal[(flt, lp)] = float(o["J_uncensored"].iloc[0])
+    ev = read_evaluations(db)
+    best = report.best_per_study(ev)
+    best.to_csv(out / "tuned_params.csv", index=False)
+    t4 = report.table4(best, nominal)
+    t4.to_csv(out / "table4.csv", index=False)
+    (out / "table4.md").write_text(report.markdown_table(t4))
+    mw = report.bo_pso_mann_whitney(best)
+    (out / "mann_whitney.json").write_text(json.dumps(mw, indent=2))
+    written = [str(out / n) for n in ("tuned_params.csv", "table4.csv", "table4.md", "mann_whitney.json")]
+    written += plots.plot_convergence(report.convergence_histories(ev, *MAIN_CASE), out / "convergence_bo_pso.png",
+                                      nominal=nominal[MAIN_CASE], formats=("png",))
+    return written, {"tuned": best, "table4": t4, "mann_whitney": mw}
+
+
+def _findings(out: Path, tuned: pd.DataFrame, mc: pd.DataFrame | None, profile: str) -> pd.DataFrame:
+    """``findings.csv`` and ``findings.md`` (the paper's findings as tests)."""
+    from .report import findings_markdown, paper_findings
+
+    findings = paper_findings(tuned, mc)
+    findings.to_csv(out / "findings.csv", index=False)
+    (out / "findings.md").write_text(findings_markdown({profile: findings}))
+    return findings
