@@ -16,13 +16,9 @@ import time
 import numpy as np
 
 import nanoauv
+from nanoauv.report import PAPER_TABLE4
 
-PAPER = {  # MODELS.md section 6 (paper table 4), nominal parametrisation
-    ("sins", "open"): 1.410,
-    ("sins", "closed"): 5.072,
-    ("hmm", "open"): 0.700,
-    ("hmm", "closed"): 2.439,
-}
+PAPER = {case: nominal for case, (nominal, _best, _worst) in PAPER_TABLE4.items()}  # paper table 4, a = 0
 
 
 def main() -> None:

@@ -12,7 +12,17 @@ import pandas as pd
 import pytest
 from scipy.stats import fisher_exact, mannwhitneyu
 
-from nanoauv.report import findings_markdown, paper_findings
+from nanoauv.report import (
+    PAPER_TABLE4,
+    best_per_study,
+    bo_pso_mann_whitney,
+    convergence_histories,
+    findings_markdown,
+    markdown_table,
+    paper_findings,
+    table4,
+    tuning_table,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -61,6 +71,48 @@ def test_findings_skip_what_is_missing():
     mc = _mc(np.random.default_rng(0))
     f = paper_findings(None, mc[mc["config"].str.startswith("HMM")])
     assert set(f["finding"]) == {"tuning helps", "OL-optimal != CL-optimal"}
+
+
+def _evaluations():
+    """A read_evaluations-like frame: two BO and one PSO run of SINS OL, one BO run of HMM CL."""
+    rows = []
+    for study, flt, lp, opt, Js in (("sins-open-bo-0", "sins", "open", "bo", [1.0, 0.8, 0.9]),
+                                    ("sins-open-bo-1", "sins", "open", "bo", [1.2, float("nan"), 0.7]),
+                                    ("sins-open-pso-0", "sins", "open", "pso", [0.95, 0.6, 0.65]),
+                                    ("hmm-closed-bo-0", "hmm", "closed", "bo", [2.5, 2.0])):
+        for k, J in enumerate(Js):
+            rows.append({"study_name": study, "index": k, "filter": flt, "loop": lp, "optimizer": opt,
+                         **{f"a{i}": 0.1 * k + i for i in range(1, 6)}, "J": J, "feasible": J == J and J != 0.6})
+    return pd.DataFrame(rows)
+
+
+def test_study_tables():
+    ev = _evaluations()
+    best = best_per_study(ev)
+    assert best["study"].tolist() == sorted(ev["study_name"].unique())
+    by = best.set_index("study")
+    assert by.loc["sins-open-bo-1", "J_best"] == 0.7 and by.loc["sins-open-bo-1", "a1"] == pytest.approx(1.2)
+    assert by.loc["sins-open-pso-0", "J_best"] == 0.65  # 0.6 is infeasible
+    assert by.loc["sins-open-bo-0", "evaluations"] == 3
+    t4 = table4(best, {case: 9.0 for case in PAPER_TABLE4})
+    row = t4[(t4["filter"] == "SINS") & (t4["loop"] == "open")].iloc[0]
+    assert (row["bo_best_J_m"], row["bo_worst_J_m"], row["bo_runs"]) == (0.7, 0.8, 2)
+    assert row["paper_best_m"] == 0.544 and len(t4) == 4
+    assert t4[t4["filter"] == "HMM"]["bo_runs"].tolist() == [0, 1]
+    md = markdown_table(t4)
+    assert md.splitlines()[0].startswith("| filter | loop | nominal_J_m |") and "| 0.700 |" in md
+    assert md.count("\n") == 2 + len(t4)
+    mw = bo_pso_mann_whitney(best)
+    assert mw["bo_final_J_m"] == [0.8, 0.7] and mw["pso_final_J_m"] == [0.65]
+    assert mw["p_value"] == pytest.approx(mannwhitneyu([0.8, 0.7], [0.65]).pvalue)
+    tt = tuning_table(ev, {("sins", "open"): 1.4}).set_index(["filter", "loop"])
+    assert tt.loc[("sins", "open"), "best"] == 0.65 and tt.loc[("sins", "open"), "worst"] == 0.8  # all runs
+    assert tt.loc[("sins", "open"), "runs"] == 3 and tt.loc[("sins", "open"), "nominal"] == 1.4
+    assert tt.loc[("sins", "open"), "paper_best"] == PAPER_TABLE4[("sins", "open")][1]
+    hist = convergence_histories(ev.iloc[::-1], "sins", "open")  # evaluation order restored
+    assert list(hist) == ["BO", "PSO"] and len(hist["BO"]) == 2
+    np.testing.assert_array_equal(hist["BO"][1], [1.2, np.nan, 0.7])
+    np.testing.assert_array_equal(hist["PSO"][0], [0.95, np.nan, 0.65])
 
 
 def test_main_job_smoke_on_the_extended_profile(tmp_path):

@@ -166,7 +166,7 @@ def test_migrates_a_legacy_database_and_reads_it_identically(tmp_path):
     assert ev["feasible"].tolist() == ref["read_evaluations_feasible"]
     for name, hist in ref["history"].items():
         h = Study.load(db, name).history
-        assert list(h.columns) == list(hist)
+        assert sorted(h.columns) == sorted(hist)  # (the JSON fixture sorts its keys)
         for c, values in hist.items():
             got = h[c].tolist()
             want = [math.nan if v is None and c in ("J", "g", "best_so_far") else v for v in values]

@@ -19,7 +19,8 @@ Schema, version 1 (:data:`SCHEMA_VERSION`)::
                                           -- noise covariances (dimensionless); a study of another
                                           -- dimension d adds x1..xd
                 J REAL,                   -- objective, m (eq:generalOptProb); NULL iff crashed
-                g REAL,                   -- constraint, deg (RMS Euler error); NULL if crashed
+                g REAL,                   -- constraint, deg (RMS Euler angle error, see
+                                          -- objective.euler_metric); NULL if crashed
                                           -- or not finite
                 crashed INTEGER NOT NULL, -- 0 or 1 (a crashed run, or J not finite, or g not
                                           -- finite under a constraint)

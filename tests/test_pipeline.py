@@ -1,0 +1,93 @@
+"""The compare pipeline (nanoauv.pipeline): one SCALES for the example and `nanoauv compare`, the plan,
+and a small end-to-end run writing every file."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from nanoauv import pipeline
+from nanoauv.cli import build_parser
+from nanoauv.pipeline import SCALES, Scale, plan, resolve_scale, run_compare
+from nanoauv.storage import StudyStore
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _example():
+    spec = importlib.util.spec_from_file_location("compare_bo_pso", ROOT / "examples" / "compare_bo_pso.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _choices(parser, command, option):
+    sub = next(a for a in parser._subparsers._group_actions if a.choices and command in a.choices)
+    return next(a.choices for a in sub.choices[command]._actions if option in a.option_strings)
+
+
+def test_the_example_and_the_cli_use_the_same_scales():
+    assert _example().SCALES is pipeline.SCALES
+    assert tuple(_choices(build_parser(), "compare", "--scale")) == tuple(SCALES)
+    assert SCALES["default"] == Scale(main_runs=3, main_budget=75, other_runs=1, other_budget=50, mc_seeds=10)
+    assert SCALES["paper"] == Scale(main_runs=5, main_budget=225, other_runs=5, other_budget=225, mc_seeds=120)
+
+
+def test_plan_order_names_and_budgets():
+    p = plan(SCALES["default"])
+    assert p[:6] == [("sins", "open", opt, i, 75) for i in range(3) for opt in ("bo", "pso")]
+    assert p[6:] == [("sins", "closed", "bo", 0, 50), ("hmm", "open", "bo", 0, 50), ("hmm", "closed", "bo", 0, 50)]
+    paper = plan(SCALES["paper"])
+    assert len(paper) == 5 * 4 + 5 and {b for *_, b in paper} == {225}
+    assert sum(1 for f, lp, o, *_ in paper if o == "pso") == 5
+
+
+def test_resolve_scale_overrides():
+    sc = resolve_scale("smoke", runs=1, budget=2, n_seeds=3)
+    assert sc == Scale(main_runs=1, main_budget=2, other_runs=1, other_budget=2, mc_seeds=3)
+    assert resolve_scale("paper") is SCALES["paper"]
+    with pytest.raises(ValueError, match="scale must be one of"):
+        resolve_scale("huge")
+    with pytest.raises(ValueError, match="budget must be an integer >= 1"):
+        resolve_scale("smoke", budget=0)
+
+
+def test_small_run_writes_every_file_and_resumes(tmp_path):
+    kw = dict(runs=1, budget=2, n_seeds=1, trajectories=["lawnmower"], simulate_figures=False, formats=("png",),
+              progress=False)
+    r = run_compare(tmp_path, "smoke", **kw)
+    for name in ("study.db", "table4.csv", "table4.md", "tuned_params.csv", "mann_whitney.json",
+                 "convergence_bo_pso.png", "montecarlo.csv", "findings.csv", "findings.md", "wall_time.json",
+                 "compare.json", "tuning_results.csv", "montecarlo_summary.csv", "montecarlo_boxplot.png"):
+        assert (tmp_path / name).is_file(), name
+        if name != "study.db":
+            assert str(tmp_path / name) in r.written, name
+    with StudyStore.open(tmp_path / "study.db") as store:
+        assert store.study_names() == ["sins-open-bo-0", "sins-open-pso-0", "sins-closed-bo-0", "hmm-open-bo-0",
+                                       "hmm-closed-bo-0"]
+        assert all(store.count_evaluations(n) == 2 for n in store.study_names())
+    t4 = pd.read_csv(tmp_path / "table4.csv")
+    assert len(t4) == 4 and (t4["bo_runs"] == 1).all()
+    pd.testing.assert_frame_equal(t4, r.table4)
+    mw = json.loads((tmp_path / "mann_whitney.json").read_text())
+    assert len(mw["bo_final_J_m"]) == len(mw["pso_final_J_m"]) == 1 and mw == r.mann_whitney
+    summary = json.loads((tmp_path / "compare.json").read_text())
+    assert summary["main_budget"] == 2 and summary["mc_seeds"] == 1 and len(summary["montecarlo"]) == 6
+    assert json.loads((tmp_path / "wall_time.json").read_text())["profile"] == "paper"
+    assert len(r.montecarlo) == 6 and set(r.montecarlo["trajectory"]) == {"lawnmower"}
+    # Running again resumes every study (nothing new) and reproduces the tables.
+    again = run_compare(tmp_path, "smoke", **kw)
+    pd.testing.assert_frame_equal(again.table4, r.table4)
+    pd.testing.assert_frame_equal(again.montecarlo, r.montecarlo)
+
+
+def test_without_montecarlo(tmp_path):
+    r = run_compare(tmp_path, Scale(1, 2, 1, 2, 1), trajectories=["lawnmower"], montecarlo=False,
+                    simulate_figures=False, formats=("png",), progress=False)
+    assert r.montecarlo is None and not (tmp_path / "montecarlo.csv").exists()
+    assert set(r.findings["finding"]) <= {"BO ~ PSO"}
+    assert json.loads((tmp_path / "compare.json").read_text())["scale"] == "custom"
