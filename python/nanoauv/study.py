@@ -253,7 +253,7 @@ def run_study(
     if g_max == "auto":
         g_eff = float(cfg["objective"]["g_max_deg"]) if loop_n == "open" else None
     else:
-        g_eff = None if g_max is None else float(g_max)  # type: ignore[arg-type]
+        g_eff = None if g_max is None else float(g_max)
     opt, opt_name = _make_optimizer(optimizer, cfg, budget=budget, seed=seed, g_max=g_max, g_eff=g_eff,
                                     optimizer_options=optimizer_options)
 
