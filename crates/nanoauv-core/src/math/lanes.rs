@@ -10,7 +10,8 @@
 //! [`Real::all_lt`] is true only if every lane satisfies the condition, otherwise the caller
 //! falls back to one lane at a time.
 //!
-//! Quaternions are `[w, x, y, z]` arrays (Hamilton convention, as nalgebra).
+//! Quaternions are `[w, x, y, z]` arrays (Hamilton convention, as nalgebra); their exponential
+//! and logarithm series are in [`crate::math::quat`].
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -20,8 +21,8 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 /// The AVX2 build performs the same IEEE multiplications and additions in the same order, only
 /// in wider registers (Rust never contracts `a * b + c` into a fused multiply-add), so the
 /// results are bitwise identical whichever build runs (`wide_kernels_are_bitwise_portable` in
-/// `nav/ukf.rs` and `batched_sigma_points_equal_single_points_bitwise` in `nav/hmm.rs` check
-/// it). An AVX-512 build was measured too: faster in isolation, but 8 % slower in the closed
+/// `math/linalg.rs` and `batched_sigma_points_equal_single_points_bitwise` in
+/// `nav/hmm/tests.rs` check it). An AVX-512 build was measured too: faster in isolation, but 8 % slower in the closed
 /// loop (`profile_run hmm`), where the scalar code between the kernels lets the 512-bit units
 /// power down and every call pays their wake-up.
 macro_rules! wide_dispatch {
@@ -196,64 +197,6 @@ pub fn quat_to_matrix<T: Real>(q: &[T; 4]) -> [[T; 3]; 3] {
     ]
 }
 
-/// `|v|^2 < QUAT_EXP_SERIES_MAX` selects the series form of [`quat_exp_series`].
-pub const QUAT_EXP_SERIES_MAX: f64 = 0.25;
-
-/// Exponential map of a rotation vector `v` with `|v|^2 < 0.25` (`|v| < 0.5` rad):
-/// `[cos(|v|/2), sin(|v|/2) v / |v|]` with both functions as their Taylor polynomials in
-/// `h2 = |v|^2 / 4` through `h2^6` (truncation below 1e-19, exact to rounding; no `sqrt`,
-/// `sin`, `cos`), in Estrin form (a short dependency chain). `None` if some lane is outside
-/// the series range.
-#[inline(always)]
-pub fn quat_exp_series<T: Real>(v: &[T; 3]) -> Option<[T; 4]> {
-    let a2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-    if !T::all_lt(a2, T::splat(QUAT_EXP_SERIES_MAX)) {
-        return None;
-    }
-    let s = T::splat;
-    let h2 = s(0.25) * a2;
-    let h4 = h2 * h2;
-    let h8 = h4 * h4;
-    let c = ((s(1.0) - h2 * s(1.0 / 2.0)) + h4 * (s(1.0 / 24.0) - h2 * s(1.0 / 720.0)))
-        + h8 * ((s(1.0 / 40320.0) - h2 * s(1.0 / 3628800.0)) + h4 * s(1.0 / 479001600.0));
-    let sinc = ((s(1.0) - h2 * s(1.0 / 6.0)) + h4 * (s(1.0 / 120.0) - h2 * s(1.0 / 5040.0)))
-        + h8 * ((s(1.0 / 362880.0) - h2 * s(1.0 / 39916800.0)) + h4 * s(1.0 / 6227020800.0));
-    let sh = s(0.5) * sinc;
-    Some([c, sh * v[0], sh * v[1], sh * v[2]])
-}
-
-/// `|v|^2 < QUAT_LOG_SERIES_MAX w^2` selects the series form of [`quat_log_series`].
-pub const QUAT_LOG_SERIES_MAX: f64 = 0.0225;
-
-/// Logarithm map of a unit quaternion `q = [w, v]` to the rotation vector of the shortest
-/// rotation (the double cover resolved by `w >= 0`), for `|v| < 0.15 |w|` (angles below
-/// 0.3 rad): `(2 / |w|) sum_{k<=9} (-t^2)^k / (2k + 1) v` with `t = |v| / |w|` (truncation
-/// below 2e-18, exact to rounding; `atan2(|v|, |w|) / |v|` without `sqrt` and `atan2`). `None`
-/// if some lane is outside the series range.
-#[inline(always)]
-pub fn quat_log_series<T: Real>(q: &[T; 4]) -> Option<[T; 3]> {
-    let w = T::neg_where_negative(q[0], q[0]);
-    let v = [
-        T::neg_where_negative(q[0], q[1]),
-        T::neg_where_negative(q[0], q[2]),
-        T::neg_where_negative(q[0], q[3]),
-    ];
-    let s = T::splat;
-    let vn2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-    if !T::all_lt(vn2, s(QUAT_LOG_SERIES_MAX) * w * w) {
-        return None;
-    }
-    let inv_w = s(1.0) / w;
-    let t2 = vn2 * inv_w * inv_w;
-    let t4 = t2 * t2;
-    let t8 = t4 * t4;
-    let series = ((s(1.0) - t2 * s(1.0 / 3.0)) + t4 * (s(1.0 / 5.0) - t2 * s(1.0 / 7.0)))
-        + t8 * ((s(1.0 / 9.0) - t2 * s(1.0 / 11.0)) + t4 * (s(1.0 / 13.0) - t2 * s(1.0 / 15.0)))
-        + (t8 * t8) * (s(1.0 / 17.0) - t2 * s(1.0 / 19.0));
-    let k = s(2.0) * inv_w * series;
-    Some([v[0] * k, v[1] * k, v[2] * k])
-}
-
 /// Lane `i` of an array of [`F64x4`].
 #[inline(always)]
 pub fn lane_of<const K: usize>(a: &[F64x4; K], i: usize) -> [f64; K] {
@@ -269,6 +212,7 @@ pub fn pack<const K: usize>(l: [&[f64; K]; 4]) -> [F64x4; K] {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::quat::{quat_exp_series, quat_log_series};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 

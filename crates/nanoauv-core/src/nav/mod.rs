@@ -1,9 +1,10 @@
 //! Navigation filters: the shared unscented Kalman filter core ([`ukf`]), the SINS-based UKF
 //! ([`sins`], paper `eq:strapdown`), the hydrodynamic-model-based UKF ([`hmm`], paper `eq:fossen`)
-//! with the Mahony AHRS ([`mahony`]), their parameters and tuning map ([`params`], paper
-//! `eq:generalOptProb`) and the common output ([`estimate`]). See docs/models.md §6 "Navigation
-//! filters".
+//! with the Mahony AHRS ([`mahony`]), the depth and USBL updates both filters share
+//! ([`aiding`]), their parameters and tuning map ([`params`], paper `eq:generalOptProb`) and the
+//! common output ([`estimate`]). See docs/models.md §6 "Navigation filters".
 
+pub mod aiding;
 pub mod estimate;
 pub mod hmm;
 pub mod mahony;
@@ -11,6 +12,7 @@ pub mod params;
 pub mod sins;
 pub mod ukf;
 
+pub use aiding::{NedPositionState, PositionAiding};
 pub use estimate::{Divergence, NavEstimate};
 pub use hmm::HmmUkf;
 pub use mahony::MahonyAhrs;

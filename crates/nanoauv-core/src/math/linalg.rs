@@ -1,0 +1,452 @@
+//! Fixed-size dense kernels of the unscented Kalman filter (`nav/ukf`): the scaled lower
+//! Cholesky factorisation, triangular solves, the symmetric rank-k updates ("syrk") of the
+//! covariance sums, and the helpers that keep a covariance exactly symmetric.
+//!
+//! Conventions: matrices are nalgebra column-major `SMatrix`; a symmetric matrix is read from
+//! its lower triangle only (LAPACK's `uplo = 'L'`) and the kernels that build one write the lower
+//! triangle, which [`mirror_lower`] then copies onto the upper one. Everything is on the stack
+//! (no allocation). The kernels marked "`wide_dispatch!`" run their AVX2 build where the CPU has
+//! it: the same IEEE operations in the same order, so bitwise the same results as the portable
+//! build (`wide_kernels_are_bitwise_portable`).
+
+use nalgebra::{SMatrix, SVector};
+
+use super::lanes::wide_dispatch;
+
+/// True if every entry is finite. Branch-free over the contiguous storage (vectorises):
+/// `v - v` is exactly 0 for finite `v` and NaN for +-inf / NaN, so the sum is 0 iff all are finite.
+#[inline]
+#[allow(clippy::eq_op)] // v - v is the branch-free finiteness test
+pub fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
+    let mut acc = [0.0f64; 4];
+    let s = m.as_slice();
+    let mut chunks = s.chunks_exact(4);
+    for c in &mut chunks {
+        for k in 0..4 {
+            acc[k] += c[k] - c[k];
+        }
+    }
+    let mut t = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for v in chunks.remainder() {
+        t += v - v;
+    }
+    t == 0.0
+}
+
+/// Replace both off-diagonal triangles by their mean, `(P + P^T) / 2` entry by entry.
+#[inline]
+pub fn symmetrise<const N: usize>(p: &mut SMatrix<f64, N, N>) {
+    for i in 0..N {
+        for j in (i + 1)..N {
+            let v = 0.5 * (p[(i, j)] + p[(j, i)]);
+            p[(i, j)] = v;
+            p[(j, i)] = v;
+        }
+    }
+}
+
+/// Copy the lower triangle onto the upper one.
+#[inline]
+pub fn mirror_lower<const N: usize>(p: &mut SMatrix<f64, N, N>) {
+    for j in 0..N {
+        for i in (j + 1)..N {
+            p[(j, i)] = p[(i, j)];
+        }
+    }
+}
+
+/// Column `j` as an owned vector (plain slice copy; nalgebra's view-to-owned conversion goes
+/// through an element iterator).
+#[inline]
+pub fn column<const N: usize>(m: &SMatrix<f64, N, N>, j: usize) -> SVector<f64, N> {
+    let mut c = SVector::<f64, N>::zeros();
+    c.as_mut_slice()
+        .copy_from_slice(&m.as_slice()[j * N..(j + 1) * N]);
+    c
+}
+
+/// Lower Cholesky factor `L` of `s P` (so `L L^T = s P`) for a symmetric `P`, computed from its
+/// lower triangle only (LAPACK's `uplo = 'L'`), or `None` if that matrix is not positive
+/// definite. See [`chol_lower_scaled_cols`].
+#[inline]
+pub fn chol_lower_scaled<const N: usize>(
+    p: &SMatrix<f64, N, N>,
+    s: f64,
+) -> Option<SMatrix<f64, N, N>> {
+    chol_lower_scaled_cols(p, s, N)
+}
+
+wide_dispatch! {
+    /// The first `ncols` columns of the lower Cholesky factor `L` of `s P` for a symmetric `P`
+    /// (the result depends on its lower triangle only; the remaining columns are returned as
+    /// zeros), or `None` if the leading `ncols x ncols` block is not positive definite (for
+    /// `ncols = N`: if the matrix is not positive definite). The first `ncols` columns of `L`
+    /// depend only on the first `ncols` columns of `P` and are bitwise the same as those of the
+    /// full factorisation.
+    ///
+    /// Left-looking column loop (whole fixed-length column updates, which unroll and vectorise)
+    /// in the square-root-free `L D L^T` arrangement: with `c_k = L_k sqrt(d_k)` the unscaled
+    /// column `k` and `t_k = c_k / d_k`, column `j` is `c_j = a_j - sum_{k<j} c_k t_k[j]`, so the
+    /// elimination chain from one column to the next holds one division (`1 / d_j`) and no square
+    /// root; the square roots `L_j = c_j / sqrt(d_j)` are taken at the end, off that chain.
+    pub fn chol_lower_scaled_cols<const N: usize>(p: &SMatrix<f64, N, N>, s: f64, ncols: usize)
+        -> Option<SMatrix<f64, N, N>> = chol_lower_scaled_cols_generic;
+}
+
+/// Portable kernel of [`chol_lower_scaled_cols`].
+#[inline(always)]
+fn chol_lower_scaled_cols_generic<const N: usize>(
+    p: &SMatrix<f64, N, N>,
+    s: f64,
+    ncols: usize,
+) -> Option<SMatrix<f64, N, N>> {
+    let ncols = ncols.min(N);
+    let mut c = [[0.0f64; N]; N];
+    let mut t = [[0.0f64; N]; N];
+    let mut piv = [0.0f64; N];
+    for j in 0..ncols {
+        let mut col = [0.0f64; N];
+        for (i, v) in col.iter_mut().enumerate() {
+            *v = p[(i, j)] * s;
+        }
+        for (ck, tk) in c.iter().zip(t.iter()).take(j) {
+            let tkj = tk[j];
+            for i in 0..N {
+                col[i] -= ck[i] * tkj;
+            }
+        }
+        let d = col[j];
+        #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN is not positive definite either
+        if !(d > 0.0) {
+            return None;
+        }
+        piv[j] = d;
+        let inv_d = 1.0 / d;
+        let tj = &mut t[j];
+        for i in 0..N {
+            tj[i] = col[i] * inv_d;
+        }
+        c[j] = col;
+    }
+    let mut out = SMatrix::<f64, N, N>::zeros();
+    for j in 0..ncols {
+        let ljj = piv[j].sqrt();
+        let inv = 1.0 / ljj;
+        let o = &mut out.as_mut_slice()[j * N..(j + 1) * N];
+        o[j] = ljj;
+        for i in (j + 1)..N {
+            o[i] = c[j][i] * inv;
+        }
+    }
+    Some(out)
+}
+
+/// `S^-1 B^T` for `S = L L^T` (`L` lower triangular with positive diagonal, from
+/// [`chol_lower_scaled`]) and `B` given as `N x M`: forward then back substitution per column of
+/// `B^T`, on stack arrays.
+#[inline]
+pub fn chol_solve_transpose<const M: usize, const N: usize>(
+    l: &SMatrix<f64, M, M>,
+    b: &SMatrix<f64, N, M>,
+) -> SMatrix<f64, M, N> {
+    let mut inv_d = [0.0f64; M];
+    for (i, d) in inv_d.iter_mut().enumerate() {
+        *d = 1.0 / l[(i, i)];
+    }
+    let mut out = SMatrix::<f64, M, N>::zeros();
+    for c in 0..N {
+        let mut y = [0.0f64; M];
+        for i in 0..M {
+            let mut v = b[(c, i)];
+            for k in 0..i {
+                v -= l[(i, k)] * y[k];
+            }
+            y[i] = v * inv_d[i];
+        }
+        for i in (0..M).rev() {
+            let mut v = y[i];
+            for k in (i + 1)..M {
+                v -= l[(k, i)] * y[k];
+            }
+            y[i] = v * inv_d[i];
+        }
+        for i in 0..M {
+            out[(i, c)] = y[i];
+        }
+    }
+    out
+}
+
+/// `L^-T D` for a lower-triangular `L` (positive diagonal): back substitution with the
+/// upper-triangular `L^T`, column by column of `D`.
+#[inline]
+pub fn back_substitute_lt<const B: usize, const M: usize>(
+    l: &SMatrix<f64, B, B>,
+    d: &SMatrix<f64, B, M>,
+) -> SMatrix<f64, B, M> {
+    let mut t = *d;
+    for m in 0..M {
+        for i in (0..B).rev() {
+            let mut v = t[(i, m)];
+            for k in (i + 1)..B {
+                v -= l[(k, i)] * t[(k, m)];
+            }
+            t[(i, m)] = v / l[(i, i)];
+        }
+    }
+    t
+}
+
+/// `P -= A B` for `A` (`N x M`) and `B` (`M x N`), by whole columns (vectorised): column `j`
+/// of `A B` is accumulated as `sum_m A[:, m] B[m, j]` and then subtracted.
+#[inline]
+pub fn sub_product<const N: usize, const M: usize>(
+    p: &mut SMatrix<f64, N, N>,
+    a: &SMatrix<f64, N, M>,
+    b: &SMatrix<f64, M, N>,
+) {
+    let (ps, xs) = (p.as_mut_slice(), a.as_slice());
+    for j in 0..N {
+        let mut col = [0.0f64; N];
+        for m in 0..M {
+            let k = b[(m, j)];
+            let xm = &xs[m * N..(m + 1) * N];
+            for i in 0..N {
+                col[i] += xm[i] * k;
+            }
+        }
+        let pj = &mut ps[j * N..(j + 1) * N];
+        for i in 0..N {
+            pj[i] -= col[i];
+        }
+    }
+}
+
+/// `acc += D D^T = sum_k d_k d_k^T` over the columns `d_k` of `d` (lower triangle written; the
+/// upper triangle of `acc` is left for [`mirror_lower`]). Two result columns at a time are
+/// accumulated in registers, from the even row at or above the diagonal (so ~half the
+/// multiply-adds of the full product) with contiguous column loads.
+#[inline]
+pub fn syrk_lower<const N: usize, const K: usize>(
+    acc: &mut SMatrix<f64, N, N>,
+    d: &SMatrix<f64, N, K>,
+) {
+    let ds = d.as_slice();
+    let mut j = 0;
+    while j < N {
+        let two = j + 1 < N;
+        let mut c0 = [0.0f64; N];
+        let mut c1 = [0.0f64; N];
+        for k in 0..K {
+            let dk = &ds[k * N..(k + 1) * N];
+            let a0 = dk[j];
+            let a1 = if two { dk[j + 1] } else { 0.0 };
+            for i in j..N {
+                c0[i] += dk[i] * a0;
+                c1[i] += dk[i] * a1;
+            }
+        }
+        for i in j..N {
+            acc[(i, j)] += c0[i];
+        }
+        if two {
+            for i in (j + 1)..N {
+                acc[(i, j + 1)] += c1[i];
+            }
+        }
+        j += 2;
+    }
+}
+
+/// Largest dimension handled by the register-tiled [`syrk_lower_pair`] kernel (and the row
+/// count of the zero-padded columns of [`syrk_lower_padded`]).
+pub const TILE_MAX: usize = 16;
+
+/// `acc += A A^T + B B^T = sum_k (a_k a_k^T + b_k b_k^T)` over the columns of `a` and `b` (lower
+/// triangle; the upper triangle is left for [`mirror_lower`]).
+///
+/// For `N <= 16` the columns are copied into zero-padded 16-row arrays and the lower triangle
+/// is covered by 8x4 tiles (6 tiles for N = 14): the 32 sums of a tile live in registers
+/// across the whole k loop as four independent accumulation chains (no load/store traffic,
+/// and enough independent chains to hide the add latency). Where the CPU has AVX2 the same
+/// code is compiled for it and selected at run time (`wide_dispatch!`; bitwise the same
+/// results).
+#[inline]
+pub fn syrk_lower_pair<const N: usize>(
+    acc: &mut SMatrix<f64, N, N>,
+    a: &SMatrix<f64, N, N>,
+    b: &SMatrix<f64, N, N>,
+) {
+    if N > TILE_MAX {
+        // (large states: column axpy kernel)
+        syrk_lower(acc, a);
+        syrk_lower(acc, b);
+        return;
+    }
+    let mut cols = [[0.0f64; TILE_MAX]; TILE_MAX * 2];
+    let (sa, sb) = (a.as_slice(), b.as_slice());
+    for k in 0..N {
+        cols[2 * k][..N].copy_from_slice(&sa[k * N..(k + 1) * N]);
+        cols[2 * k + 1][..N].copy_from_slice(&sb[k * N..(k + 1) * N]);
+    }
+    syrk_lower_padded(acc, &cols[..2 * N]);
+}
+
+wide_dispatch! {
+    /// `acc += sum_k c_k c_k^T` (lower triangle) over zero-padded columns: the widest build of
+    /// [`syrk_lower_padded_generic`] the CPU runs (bitwise the same results).
+    pub fn syrk_lower_padded<const N: usize>(acc: &mut SMatrix<f64, N, N>, cols: &[[f64; TILE_MAX]]) -> ()
+        = syrk_lower_padded_generic;
+}
+
+/// Rows of a tile of [`syrk_lower_padded_generic`].
+const TILE_ROWS: usize = 8;
+/// Columns of a tile of [`syrk_lower_padded_generic`].
+const TILE_COLS: usize = 4;
+
+/// Portable kernel of [`syrk_lower_padded`]: 8x4 tiles (rows `ib..ib + 8`, columns
+/// `jb..jb + 4`) that reach the lower triangle, each accumulated over all columns in
+/// registers (4 independent 8-lane chains).
+#[inline(always)]
+fn syrk_lower_padded_generic<const N: usize>(
+    acc: &mut SMatrix<f64, N, N>,
+    cols: &[[f64; TILE_MAX]],
+) {
+    let mut jb = 0;
+    while jb < N {
+        let mut ib = (jb / TILE_ROWS) * TILE_ROWS;
+        while ib < N {
+            let mut s = [[0.0f64; TILE_ROWS]; TILE_COLS];
+            for c in cols {
+                let x: &[f64; TILE_ROWS] = c[ib..ib + TILE_ROWS]
+                    .try_into()
+                    .unwrap_or(&[0.0; TILE_ROWS]);
+                let y: &[f64; TILE_COLS] = c[jb..jb + TILE_COLS]
+                    .try_into()
+                    .unwrap_or(&[0.0; TILE_COLS]);
+                for (sc, yc) in s.iter_mut().zip(y) {
+                    for r in 0..TILE_ROWS {
+                        sc[r] += x[r] * yc;
+                    }
+                }
+            }
+            for (cc, sc) in s.iter().enumerate() {
+                let j = jb + cc;
+                for (r, v) in sc.iter().enumerate() {
+                    let i = ib + r;
+                    if i < N && j < N && i >= j {
+                        acc[(i, j)] += v;
+                    }
+                }
+            }
+            ib += TILE_ROWS;
+        }
+        jb += TILE_COLS;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+    use rand_distr::StandardNormal;
+
+    fn randn(rng: &mut ChaCha8Rng) -> f64 {
+        rng.sample(StandardNormal)
+    }
+
+    /// A random symmetric positive definite N x N matrix.
+    fn random_spd<const N: usize>(rng: &mut ChaCha8Rng) -> SMatrix<f64, N, N> {
+        let a = SMatrix::<f64, N, N>::from_fn(|_, _| randn(rng));
+        a * a.transpose() * 0.1 + SMatrix::<f64, N, N>::identity() * 0.05
+    }
+
+    #[test]
+    fn wide_kernels_are_bitwise_portable() {
+        // the run-time selected (AVX2 where available) builds equal the portable builds bitwise
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..50 {
+            let p = random_spd::<14>(&mut rng);
+            for ncols in [3, 9, 14] {
+                let a = chol_lower_scaled_cols(&p, 2.5, ncols).unwrap();
+                let b = chol_lower_scaled_cols_generic(&p, 2.5, ncols).unwrap();
+                assert_eq!(a.as_slice(), b.as_slice());
+            }
+            let l = chol_lower_scaled(&p, 1.0).unwrap();
+            assert!((l * l.transpose() - p).norm() < 1e-12 * p.norm());
+            let mut cols = [[0.0f64; TILE_MAX]; 22];
+            for c in cols.iter_mut() {
+                for v in c.iter_mut().take(14) {
+                    *v = randn(&mut rng);
+                }
+            }
+            let (mut a, mut b) = (
+                SMatrix::<f64, 14, 14>::zeros(),
+                SMatrix::<f64, 14, 14>::zeros(),
+            );
+            syrk_lower_padded(&mut a, &cols);
+            syrk_lower_padded_generic(&mut b, &cols);
+            assert_eq!(a.as_slice(), b.as_slice());
+            // and it is the lower triangle of sum c c^T
+            let mut want = SMatrix::<f64, 14, 14>::zeros();
+            for c in &cols {
+                let v = SVector::<f64, 14>::from_column_slice(&c[..14]);
+                want += v * v.transpose();
+            }
+            for j in 0..14 {
+                for i in 0..14 {
+                    let expect = if i >= j { want[(i, j)] } else { 0.0 };
+                    assert!((a[(i, j)] - expect).abs() < 1e-12 * want.norm());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rank_k_updates_and_solves_match_dense_algebra() {
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        let a = SMatrix::<f64, 5, 5>::from_fn(|_, _| randn(&mut rng));
+        let b = SMatrix::<f64, 5, 5>::from_fn(|_, _| randn(&mut rng));
+        // syrk_lower_pair (tiled) and syrk_lower (column kernel): the lower triangle of
+        // A A^T + B B^T, mirrored by mirror_lower
+        let want = a * a.transpose() + b * b.transpose();
+        let (mut p, mut q) = (SMatrix::<f64, 5, 5>::zeros(), SMatrix::<f64, 5, 5>::zeros());
+        syrk_lower_pair(&mut p, &a, &b);
+        syrk_lower(&mut q, &a);
+        syrk_lower(&mut q, &b);
+        mirror_lower(&mut p);
+        mirror_lower(&mut q);
+        assert!((p - want).norm() < 1e-12 * want.norm());
+        assert!((q - want).norm() < 1e-12 * want.norm());
+        // solves with a Cholesky factor
+        let s = random_spd::<3>(&mut rng);
+        let l = chol_lower_scaled(&s, 1.0).unwrap();
+        let x = SMatrix::<f64, 5, 3>::from_fn(|_, _| randn(&mut rng));
+        let want = s.try_inverse().unwrap() * x.transpose();
+        assert!((chol_solve_transpose(&l, &x) - want).norm() < 1e-10 * want.norm());
+        let d = SMatrix::<f64, 3, 2>::from_fn(|_, _| randn(&mut rng));
+        let want = l.transpose().try_inverse().unwrap() * d;
+        assert!((back_substitute_lt(&l, &d) - want).norm() < 1e-12 * want.norm());
+        // P -= A B
+        let c = SMatrix::<f64, 5, 3>::from_fn(|_, _| randn(&mut rng));
+        let e = SMatrix::<f64, 3, 5>::from_fn(|_, _| randn(&mut rng));
+        let mut p2 = p;
+        sub_product(&mut p2, &c, &e);
+        assert!((p2 - (p - c * e)).norm() < 1e-12 * p.norm());
+        // symmetrise, column, finiteness, indefiniteness
+        let mut m = a;
+        symmetrise(&mut m);
+        assert_eq!(m, m.transpose());
+        assert!((m - (a + a.transpose()) * 0.5).norm() < 1e-15 * a.norm());
+        assert_eq!(column(&a, 2), a.column(2).into_owned());
+        assert!(all_finite(&a));
+        m[(4, 1)] = f64::NAN;
+        assert!(!all_finite(&m));
+        m[(4, 1)] = f64::INFINITY;
+        assert!(!all_finite(&m));
+        let bad = SMatrix::<f64, 2, 2>::new(1.0, 2.0, 2.0, 1.0);
+        assert!(chol_lower_scaled(&bad, 1.0).is_none());
+        assert!(chol_lower_scaled_cols(&bad, 1.0, 1).is_some());
+    }
+}
