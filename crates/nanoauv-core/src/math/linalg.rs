@@ -260,7 +260,7 @@ pub fn syrk_lower<const N: usize, const K: usize>(
 
 /// Largest dimension handled by the register-tiled [`syrk_lower_pair`] kernel (and the row
 /// count of the zero-padded columns of [`syrk_lower_padded`]).
-pub const TILE_MAX: usize = 16;
+pub(crate) const TILE_MAX: usize = 16;
 
 /// `acc += A A^T + B B^T = sum_k (a_k a_k^T + b_k b_k^T)` over the columns of `a` and `b` (lower
 /// triangle; the upper triangle is left for [`mirror_lower`]).
@@ -295,7 +295,7 @@ pub fn syrk_lower_pair<const N: usize>(
 wide_dispatch! {
     /// `acc += sum_k c_k c_k^T` (lower triangle) over zero-padded columns: the widest build of
     /// [`syrk_lower_padded_generic`] the CPU runs (bitwise the same results).
-    pub fn syrk_lower_padded<const N: usize>(acc: &mut SMatrix<f64, N, N>, cols: &[[f64; TILE_MAX]]) -> ()
+    pub(crate) fn syrk_lower_padded<const N: usize>(acc: &mut SMatrix<f64, N, N>, cols: &[[f64; TILE_MAX]]) -> ()
         = syrk_lower_padded_generic;
 }
 

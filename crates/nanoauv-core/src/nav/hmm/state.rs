@@ -121,7 +121,7 @@ impl NedPositionState<HMM_DIM> for HmmState {
     }
 }
 
-/// The HMM state in lane form (`T = f64` for one state, [`F64x4`] for four sigma points):
+/// The HMM state in lane form (`T = f64` for one state, [`F64x4`](crate::math::lanes::F64x4) for four sigma points):
 /// body velocity, attitude quaternion `[w, x, y, z]`, horizontal current, NED position.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct HmmLanes<T> {

@@ -467,3 +467,26 @@ fn alpha_1e3_noisy_run_does_not_diverge() {
     // the AHRS innovation never shows a 2 pi wrap
     assert!(st.max_ahrs_innov_deg < 10.0, "{st:?}");
 }
+
+#[test]
+fn filter_cycle_does_not_allocate() {
+    let h = hydro();
+    let tau = turn_tau(&h, 0.5, 0.05);
+    let trim = Trim::default();
+    let init = NavEstimate {
+        pos_n: Vec3::new(1.0, 2.0, 10.0),
+        q: quat_from_euler(&Vec3::new(0.1, 0.05, 1.0)),
+        nu: Vec6::new(0.5, 0.02, 0.01, 0.01, -0.02, 0.05),
+    };
+    let mut f = HmmUkf::new(&HmmParams::default(), h, &init, K_P, P0, DT).unwrap();
+    let e = euler_from_quat(&init.q) + Vec3::new(0.01, -0.005, 0.02);
+    let n = crate::nav::test_alloc::count_allocs(|| {
+        f.predict(&tau, &trim).unwrap();
+        f.update_ahrs(&e).unwrap();
+        f.update_depth(K_P * 10.2 + P0).unwrap();
+        f.update_usbl(&Vec3::new(1.3, 2.1, 10.1), 1.0).unwrap();
+        let _ = f.std_devs();
+        let _ = f.estimate();
+    });
+    assert_eq!(n, 0, "allocations in one filter cycle");
+}

@@ -25,22 +25,21 @@ impl SinsUkf {
 
     /// Depth update (the paper's unlabelled depth measurement model, Sec. Navigation Filter):
     /// absolute pressure `p_pa` (Pa), `h = k_p d + p0` with `d` the NED down position. Returns
-    /// the innovation (Pa). Shared with every filter: [`PositionAiding::update_depth`].
-    ///
-    /// [`PositionAiding::update_depth`]: crate::nav::aiding::PositionAiding::update_depth
-    pub fn update_depth(&mut self, p_pa: f64) -> Result<f64, Divergence> {
+    /// the innovation (Pa). Shared with every filter: [`PositionAiding::update_depth`](crate::nav::PositionAiding::update_depth).
+    pub fn update_depth(&mut self, p_pa: f64) -> std::result::Result<f64, Divergence> {
         self.aiding.update_depth(&mut self.ukf, p_pa)
     }
 
     /// USBL update (paper `eq:usbl_simulation`): NED fix `fix_n` (m), `h = eta1`,
     /// `R = (usbl_std_m * accuracy_m)^2 I` where `accuracy_m` is the range-dependent fix
     /// accuracy (e.g. `UsblModel::predicted_fix_std(range)`). Returns the innovation (m).
-    /// Shared with every filter: [`PositionAiding::update_usbl`] (this filter accepts an
-    /// accuracy `<= 0`, see [`PositionAiding::usbl_refuses_nonpositive_accuracy`]).
-    ///
-    /// [`PositionAiding::update_usbl`]: crate::nav::aiding::PositionAiding::update_usbl
-    /// [`PositionAiding::usbl_refuses_nonpositive_accuracy`]: crate::nav::aiding::PositionAiding::usbl_refuses_nonpositive_accuracy
-    pub fn update_usbl(&mut self, fix_n: &Vec3, accuracy_m: f64) -> Result<Vec3, Divergence> {
+    /// Shared with every filter: [`PositionAiding::update_usbl`](crate::nav::PositionAiding::update_usbl) (this filter accepts an
+    /// accuracy `<= 0`, see `PositionAiding::usbl_refuses_nonpositive_accuracy`).
+    pub fn update_usbl(
+        &mut self,
+        fix_n: &Vec3,
+        accuracy_m: f64,
+    ) -> std::result::Result<Vec3, Divergence> {
         self.aiding.update_usbl(&mut self.ukf, fix_n, accuracy_m)
     }
 }

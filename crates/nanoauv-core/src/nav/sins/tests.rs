@@ -246,7 +246,7 @@ fn block_updates_match_full_updates() {
     // The block updates draw their sigma points from the block-first Cholesky factor, the
     // full update from the factor in state order: for the linear depth and USBL models the
     // two are the same update (to rounding); for the nonlinear magnetometer they are two
-    // square roots of the same covariance and agree in the UT's order (the test in ukf.rs
+    // square roots of the same covariance and agree in the UT's order (the test in ukf/tests.rs
     // checks update_block against the full update of the block-first state to rounding).
     let c = Circle {
         u: 0.5,
