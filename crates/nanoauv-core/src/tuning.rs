@@ -12,10 +12,29 @@
 //! * Seeds: the paper's "for each trajectory, a new seed is chosen" read as [`SeedMode::Fixed`]
 //!   (one seed per trajectory for the whole study: a deterministic objective) or
 //!   [`SeedMode::Fresh`] (new seeds at every evaluation: a noisy objective).
+//! * The tuning vector a: five log10 covariance multipliers, each finite with `|a_i| <=`
+//!   [`TUNING_LIMIT`] ([`check_tuning_vector`], the one check of that range).
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{check_range, Result};
+use crate::error::{check_range, NanoauvError, Result};
+
+/// The largest allowed `|a_i|` of a tuning vector (log10 covariance multiplier).
+pub const TUNING_LIMIT: f64 = 10.0;
+
+/// Check that every entry of a tuning vector is finite with `|a_i| <=` [`TUNING_LIMIT`]; the
+/// error names the entry `{name}[i]` (e.g. `params[1][3]` for row 1 of a parameter matrix).
+pub fn check_tuning_vector(name: &str, a: &[f64]) -> Result<()> {
+    for (i, v) in a.iter().enumerate() {
+        if !v.is_finite() || v.abs() > TUNING_LIMIT {
+            return Err(NanoauvError::param(
+                format!("{name}[{i}]"),
+                format!("{v} is out of range: must be finite with |a| <= {TUNING_LIMIT}"),
+            ));
+        }
+    }
+    Ok(())
+}
 
 /// The Euler-angle error statistic `g`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -223,5 +242,23 @@ impl TunerParams {
     /// Validate; errors name `{prefix}.field`.
     pub fn validate(&self, prefix: &str) -> Result<()> {
         self.pso.validate(&format!("{prefix}.pso"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tuning_vector_range_names_the_entry() {
+        assert!(check_tuning_vector("params", &[10.0, -10.0, 0.0, 3.5, -2.0]).is_ok());
+        let e = check_tuning_vector("params[1]", &[0.0, 0.0, 0.0, 12.0, 0.0]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "invalid parameter `params[1][3]`: 12 is out of range: must be finite with |a| <= 10"
+        );
+        for bad in [f64::NAN, f64::INFINITY, -10.5] {
+            assert!(check_tuning_vector("a", &[bad]).is_err());
+        }
     }
 }

@@ -60,17 +60,39 @@ const LAWNMOWER: [[f64; 3]; 6] = [
     [34.0, 32.0, 12.0],
 ];
 
+/// The start point of every built-in mission and of user waypoint lists, NED, m.
+pub const START_POSITION_N: [f64; 3] = [0.0, 0.0, 10.0];
+/// The start heading of every built-in mission and of user waypoint lists (north), rad.
+pub const START_HEADING: f64 = 0.0;
+
+/// The built-in trajectories: name, random-stream id and waypoints.
+const BUILTINS: [(&str, u32, &[[f64; 3]]); 3] = [
+    ("spiral", 1, &SPIRAL),
+    ("zigzag", 2, &ZIGZAG),
+    ("lawnmower", 3, &LAWNMOWER),
+];
+
+const BUILTIN_NAMES: [&str; BUILTINS.len()] = {
+    let mut names = [""; BUILTINS.len()];
+    let mut i = 0;
+    while i < BUILTINS.len() {
+        names[i] = BUILTINS[i].0;
+        i += 1;
+    }
+    names
+};
+
 /// Names of the built-in trajectories.
 pub fn builtin_names() -> &'static [&'static str] {
-    &["spiral", "zigzag", "lawnmower"]
+    &BUILTIN_NAMES
 }
 
 fn from_table(name: &str, id: u32, table: &[[f64; 3]]) -> Trajectory {
     Trajectory {
         name: name.to_string(),
         id,
-        start_n: Vec3::new(0.0, 0.0, 10.0),
-        start_psi: 0.0,
+        start_n: Vec3::from(START_POSITION_N),
+        start_psi: START_HEADING,
         waypoints: table.iter().map(|w| Vec3::new(w[0], w[1], w[2])).collect(),
     }
 }
@@ -78,16 +100,30 @@ fn from_table(name: &str, id: u32, table: &[[f64; 3]]) -> Trajectory {
 impl Trajectory {
     /// A built-in trajectory by name.
     pub fn builtin(name: &str) -> Result<Self> {
-        match name {
-            "spiral" => Ok(from_table("spiral", 1, &SPIRAL)),
-            "zigzag" => Ok(from_table("zigzag", 2, &ZIGZAG)),
-            "lawnmower" => Ok(from_table("lawnmower", 3, &LAWNMOWER)),
-            _ => Err(NanoauvError::UnknownName {
+        match BUILTINS.iter().find(|(n, _, _)| *n == name) {
+            Some((n, id, table)) => Ok(from_table(n, *id, table)),
+            None => Err(NanoauvError::UnknownName {
                 kind: "trajectory".into(),
                 name: name.into(),
                 allowed: builtin_names().join(", "),
             }),
         }
+    }
+
+    /// A user trajectory from NED waypoints, flown from the standard start
+    /// ([`START_POSITION_N`], heading [`START_HEADING`]); validated as in [`Trajectory::custom`].
+    pub fn custom_from_start(
+        waypoints: &[[f64; 3]],
+        min_depth: f64,
+        max_depth: f64,
+    ) -> Result<Self> {
+        Self::custom(
+            waypoints,
+            Vec3::from(START_POSITION_N),
+            START_HEADING,
+            min_depth,
+            max_depth,
+        )
     }
 
     /// A user trajectory from NED waypoints; the vehicle starts at `start_n` heading `start_psi`.
@@ -150,7 +186,14 @@ mod tests {
             let t = Trajectory::builtin(n).unwrap();
             assert_eq!(t.start_n, Vec3::new(0.0, 0.0, 10.0));
             assert!(t.waypoints.len() >= 5);
+            assert_eq!(&t.name, n);
         }
+        assert_eq!(builtin_names(), ["spiral", "zigzag", "lawnmower"]);
+        let ids: Vec<u32> = builtin_names()
+            .iter()
+            .map(|n| Trajectory::builtin(n).unwrap().id)
+            .collect();
+        assert_eq!(ids, [1, 2, 3]);
         assert!(matches!(
             Trajectory::builtin("circle"),
             Err(NanoauvError::UnknownName { .. })

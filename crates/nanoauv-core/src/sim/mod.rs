@@ -1,13 +1,27 @@
 //! The closed GNC loop: truth, sensors, navigation, planning, guidance, control, metrics.
+//!
+//! * [`options`]: what a run is asked to do (navigation, loop, mission, switches);
+//! * [`prepared`]: what depends only on the configuration (nominal model, LQR design);
+//! * `state`, `navigator`, `step`, `crash`: one run in progress, its navigator dispatch, one
+//!   simulation step and the crash and goal tests;
+//! * [`run()`]: the entry, [`log`] and [`metrics`]: what a run records and returns.
 
 pub mod config;
+mod crash;
 pub mod log;
 pub mod metrics;
+mod navigator;
+pub mod options;
+pub mod prepared;
 pub mod profile;
 pub mod run;
+mod state;
+mod step;
 
 pub use config::{SimConfig, SimParams};
 pub use log::{RunLog, Table};
 pub use metrics::{CrashReason, RunSummary};
+pub use options::{LoopMode, Mission, Navigation, RunOptions};
+pub use prepared::Prepared;
 pub use profile::{switches, Profile, Switch, SwitchKind, PROFILE_NAMES};
-pub use run::{run, LoopMode, Mission, Navigation, Prepared, RunOptions};
+pub use run::run;
