@@ -26,12 +26,13 @@ __all__ = [
     "DEFAULT_OUTAGES",
 ]
 
-TRAJECTORIES = ("spiral", "zigzag", "lawnmower")
+#: The built-in trajectories (owned by the core).
+TRAJECTORIES: tuple[str, ...] = tuple(_core.trajectory_names())
 NAVIGATIONS = ("truth", "sins", "hmm")
 FILTERS = ("sins", "hmm")
 LOOPS = ("closed", "open")
-#: The paper's optimisation setup: one 30 s USBL outage (we place it at t = 120 s).
-DEFAULT_OUTAGES: tuple[tuple[float, float], ...] = ((120.0, 30.0),)
+#: The paper's optimisation setup: one 30 s USBL outage (we place it at t = 120 s; owned by the core).
+DEFAULT_OUTAGES: tuple[tuple[float, float], ...] = tuple((float(s), float(d)) for s, d in _core.default_outages())
 
 
 def _choice(name: str, value: Any, allowed: Sequence[str]) -> str:
@@ -41,6 +42,7 @@ def _choice(name: str, value: Any, allowed: Sequence[str]) -> str:
 
 
 def _outages(outages: Iterable[Any] | None, name: str = "outages") -> list[tuple[float, float]]:
+    """Outage windows as (start_s, duration_s) float pairs; the core checks their range."""
     if outages is None:
         return []
     out = []
@@ -53,13 +55,12 @@ def _outages(outages: Iterable[Any] | None, name: str = "outages") -> list[tuple
             s, d = (float(x) for x in o)
         except (TypeError, ValueError):
             raise ValueError(f"{name}[{i}] must be a (start_s, duration_s) pair, got {o!r}") from None
-        if not (math.isfinite(s) and math.isfinite(d)) or s < 0 or d < 0:
-            raise ValueError(f"{name}[{i}] must be finite with start_s >= 0 and duration_s >= 0, got {o!r}")
         out.append((s, d))
     return out
 
 
 def _params_matrix(params: Any, name: str = "params") -> np.ndarray:
+    """Tuning vectors as a contiguous (m, 5) float array; the core checks their range."""
     try:
         a = np.asarray(params, dtype=float)
     except (TypeError, ValueError):
@@ -68,10 +69,6 @@ def _params_matrix(params: Any, name: str = "params") -> np.ndarray:
         a = a[None, :]
     if a.ndim != 2 or a.shape[1] != 5 or a.shape[0] == 0:
         raise ValueError(f"{name} must have shape (5,) or (m, 5) with m >= 1, got {np.shape(params)}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite (no NaN or infinity)")
-    if np.any(np.abs(a) > 10):
-        raise ValueError(f"{name}: every entry must satisfy |a_i| <= 10 (log10 covariance multipliers)")
     return np.ascontiguousarray(a)
 
 
@@ -164,7 +161,7 @@ def simulate(
         if trajectory == "static":
             if duration_s is None:
                 raise ValueError("duration_s is required for trajectory='static'")
-            out = _core.simulate(static_position=(0.0, 0.0, 10.0), **kwargs)
+            out = _core.simulate(static_position=_core.start_position(), **kwargs)
         else:
             _choice("trajectory", trajectory, TRAJECTORIES + ("static",))
             out = _core.simulate(trajectory=trajectory, **kwargs)
@@ -256,10 +253,7 @@ def evaluate(
     df = pd.DataFrame({"param_index": job_p, "trajectory": job_t, "seed": job_s})
     for k in range(5):
         df[f"a{k + 1}"] = a[job_p, k]
-    for col in ("rms_position_error_m", "rms_euler_error_deg", "max_tracking_error_m", "rms_tracking_error_m",
-                "final_distance_m", "goal_reached", "crashed", "crash_reason", "sim_time_s", "nominal_duration_s",
-                "samples", "sum_sq_position_error", "sum_sq_euler_error", "sum_sq_roll_error",
-                "sum_sq_pitch_error", "sum_sq_yaw_error", "max_rms_euler_angle_error_deg"):
+    for col in _core.summary_columns():
         df[col] = out[col]
     return df
 

@@ -35,6 +35,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from . import _core
+
 __all__ = ["main", "run_compare", "build_report", "load_settings", "Settings", "SCALES", "PAPER_TUNING"]
 
 if sys.version_info >= (3, 11):
@@ -42,7 +44,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-_TRAJECTORIES = ("spiral", "zigzag", "lawnmower")
+_TRAJECTORIES = tuple(_core.trajectory_names())
 _OPTIMIZERS = ("bo", "pso", "random")
 
 #: Paper table 4: (nominal, best, worst) J per (filter, loop), m.
@@ -90,10 +92,8 @@ def _outage_list(path: str, v: Any) -> list[tuple[float, float]]:
         if (not isinstance(o, list) or len(o) != 2
                 or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in o)):
             raise _err(where, f"expected a [start_s, duration_s] pair of numbers, got {o!r}")
-        s, d = float(o[0]), float(o[1])
-        if not (math.isfinite(s) and math.isfinite(d)) or s < 0 or d < 0:
-            raise _err(where, f"start_s and duration_s must be finite and >= 0, got {o!r}")
-        out.append((s, d))
+        out.append((float(o[0]), float(o[1])))
+    _core.check_outages(out, path)  # the core's rules; the error names `path[i]`
     return out
 
 
@@ -238,11 +238,8 @@ def _outages_arg(args: argparse.Namespace, settings: Settings, key: str, default
     if getattr(args, "no_outages", False):
         return []
     if getattr(args, "outage", None):
-        out = []
-        for s, d in args.outage:
-            if not (math.isfinite(s) and math.isfinite(d)) or s < 0 or d < 0:
-                raise CliError(f"--outage {s} {d}: start and duration must be finite and >= 0")
-            out.append((s, d))
+        out = [(float(s), float(d)) for s, d in args.outage]
+        _core.check_outages(out, "--outage")  # the core's rules; the error names `--outage[i]`
         return out
     return [tuple(o) for o in settings.scenario.get(key, default)]
 
@@ -734,21 +731,17 @@ _nonneg_int = _int_at_least(0)
 
 
 def _param(s: str) -> float:
+    """A number; the core checks the range (|a| <= 10) and names the entry."""
     try:
-        v = float(s)
+        return float(s)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {s!r}") from None
-    if not math.isfinite(v) or abs(v) > 10:
-        raise argparse.ArgumentTypeError(f"a tuning parameter must be finite with |a| <= 10, got {s}")
-    return v
 
 
 def build_parser() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     g = common.add_argument_group("common options")
     g.add_argument("--config", metavar="FILE.toml", help="parameter overrides (see `nanoauv config --dump`)")
-    from . import _core
-
     g.add_argument("--profile", choices=tuple(_core.profile_names()), default=None,
                    help="defaults the overrides apply to: the paper's system (default) or ours")
     g.add_argument("--workers", type=_positive_int, metavar="N",

@@ -89,10 +89,8 @@ def _merge(base: dict[str, Any], over: Mapping[str, Any], path: str = "") -> dic
         if not isinstance(key, str):
             raise _core.ConfigError(f"invalid config at `{path}`: keys must be strings, got {key!r}")
         where = f"{path}.{key}" if path else key
-        if key not in base:
-            allowed = ", ".join(sorted(base)) if isinstance(base, dict) else ""
-            raise _core.ConfigError(f"invalid config at `{where}`: unknown key; allowed here: {allowed}")
-        if isinstance(base[key], dict):
+        # An unknown key is copied as it is: the core rejects it, naming the key path.
+        if isinstance(base.get(key), dict):
             if not isinstance(value, Mapping):
                 raise _core.ConfigError(f"invalid config at `{where}`: expected a table, got {type(value).__name__}")
             out[key] = _merge(base[key], value, where)

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from . import _core
 from ._api import FILTERS, LOOPS, TRAJECTORIES, evaluate
 
 __all__ = [
@@ -42,9 +43,6 @@ PAPER_RUNS = 360
 PAPER_GOALS_REACHED: dict[str, int] = {"SINS nominal": 295, "SINS OL-tuned": 339, "SINS CL-tuned": 344}
 
 _CASE_LABEL = {None: "nominal", "nominal": "nominal", "open": "OL-tuned", "closed": "CL-tuned"}
-_METRICS = ("rms_position_error_m", "rms_euler_error_deg", "max_tracking_error_m", "rms_tracking_error_m",
-            "final_distance_m", "goal_reached", "crashed", "crash_reason", "sim_time_s", "nominal_duration_s",
-            "samples", "sum_sq_position_error", "sum_sq_euler_error")
 
 
 def config_name(filter: str, tuned_for: str | None) -> str:
@@ -57,8 +55,9 @@ def _params5(name: str, p: Any) -> list[float]:
         v = [float(x) for x in (np.zeros(5) if p is None else np.asarray(p, dtype=float).ravel())]
     except (TypeError, ValueError):
         raise ValueError(f"configs[{name!r}].params must be 5 numbers") from None
-    if len(v) != 5 or not all(math.isfinite(x) for x in v):
-        raise ValueError(f"configs[{name!r}].params must be 5 finite numbers, got {p!r}")
+    if len(v) != 5:
+        raise ValueError(f"configs[{name!r}].params must be 5 numbers, got {p!r}")
+    _core.check_params(v, f"configs[{name!r}].params")  # the core's range rule
     return v
 
 
@@ -146,7 +145,7 @@ def monte_carlo(
     order = {c["name"]: i for i, c in enumerate(cfgs)}
     df["_order"] = df["config"].map(order)
     df = df.sort_values(["_order", "trajectory", "seed"], kind="stable").drop(columns=["_order", "param_index"])
-    cols = ["config", "filter", "a1", "a2", "a3", "a4", "a5", "trajectory", "seed"] + [m for m in _METRICS if m in df]
+    cols = ["config", "filter", "a1", "a2", "a3", "a4", "a5", "trajectory", "seed"] + [m for m in _core.summary_columns() if m in df]
     return df[cols].reset_index(drop=True)
 
 

@@ -17,6 +17,8 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from . import _core
+
 __all__ = [
     "plot_trajectories",
     "plot_monte_carlo",
@@ -193,27 +195,17 @@ def plot_tuning_results(table: pd.DataFrame, path: str | Path, *,
     return _save(fig, path, formats)
 
 
-def allan_deviation(y: np.ndarray, dt: float, taus: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Overlapping Allan deviation of samples ``y`` (rate/specific-force/field) at sample period ``dt``.
+def allan_deviation(y: np.ndarray, dt: float, taus: np.ndarray | None = None,
+                    points_per_decade: int = 10) -> tuple[np.ndarray, np.ndarray]:
+    """Overlapping Allan deviation of samples ``y`` (rate/specific-force/field) at sample period ``dt``
+    (computed by the core, ``sensors/allan.rs``).
 
-    Returns ``(tau, adev)``; ``taus`` default: about 10 per decade from dt to a ninth of the record.
+    Returns ``(tau, adev)``; ``taus`` default: ``points_per_decade`` per decade from dt to a third
+    of the record.
     """
-    y = np.asarray(y, dtype=float)
-    n = len(y)
-    if n < 9:
-        raise ValueError("allan_deviation needs at least 9 samples")
-    theta = np.concatenate([[0.0], np.cumsum(y - y.mean())]) * dt
-    if taus is None:
-        ms = np.unique(np.round(np.logspace(0, math.log10(n // 9), 10 * max(1, int(math.log10(n // 9)) + 1))))
-    else:
-        ms = np.unique(np.round(np.asarray(taus) / dt))
-    ms = ms[(ms >= 1) & (ms <= (n - 1) // 2)].astype(int)
-    adev = np.empty(len(ms))
-    for i, m in enumerate(ms):
-        d = theta[2 * m:] - 2 * theta[m:-m] + theta[: len(theta) - 2 * m]
-        tau = m * dt
-        adev[i] = math.sqrt(np.mean(d * d) / (2 * tau * tau))
-    return ms * dt, adev
+    y = np.ascontiguousarray(y, dtype=float).ravel()
+    tl = None if taus is None else [float(t) for t in np.asarray(taus, dtype=float).ravel()]
+    return _core.allan_deviation(y, float(dt), taus=tl, points_per_decade=int(points_per_decade))
 
 
 def _noise_params(cfg: Mapping[str, Any]) -> dict[str, dict[str, np.ndarray]]:

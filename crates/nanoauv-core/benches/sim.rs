@@ -6,7 +6,7 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nanoauv_core::eval::{evaluate_batch, BatchSpec, EvalJob};
-use nanoauv_core::scenario::Trajectory;
+use nanoauv_core::scenario::{builtin_names, Trajectory};
 use nanoauv_core::sim::{run, LoopMode, Mission, Navigation, Prepared, RunOptions, SimConfig};
 
 fn opts(navigation: Navigation, loop_mode: LoopMode) -> RunOptions {
@@ -39,7 +39,7 @@ fn whole_runs(c: &mut Criterion) {
 
 fn one_evaluation(c: &mut Criterion) {
     let prep = Prepared::new(SimConfig::default()).unwrap();
-    let trajectories: Vec<Trajectory> = ["spiral", "zigzag", "lawnmower"]
+    let trajectories: Vec<Trajectory> = builtin_names()
         .iter()
         .map(|n| Trajectory::builtin(n).unwrap())
         .collect();

@@ -11,6 +11,7 @@ use rayon::prelude::*;
 use crate::error::{NanoauvError, Result};
 use crate::scenario::{Outage, Trajectory};
 use crate::sim::{run, LoopMode, Mission, Navigation, Prepared, RunOptions, RunSummary};
+use crate::tuning::check_tuning_vector;
 
 /// One run of a batch.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,8 +45,57 @@ pub struct BatchSpec {
     pub mismatch: bool,
 }
 
+/// The jobs of a batch given as parallel lists (the Python-facing form): job `i` runs tuning
+/// vector `params[job_param[i]]` on the built-in trajectory `job_trajectory[i]` with seed
+/// `job_seed[i]`. Returns the trajectories (each built once, in order of first use) and the jobs
+/// indexing them.
+pub fn jobs_from_lists(
+    params: &[[f64; 5]],
+    job_param: &[usize],
+    job_trajectory: &[String],
+    job_seed: &[u64],
+) -> Result<(Vec<Trajectory>, Vec<EvalJob>)> {
+    if job_param.len() != job_trajectory.len() || job_param.len() != job_seed.len() {
+        return Err(NanoauvError::param(
+            "jobs",
+            format!(
+                "job lists must have equal length, got {}, {} and {}",
+                job_param.len(),
+                job_trajectory.len(),
+                job_seed.len()
+            ),
+        ));
+    }
+    let mut trajectories: Vec<Trajectory> = Vec::new();
+    let mut jobs = Vec::with_capacity(job_param.len());
+    for ((&pi, name), &seed) in job_param.iter().zip(job_trajectory).zip(job_seed) {
+        let Some(row) = params.get(pi) else {
+            return Err(NanoauvError::param(
+                "job_param",
+                format!("index {pi} out of range (m = {})", params.len()),
+            ));
+        };
+        let ti = match trajectories.iter().position(|t| &t.name == name) {
+            Some(i) => i,
+            None => {
+                trajectories.push(Trajectory::builtin(name)?);
+                trajectories.len() - 1
+            }
+        };
+        jobs.push(EvalJob {
+            param_index: pi,
+            params: *row,
+            trajectory: ti,
+            seed,
+        });
+    }
+    Ok((trajectories, jobs))
+}
+
 /// Run every job; `threads` = None uses rayon's global pool. `cancel` aborts the batch with
-/// [`NanoauvError::Cancelled`]; `done` counts finished jobs (for progress bars).
+/// [`NanoauvError::Cancelled`]; `done` counts finished jobs (for progress bars). Every job's
+/// tuning vector is checked before any runs; an error names the entry
+/// `params[param_index][i]`.
 pub fn evaluate_batch(
     prep: &Prepared,
     spec: &BatchSpec,
@@ -55,6 +105,7 @@ pub fn evaluate_batch(
     done: Option<&AtomicUsize>,
 ) -> Result<Vec<RunSummary>> {
     for j in jobs {
+        check_tuning_vector(&format!("params[{}]", j.param_index), &j.params)?;
         if j.trajectory >= spec.trajectories.len() {
             return Err(NanoauvError::param(
                 "trajectory",
@@ -94,5 +145,53 @@ pub fn evaluate_batch(
                 .map_err(|e| NanoauvError::param("threads", e.to_string()))?;
             pool.install(|| jobs.par_iter().map(one).collect())
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn job_lists_share_trajectories_and_check_indices() {
+        let params = [[0.0; 5], [1.0, 0.0, 0.0, 0.0, 0.0]];
+        let names: Vec<String> = ["zigzag", "spiral", "zigzag"].map(String::from).to_vec();
+        let (trajs, jobs) = jobs_from_lists(&params, &[1, 0, 1], &names, &[5, 6, 7]).unwrap();
+        assert_eq!(trajs.len(), 2);
+        assert_eq!(
+            (trajs[0].name.as_str(), trajs[1].name.as_str()),
+            ("zigzag", "spiral")
+        );
+        assert_eq!(jobs[2].trajectory, 0);
+        assert_eq!(
+            (jobs[2].param_index, jobs[2].params, jobs[2].seed),
+            (1, params[1], 7)
+        );
+        assert!(jobs_from_lists(&params, &[2], &names[..1], &[0]).is_err());
+        assert!(jobs_from_lists(&params, &[0, 1], &names[..1], &[0]).is_err());
+        let circle = vec!["circle".to_string()];
+        assert!(jobs_from_lists(&params, &[0], &circle, &[0]).is_err());
+    }
+
+    #[test]
+    fn a_bad_tuning_entry_is_named_by_row_and_column() {
+        let prep = Prepared::new(crate::sim::SimConfig::default()).unwrap();
+        let params = [[0.0; 5], [0.0, 0.0, 0.0, 12.0, 0.0]];
+        let names = vec!["zigzag".to_string(); 2];
+        let (trajectories, jobs) = jobs_from_lists(&params, &[0, 1], &names, &[0, 0]).unwrap();
+        let spec = BatchSpec {
+            navigation: Navigation::Sins,
+            loop_mode: LoopMode::Open,
+            trajectories,
+            outages: vec![],
+            noise: true,
+            current: true,
+            mismatch: true,
+        };
+        let e = evaluate_batch(&prep, &spec, &jobs, Some(1), None, None).unwrap_err();
+        assert!(
+            e.to_string().contains("`params[1][3]`: 12 is out of range"),
+            "{e}"
+        );
     }
 }

@@ -465,6 +465,12 @@ impl DubinsPath {
         self.projection_at(n, e, s)
     }
 
+    /// [`DubinsPath::sample`] with `step` checked (finite and > 0 m; the error names `step`).
+    pub fn sample_checked(&self, step: f64) -> Result<Vec<Pose2>> {
+        crate::error::check_positive("step", step)?;
+        Ok(self.sample(step))
+    }
+
     /// Poses sampled every `step` metres from 0 to `length` (end included). Allocates.
     pub fn sample(&self, step: f64) -> Vec<Pose2> {
         let step = if step.is_finite() && step > 0.0 {
@@ -647,6 +653,32 @@ mod tests {
                 hint = pr.s;
                 s += 0.05;
             }
+        }
+    }
+
+    #[test]
+    fn sample_checked_names_the_step() {
+        let p = DubinsPath::shortest(
+            Pose2 {
+                n: 0.0,
+                e: 0.0,
+                psi: 0.0,
+            },
+            Pose2 {
+                n: 20.0,
+                e: 0.0,
+                psi: 0.0,
+            },
+            5.0,
+        )
+        .unwrap();
+        assert_eq!(p.sample_checked(1.0).unwrap(), p.sample(1.0));
+        for bad in [0.0, -1.0, f64::NAN] {
+            assert!(p
+                .sample_checked(bad)
+                .unwrap_err()
+                .to_string()
+                .contains("`step`"));
         }
     }
 }

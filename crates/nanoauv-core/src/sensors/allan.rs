@@ -7,6 +7,12 @@
 //!
 //! For white noise of PSD `N^2` this gives `sigma(tau) = N / sqrt(tau)`; for a rate random walk
 //! `K sqrt(tau / 3)`; for a bias-instability floor about `0.664 B`.
+//!
+//! [`allan_deviation_table`] is the form the Python package plots (`plots.plot_allan`): the
+//! default logarithmic grid of [`allan_deviation_curve`] or given averaging times, with errors
+//! that name the input.
+
+use crate::error::{NanoauvError, Result};
 
 /// Overlapping Allan deviation of `samples` (a rate signal sampled every `dt` seconds) at
 /// averaging time `tau` (rounded to a whole number `m` of samples).
@@ -83,6 +89,62 @@ pub fn allan_deviation_curve(
     out
 }
 
+/// Overlapping Allan deviation of `samples` (sample period `dt`, s) as `(tau, adev)` pairs in
+/// increasing tau: at the averaging times `taus` (each rounded to a whole number of samples;
+/// duplicates and those without `2m + 1` samples dropped), or, without `taus`, on the grid of
+/// [`allan_deviation_curve`] with `points_per_decade` points per decade up to a third of the
+/// record. Errors name `dt`, `samples` or `points_per_decade`; no averaging time at all is an
+/// error (too few samples).
+pub fn allan_deviation_table(
+    samples: &[f64],
+    dt: f64,
+    taus: Option<&[f64]>,
+    points_per_decade: usize,
+) -> Result<Vec<(f64, f64)>> {
+    if !(dt > 0.0 && dt.is_finite()) {
+        return Err(NanoauvError::param(
+            "dt",
+            format!("must be finite and > 0 s, got {dt}"),
+        ));
+    }
+    if samples.iter().any(|v| !v.is_finite()) {
+        return Err(NanoauvError::param("samples", "must be finite"));
+    }
+    let out = match taus {
+        None => {
+            if points_per_decade == 0 {
+                return Err(NanoauvError::param("points_per_decade", "must be >= 1"));
+            }
+            allan_deviation_curve(samples, dt, points_per_decade)
+        }
+        Some(taus) => {
+            let mut ms: Vec<f64> = taus
+                .iter()
+                .map(|tau| (tau / dt).round())
+                .filter(|m| *m >= 1.0)
+                .collect();
+            ms.sort_by(f64::total_cmp);
+            ms.dedup();
+            ms.iter()
+                .filter_map(|m| {
+                    let tau = m * dt;
+                    allan_deviation(samples, dt, tau).map(|a| (tau, a))
+                })
+                .collect()
+        }
+    };
+    if out.is_empty() {
+        return Err(NanoauvError::param(
+            "samples",
+            format!(
+                "{} samples are too few for any averaging time (a cluster of m samples needs 2m + 1)",
+                samples.len()
+            ),
+        ));
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -127,5 +189,37 @@ mod tests {
         assert_eq!(allan_deviation(&[1.0, f64::NAN, 2.0], 1.0, 1.0), None);
         let c = allan_deviation_curve(&[0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0], 1.0, 10);
         assert_eq!(c.len(), 2);
+    }
+
+    #[test]
+    fn table_on_the_grid_or_at_given_taus() {
+        let y: Vec<f64> = (0..100).map(|i| (i % 2) as f64).collect();
+        let grid = allan_deviation_table(&y, 0.5, None, 10).unwrap();
+        assert_eq!(grid, allan_deviation_curve(&y, 0.5, 10));
+        let at = allan_deviation_table(&y, 0.5, Some(&[2.0, 0.5, 0.6, 1000.0]), 10).unwrap();
+        assert_eq!(
+            at.len(),
+            2,
+            "0.6 s rounds to 0.5 s; 1000 s has too few samples"
+        );
+        assert_eq!(at[0], (0.5, allan_deviation(&y, 0.5, 0.5).unwrap()));
+        assert_eq!(at[1].0, 2.0);
+        for (e, name) in [
+            (allan_deviation_table(&y, 0.0, None, 10), "`dt`"),
+            (
+                allan_deviation_table(&[1.0, 2.0], 0.1, None, 10),
+                "`samples`",
+            ),
+            (
+                allan_deviation_table(&[f64::NAN; 9], 0.1, None, 10),
+                "`samples`",
+            ),
+            (
+                allan_deviation_table(&y, 0.1, None, 0),
+                "`points_per_decade`",
+            ),
+        ] {
+            assert!(e.unwrap_err().to_string().contains(name));
+        }
     }
 }

@@ -20,7 +20,7 @@ pub mod magnetometer;
 pub mod stochastic;
 pub mod usbl;
 
-pub use allan::{allan_deviation, allan_deviation_curve};
+pub use allan::{allan_deviation, allan_deviation_curve, allan_deviation_table};
 pub use depth::{DepthParams, DepthSensor};
 pub use imu::{specific_force_b, Imu, ImuParams};
 pub use magnetometer::{Magnetometer, MagnetometerParams};

@@ -176,11 +176,16 @@ impl SimConfig {
     /// Parse a JSON document (partial documents are merged over the defaults) and validate it.
     pub fn from_json(text: &str) -> Result<Self> {
         let de = &mut serde_json::Deserializer::from_str(text);
-        let cfg: SimConfig =
-            serde_path_to_error::deserialize(de).map_err(|e| NanoauvError::Config {
+        let cfg: SimConfig = serde_path_to_error::deserialize(de).map_err(|e| {
+            // The path names the key; the position in the (generated) JSON text would not help.
+            let inner = e.inner();
+            let message = inner.to_string();
+            let at = format!(" at line {} column {}", inner.line(), inner.column());
+            NanoauvError::Config {
                 path: e.path().to_string(),
-                message: e.inner().to_string(),
-            })?;
+                message: message.strip_suffix(&at).unwrap_or(&message).to_string(),
+            }
+        })?;
         cfg.validate()?;
         Ok(cfg)
     }
@@ -193,5 +198,26 @@ impl SimConfig {
     /// Number of simulation steps between two samples of a sensor at `rate_hz`.
     pub fn steps_every(&self, rate_hz: f64) -> u64 {
         ((1.0 / self.sim.dt) / rate_hz).round().max(1.0) as u64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_keys_and_wrong_types_name_the_key_path() {
+        let e = SimConfig::from_json(r#"{"tuner": {"pso": {"bad": 1}}}"#).unwrap_err();
+        let text = e.to_string();
+        assert!(
+            text.starts_with("invalid config at `tuner.pso.bad`: unknown field `bad`"),
+            "{text}"
+        );
+        assert!(!text.contains("line 1"), "{text}");
+        let e = SimConfig::from_json(r#"{"vehicle": 3}"#).unwrap_err();
+        assert!(e.to_string().contains("`vehicle`"), "{e}");
+        let e = SimConfig::from_json(r#"{"sim": {"dt": -1.0}}"#).unwrap_err();
+        assert!(e.to_string().contains("`sim.dt`"), "{e}");
+        assert_eq!(SimConfig::from_json("{}").unwrap(), SimConfig::default());
     }
 }

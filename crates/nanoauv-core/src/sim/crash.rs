@@ -1,5 +1,5 @@
 //! The crash and goal tests of a run (paper section "Results": a run fails when the goal is not
-//! reached or the filter diverges; our reading in `docs/models.md`, "Crash and divergence").
+//! reached or the filter diverges; our reading in `docs/models.md` §7.3, "Crash constraint").
 //!
 //! A crash is a *result* ([`CrashReason`]), not an error. After the measurement and time
 //! updates of a step, in this order:

@@ -169,6 +169,21 @@ impl Default for RunLog {
 }
 
 impl RunLog {
+    /// Every table with its name, in the order the Python package lists them.
+    pub fn tables(&self) -> [(&'static str, &Table); 9] {
+        [
+            ("truth", &self.truth),
+            ("reference", &self.reference),
+            ("imu", &self.imu),
+            ("mag", &self.mag),
+            ("depth", &self.depth),
+            ("usbl", &self.usbl),
+            ("control", &self.control),
+            ("estimate", &self.estimate),
+            ("covariance", &self.covariance),
+        ]
+    }
+
     /// A truth row: position, Euler angles, body velocities and the water current at `t`.
     #[inline]
     pub(crate) fn record_truth(

@@ -1,4 +1,5 @@
-//! Run metrics and crash reasons.
+//! Run metrics and crash reasons, and the one list of the per-run table's columns
+//! ([`RunSummary::COLUMNS`]: names, types and which belong to a single run's summary).
 
 use std::fmt;
 
@@ -81,6 +82,116 @@ pub struct RunSummary {
     pub max_rms_euler_angle_error_deg: f64,
 }
 
+/// How to read one column of the per-run table from a [`RunSummary`].
+#[derive(Debug, Clone, Copy)]
+pub enum SummaryField {
+    /// A flag.
+    Bool(fn(&RunSummary) -> bool),
+    /// A real value.
+    Float(fn(&RunSummary) -> f64),
+    /// A count.
+    Count(fn(&RunSummary) -> u64),
+    /// The crash reason's name, if the run crashed.
+    Reason,
+}
+
+/// One column of the per-run table.
+#[derive(Debug, Clone, Copy)]
+pub struct SummaryColumn {
+    /// Column name (also the key of a single run's summary).
+    pub name: &'static str,
+    /// How to read it.
+    pub field: SummaryField,
+    /// Part of a single run's summary; the others (sample count and sums of squares) are only
+    /// for pooling RMS errors over several runs.
+    pub per_run: bool,
+}
+
+/// The value of one column for one run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SummaryValue {
+    /// A flag.
+    Bool(bool),
+    /// A real value.
+    Float(f64),
+    /// A count.
+    Count(u64),
+    /// The crash reason's name, if the run crashed.
+    Reason(Option<&'static str>),
+}
+
+impl SummaryColumn {
+    /// The column's value for run `s`.
+    pub fn value(&self, s: &RunSummary) -> SummaryValue {
+        match self.field {
+            SummaryField::Bool(f) => SummaryValue::Bool(f(s)),
+            SummaryField::Float(f) => SummaryValue::Float(f(s)),
+            SummaryField::Count(f) => SummaryValue::Count(f(s)),
+            SummaryField::Reason => SummaryValue::Reason(s.crash_reason.map(|c| c.as_str())),
+        }
+    }
+}
+
+const fn float(name: &'static str, f: fn(&RunSummary) -> f64, per_run: bool) -> SummaryColumn {
+    SummaryColumn {
+        name,
+        field: SummaryField::Float(f),
+        per_run,
+    }
+}
+
+const fn flag(name: &'static str, f: fn(&RunSummary) -> bool) -> SummaryColumn {
+    SummaryColumn {
+        name,
+        field: SummaryField::Bool(f),
+        per_run: true,
+    }
+}
+
+impl RunSummary {
+    /// The columns of the per-run table (Python `evaluate`), in table order.
+    pub const COLUMNS: &'static [SummaryColumn] = &[
+        float("rms_position_error_m", |s| s.rms_position_error_m, true),
+        float("rms_euler_error_deg", |s| s.rms_euler_error_deg, true),
+        float("max_tracking_error_m", |s| s.max_tracking_error_m, true),
+        float("rms_tracking_error_m", |s| s.rms_tracking_error_m, true),
+        float("final_distance_m", |s| s.final_distance_m, true),
+        flag("goal_reached", |s| s.goal_reached),
+        flag("crashed", |s| s.crashed),
+        SummaryColumn {
+            name: "crash_reason",
+            field: SummaryField::Reason,
+            per_run: true,
+        },
+        float("sim_time_s", |s| s.sim_time_s, true),
+        float("nominal_duration_s", |s| s.nominal_duration_s, true),
+        SummaryColumn {
+            name: "samples",
+            field: SummaryField::Count(|s| s.samples),
+            per_run: false,
+        },
+        float("sum_sq_position_error", |s| s.sum_sq_position_error, false),
+        float("sum_sq_euler_error", |s| s.sum_sq_euler_error, false),
+        float("sum_sq_roll_error", |s| s.sum_sq_euler_error_axes[0], false),
+        float(
+            "sum_sq_pitch_error",
+            |s| s.sum_sq_euler_error_axes[1],
+            false,
+        ),
+        float("sum_sq_yaw_error", |s| s.sum_sq_euler_error_axes[2], false),
+        float(
+            "max_rms_euler_angle_error_deg",
+            |s| s.max_rms_euler_angle_error_deg,
+            true,
+        ),
+    ];
+
+    /// The names of [`RunSummary::COLUMNS`], in table order.
+    pub fn column_names() -> Vec<&'static str> {
+        Self::COLUMNS.iter().map(|c| c.name).collect()
+    }
+}
+
 /// Running sums of the metrics.
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct MetricAccumulator {
@@ -115,5 +226,54 @@ impl MetricAccumulator {
         } else {
             (sum / n as f64).sqrt()
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn columns_read_their_fields() {
+        let s = RunSummary {
+            goal_reached: true,
+            final_distance_m: 1.5,
+            max_tracking_error_m: 2.0,
+            rms_tracking_error_m: 0.5,
+            rms_position_error_m: 0.25,
+            rms_euler_error_deg: 3.0,
+            crashed: true,
+            crash_reason: Some(CrashReason::TooDeep),
+            sim_time_s: 100.0,
+            nominal_duration_s: 90.0,
+            samples: 7,
+            sum_sq_position_error: 4.0,
+            sum_sq_euler_error: 6.0,
+            sum_sq_euler_error_axes: [1.0, 2.0, 3.0],
+            max_rms_euler_angle_error_deg: 0.75,
+        };
+        let names = RunSummary::column_names();
+        assert_eq!(names.len(), 17);
+        let mut sorted = names.clone();
+        sorted.sort_unstable();
+        sorted.dedup();
+        assert_eq!(sorted.len(), names.len(), "unique names");
+        let value = |n: &str| {
+            RunSummary::COLUMNS
+                .iter()
+                .find(|c| c.name == n)
+                .unwrap()
+                .value(&s)
+        };
+        assert_eq!(value("goal_reached"), SummaryValue::Bool(true));
+        assert_eq!(
+            value("crash_reason"),
+            SummaryValue::Reason(Some("too_deep"))
+        );
+        assert_eq!(value("samples"), SummaryValue::Count(7));
+        assert_eq!(value("sum_sq_pitch_error"), SummaryValue::Float(2.0));
+        assert_eq!(value("final_distance_m"), SummaryValue::Float(1.5));
+        let per_run = RunSummary::COLUMNS.iter().filter(|c| c.per_run).count();
+        assert_eq!(per_run, 11);
     }
 }

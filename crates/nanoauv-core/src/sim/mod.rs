@@ -20,7 +20,7 @@ mod step;
 
 pub use config::{SimConfig, SimParams};
 pub use log::{RunLog, Table};
-pub use metrics::{CrashReason, RunSummary};
+pub use metrics::{CrashReason, RunSummary, SummaryColumn, SummaryField, SummaryValue};
 pub use options::{LoopMode, Mission, Navigation, RunOptions};
 pub use prepared::Prepared;
 pub use profile::{switches, Profile, Switch, SwitchKind, PROFILE_NAMES};
