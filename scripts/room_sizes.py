@@ -5,7 +5,7 @@
 
 Rust: a file's size excludes its ``#[cfg(test)]`` module; a function runs from its ``fn`` line to
 its closing brace (strings and comments are skipped when matching braces). Python: ``ast`` line
-spans. Test files (``tests/``, ``crates/*/tests``, ``benches``) are not counted.
+spans. Test files (``tests/``, ``crates/*/tests``, ``benches``, a module's ``tests.rs``) are not counted.
 """
 
 from __future__ import annotations
@@ -95,7 +95,7 @@ def python_rooms(path: Path) -> tuple[int, list[tuple[str, int]]]:
 
 
 def sources() -> list[Path]:
-    rs = [p for p in (ROOT / "crates").glob("*/src/**/*.rs")]
+    rs = [p for p in (ROOT / "crates").glob("*/src/**/*.rs") if p.name != "tests.rs"]
     py = [p for p in (ROOT / "python").rglob("*.py")] + list((ROOT / "examples").glob("*.py"))
     py += list((ROOT / "benchmarks").glob("*.py")) + list((ROOT / "scripts").glob("*.py"))
     return sorted(rs + py)

@@ -366,7 +366,7 @@ def dubins_path(start: Sequence[float], goal: Sequence[float], radius: float) ->
             raise ValueError(f"{name} must be a sequence (n, e, psi)") from None
         if len(v) != 3 or not all(math.isfinite(x) for x in v):
             raise ValueError(f"{name} must be three finite numbers (n, e, psi), got {p!r}")
-        return v  # type: ignore[return-value]
+        return v
 
     r = float(radius)
     if not math.isfinite(r) or r <= 0:

@@ -147,7 +147,7 @@ def plot_monte_carlo(df: pd.DataFrame, path: str | Path, *, formats: Sequence[st
         txt = f"{r['goals']}"
         if r["paper_goals"]:
             txt += f"\n(paper {r['paper_goals']})"
-        ax.text(x, top * 1.04, txt, ha="center", va="bottom", fontsize=7)
+        ax.text(float(x), top * 1.04, txt, ha="center", va="bottom", fontsize=7)
     ax.set_title("Monte Carlo, closed loop: tracking error and goals reached", fontsize=10)
     ax.grid(True, axis="y", alpha=0.3)
     return _save(fig, path, formats)

@@ -383,15 +383,12 @@ impl HmmParams {
 }
 
 fn check_tuning(a: &[f64; 5]) -> Result<()> {
-    for (i, v) in a.iter().enumerate() {
-        check_range(&format!("tuning.a[{i}]"), *v, -10.0, 10.0)?;
-    }
-    Ok(())
+    crate::tuning::check_tuning_vector("tuning.a", a)
 }
 
 /// SINS tuning map (paper `eq:generalOptProb`): `a = [Q_a, Q_g, Q_b_a, Q_b_g, R_MAG]` log10
 /// multipliers, `cov_scale[i] *= 10^a_i`. `a = 0` returns the parametrisation unchanged. Each
-/// `a_i` must be finite with `|a_i| <= 10`.
+/// `a_i` must be finite with `|a_i| <=` [`crate::tuning::TUNING_LIMIT`].
 pub fn apply_tuning_sins(p: &SinsParams, a: &[f64; 5]) -> Result<SinsParams> {
     check_tuning(a)?;
     let mut out = p.clone();
@@ -402,7 +399,7 @@ pub fn apply_tuning_sins(p: &SinsParams, a: &[f64; 5]) -> Result<SinsParams> {
 }
 
 /// HMM tuning map (paper `eq:generalOptProb`): `a = [Q_nu1, Q_eta1, Q_nu2, Q_eta2, R_AHRS]` log10
-/// multipliers, `cov_scale[i] *= 10^a_i`. Each `a_i` must be finite with `|a_i| <= 10`.
+/// multipliers, `cov_scale[i] *= 10^a_i`. Each `a_i` must be finite with `|a_i| <=` [`crate::tuning::TUNING_LIMIT`].
 pub fn apply_tuning_hmm(p: &HmmParams, a: &[f64; 5]) -> Result<HmmParams> {
     check_tuning(a)?;
     let mut out = p.clone();
