@@ -269,13 +269,13 @@ def _run_jobs(a, job_p, job_t, job_s, *, progress: bool, executor: Any = None, *
     if executor is not None:
         return executor.run_jobs(a, job_p, job_t, job_s, progress=progress, **kw)
     if not progress:
-        return _core.evaluate(a, job_p, job_t, job_s, **kw)
+        return dict(_core.evaluate(a, job_p, job_t, job_s, **kw))
     from tqdm.auto import tqdm
 
     # One call: the core reports finished runs through the callback while the GIL is released.
     with tqdm(total=n, desc="evaluate", unit="run") as bar:
         out = _core.evaluate(a, job_p, job_t, job_s, progress=lambda done: bar.update(done - bar.n), **kw)
-    return out
+    return dict(out)
 
 
 def aggregate_objective(runs: pd.DataFrame, *, loop: str, config: ConfigLike = None) -> pd.DataFrame:

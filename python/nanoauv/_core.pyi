@@ -1,9 +1,73 @@
 """Stubs of the native module ``nanoauv._core`` (checked by ``mypy.stubtest``)."""
 
-from typing import Any, Callable, Optional, final
+from typing import Any, Callable, Optional, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
+
+Table = tuple[npt.NDArray[np.float64], list[str]]
+"""One recorded table: a (rows, columns) float64 array and its column names (SI units, radians)."""
+
+class RunSummary(TypedDict):
+    """One run's summary (``simulate()["summary"]``): the per-run columns of ``summary_columns()``."""
+
+    rms_position_error_m: float
+    rms_euler_error_deg: float
+    max_tracking_error_m: float
+    rms_tracking_error_m: float
+    final_distance_m: float
+    goal_reached: bool
+    crashed: bool
+    crash_reason: Optional[str]
+    sim_time_s: float
+    nominal_duration_s: float
+    max_rms_euler_angle_error_deg: float
+
+class SimulateResult(TypedDict):
+    """What ``simulate`` returns: the summary and the nine recorded tables."""
+
+    summary: RunSummary
+    truth: Table
+    reference: Table
+    imu: Table
+    mag: Table
+    depth: Table
+    usbl: Table
+    control: Table
+    estimate: Table
+    covariance: Table
+
+class EvaluateColumns(TypedDict):
+    """What ``evaluate`` returns: one entry per job in every column of ``summary_columns()``."""
+
+    rms_position_error_m: npt.NDArray[np.float64]
+    rms_euler_error_deg: npt.NDArray[np.float64]
+    max_tracking_error_m: npt.NDArray[np.float64]
+    rms_tracking_error_m: npt.NDArray[np.float64]
+    final_distance_m: npt.NDArray[np.float64]
+    goal_reached: npt.NDArray[np.bool_]
+    crashed: npt.NDArray[np.bool_]
+    crash_reason: list[Optional[str]]
+    sim_time_s: npt.NDArray[np.float64]
+    nominal_duration_s: npt.NDArray[np.float64]
+    samples: npt.NDArray[np.uint64]
+    sum_sq_position_error: npt.NDArray[np.float64]
+    sum_sq_euler_error: npt.NDArray[np.float64]
+    sum_sq_roll_error: npt.NDArray[np.float64]
+    sum_sq_pitch_error: npt.NDArray[np.float64]
+    sum_sq_yaw_error: npt.NDArray[np.float64]
+    max_rms_euler_angle_error_deg: npt.NDArray[np.float64]
+
+class ProfileSwitch(TypedDict):
+    """One row of ``profile_switches()``: a departure from the paper and its values (TOML text)."""
+
+    key: str
+    kind: str
+    description: str
+    in_extended: bool
+    paper: str
+    alternative: str
+    extended: str
 
 __version__: str
 
@@ -22,7 +86,7 @@ def default_config_json() -> str: ...
 def validate_config_json(config_json: str) -> str: ...
 def profile_config_json(name: str) -> str: ...
 def profile_names() -> list[str]: ...
-def profile_switches() -> list[dict[str, Any]]: ...
+def profile_switches() -> list[ProfileSwitch]: ...
 def default_outages() -> list[tuple[float, float]]: ...
 def start_position() -> tuple[float, float, float]: ...
 def trajectory_names() -> list[str]: ...
@@ -52,7 +116,7 @@ def simulate(
     config_json: Optional[str] = None,
     params: Optional[list[float]] = None,
     static_position: Optional[tuple[float, float, float]] = None,
-) -> dict[str, Any]: ...
+) -> SimulateResult: ...
 def evaluate(
     params: npt.NDArray[np.float64],
     job_param: list[int],
@@ -68,5 +132,5 @@ def evaluate(
     config_json: Optional[str] = None,
     threads: Optional[int] = None,
     progress: Optional[Callable[[int], Any]] = None,
-) -> dict[str, Any]: ...
+) -> EvaluateColumns: ...
 def dubins_path(start: tuple[float, float, float], goal: tuple[float, float, float], radius: float) -> DubinsPath: ...

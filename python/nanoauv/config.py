@@ -65,7 +65,7 @@ def profile_switches() -> list[dict[str, Any]]:
     """
     out = []
     for s in _core.profile_switches():
-        d = dict(s)
+        d: dict[str, Any] = dict(s)
         for k in ("paper", "alternative", "extended"):
             d[k] = json.loads(d[k])
         out.append(d)

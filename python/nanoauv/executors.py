@@ -67,7 +67,8 @@ def _evaluate_chunk(a: np.ndarray, job_p: list[int], job_t: list[str], job_s: li
     """Worker side: plain data in, plain data (numpy arrays, lists) out."""
     from nanoauv import _core
 
-    out = _core.evaluate(np.ascontiguousarray(a, dtype=float), list(job_p), list(job_t), list(job_s), **kw)
+    out: dict[str, Any] = dict(
+        _core.evaluate(np.ascontiguousarray(a, dtype=float), list(job_p), list(job_t), list(job_s), **kw))
     return {k: (list(v) if k == "crash_reason" else np.asarray(v)) for k, v in out.items()}
 
 
