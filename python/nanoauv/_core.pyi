@@ -1,13 +1,14 @@
 """Stubs of the native module ``nanoauv._core`` (checked by ``mypy.stubtest``)."""
 
-from typing import Any, Callable, Optional, TypedDict, final
+from typing import Any, Callable, Optional, TypedDict, final, type_check_only
 
 import numpy as np
 import numpy.typing as npt
 
-Table = tuple[npt.NDArray[np.float64], list[str]]
-"""One recorded table: a (rows, columns) float64 array and its column names (SI units, radians)."""
+_Table = tuple[npt.NDArray[np.float64], list[str]]
+"""(Type checking only, like the TypedDicts below.) One recorded table: a (rows, columns) float64 array and its column names (SI units, radians)."""
 
+@type_check_only
 class RunSummary(TypedDict):
     """One run's summary (``simulate()["summary"]``): the per-run columns of ``summary_columns()``."""
 
@@ -23,20 +24,22 @@ class RunSummary(TypedDict):
     nominal_duration_s: float
     max_rms_euler_angle_error_deg: float
 
+@type_check_only
 class SimulateResult(TypedDict):
     """What ``simulate`` returns: the summary and the nine recorded tables."""
 
     summary: RunSummary
-    truth: Table
-    reference: Table
-    imu: Table
-    mag: Table
-    depth: Table
-    usbl: Table
-    control: Table
-    estimate: Table
-    covariance: Table
+    truth: _Table
+    reference: _Table
+    imu: _Table
+    mag: _Table
+    depth: _Table
+    usbl: _Table
+    control: _Table
+    estimate: _Table
+    covariance: _Table
 
+@type_check_only
 class EvaluateColumns(TypedDict):
     """What ``evaluate`` returns: one entry per job in every column of ``summary_columns()``."""
 
@@ -58,6 +61,7 @@ class EvaluateColumns(TypedDict):
     sum_sq_yaw_error: npt.NDArray[np.float64]
     max_rms_euler_angle_error_deg: npt.NDArray[np.float64]
 
+@type_check_only
 class ProfileSwitch(TypedDict):
     """One row of ``profile_switches()``: a departure from the paper and its values (TOML text)."""
 
