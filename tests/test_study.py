@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import sqlite3
 import subprocess
@@ -21,6 +22,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+import nanoauv
 from nanoauv.study import Study, run_study
 from nanoauv.tuning import BayesianOptimizer
 
@@ -163,16 +165,111 @@ def test_complete_study_is_not_recomputed_and_settings_are_checked(tmp_path):
     first = run_study(**study_kwargs("random", db, 10, evaluator=cheap_evaluator, study_name="s"))
     counter = Counting(cheap_evaluator)
     again = run_study(**study_kwargs("random", db, 10, evaluator=counter, study_name="s"))
-    assert counter.points == 0
+    assert counter.points == 0 and again.new_evaluations == 0
     pd.testing.assert_frame_equal(first.history, again.history)
-    for change in ({"budget": 12}, {"seed": 4}, {"filter": "hmm"}, {"outages": [[60.0, 10.0]]},
-                   {"batch_size": 2}, {"optimizer_options": {}, "g_max": None}):
-        with pytest.raises(ValueError, match="different settings"):
-            run_study(**study_kwargs("random", db, change.pop("budget", 10), evaluator=cheap_evaluator,
-                                     study_name="s", **change))
+    for change, named in (({"seed": 4}, "seed=3, not 4"), ({"filter": "hmm"}, "filter='sins', not 'hmm'"),
+                          ({"outages": [[60.0, 10.0]]}, "outages=[[60.0, 30.0]], not [[60.0, 10.0]]"),
+                          ({"batch_size": 2}, "batch_size=1, not 2"),
+                          ({"optimizer_options": {}, "g_max": None}, "g_max=3.0, not null")):
+        with pytest.raises(ValueError, match=f"study 's' in .* was made with different settings: {re.escape(named)}"):
+            run_study(**study_kwargs("random", db, 10, evaluator=cheap_evaluator, study_name="s", **change))
     # another study name in the same file is independent
     other = run_study(**study_kwargs("random", db, 5, evaluator=cheap_evaluator, study_name="other"))
     assert other.n_evaluations == 5 and first.n_evaluations == 10
+
+
+def never_called(x):
+    raise AssertionError("a refused or finished study evaluated a point")
+
+
+@pytest.mark.parametrize(("change", "named"), [
+    ({"loop": "closed"}, "loop='open', not 'closed'"),
+    ({"config": {"alos": {"sideslip": "adaptive"}}}, "config.alos.sideslip='filter', not 'adaptive'"),
+    ({"config": nanoauv.Config.profile("extended")}, "profile='paper', not 'extended'"),
+    ({"config": {"objective": {"g_max_deg": 2.0}}}, "g_max=3.0, not 2.0"),
+    ({"optimizer_options": {"acquisition": "cei"}}, "optimizer_config.acquisition='cmes', not 'cei'"),
+    ({"optimizer_options": {"bounds": [(-2.0, 2.0)] * 5}}, "optimizer_config.bounds=[[-3.0, 3.0]"),
+    ({"trajectories": ["zigzag"]}, "trajectories=[\"spiral\", \"zigzag\", \"lawnmower\"], not [\"zigzag\"]"),
+    ({"seeds": [1, 2]}, "seeds=[0], not [1, 2]"),
+    ({"optimizer": "pso"}, "optimizer='bo', not 'pso'"),
+])
+def test_resuming_with_another_identity_names_the_field(tmp_path, change, named):
+    """Every part of what was optimised is identity: the message names the differing field."""
+    db = tmp_path / "s.sqlite"
+    run_study(**study_kwargs("bo", db, 2, evaluator=cheap_evaluator, study_name="x"))
+    kw = study_kwargs(change.pop("optimizer", "bo"), db, 2, evaluator=never_called, study_name="x", **change)
+    with pytest.raises(ValueError, match=re.escape(named)) as err:
+        run_study(**kw)
+    assert str(err.value).startswith("study 'x' in ") and "\n" not in str(err.value)
+
+
+def test_objective_defaults_given_explicitly_are_the_same_study(tmp_path):
+    db = tmp_path / "s.sqlite"
+    run_study(**study_kwargs("random", db, 2, evaluator=cheap_evaluator, study_name="x", trajectories=None,
+                             outages=None))
+    again = run_study(**study_kwargs("random", db, 2, evaluator=never_called, study_name="x",
+                                     trajectories=list(nanoauv.TRAJECTORIES), outages=nanoauv.DEFAULT_OUTAGES,
+                                     seeds=[0]))
+    assert again.n_evaluations == 2 and again.new_evaluations == 0
+
+
+@pytest.mark.parametrize("optimizer", ["bo", "pso"])
+def test_a_larger_budget_extends_the_study_deterministically(tmp_path, optimizer):
+    """Budget 3 -> 6 keeps the first 3 rows untouched and adds 3; 3 -> 5 -> 6 gives the same rows; a
+    smaller budget finds the study done. Real simulator (default evaluator), real optimisers."""
+    kw = {"trajectories": ["zigzag"], "outages": [[60.0, 30.0]], "threads": 1}
+    direct, steps = tmp_path / "direct.sqlite", tmp_path / "steps.sqlite"
+    first = run_study(**study_kwargs(optimizer, direct, 3, **kw))
+    assert first.new_evaluations == 3 and first.name == f"sins-open-{optimizer}-3"
+    rows3 = db_rows(direct)
+    six = run_study(**study_kwargs(optimizer, direct, 6, **kw))
+    rows6 = db_rows(direct)
+    assert six.new_evaluations == 3 and len(rows6) == 6 and rows6["index"].tolist() == list(range(6))
+    pd.testing.assert_frame_equal(rows6.iloc[:3], rows3)  # untouched, timestamps included
+    assert six.settings["budget"] == 6 and six.settings["planned_budget"] == 3
+    assert six.settings["optimizer_config"]["budget"] == 3  # the optimiser of the first run
+    for b in (3, 5, 6):
+        run_study(**study_kwargs(optimizer, steps, b, **kw))
+    cols = ["index", *PARAMS, "J", "g", "crashed", "crash_reason"]
+    pd.testing.assert_frame_equal(db_rows(steps)[cols], rows6[cols])
+    done = run_study(**study_kwargs(optimizer, direct, 4, **kw, evaluator=never_called))
+    assert done.new_evaluations == 0 and done.n_evaluations == 6 and done.optimizer.n_told == 6
+    assert done.settings["budget"] == 6  # the largest budget asked for
+    pd.testing.assert_frame_equal(db_rows(direct), rows6)
+
+
+def test_bo_extension_equals_the_longer_study_once_its_design_is_complete(tmp_path):
+    """Planned budget >= BO's initial design (11 in 5-D): extending 12 -> 14 is the 14-study."""
+    run_study(**study_kwargs("bo", tmp_path / "a.sqlite", 12, evaluator=cheap_evaluator))
+    ext = run_study(**study_kwargs("bo", tmp_path / "a.sqlite", 14, evaluator=cheap_evaluator))
+    ref = run_study(**study_kwargs("bo", tmp_path / "b.sqlite", 14, evaluator=cheap_evaluator))
+    np.testing.assert_array_equal(ext.history[PARAMS].to_numpy(), ref.history[PARAMS].to_numpy())
+
+
+def test_extension_with_batches_resumes_a_truncated_batch(tmp_path):
+    """batch_size 4, budget 6 (batches 4 + 2) extended to 10 equals budget 10 from the start (with an
+    initial design that both budgets contain: the 6-study's last batch is re-asked as a batch of 4)."""
+    kw = {"batch_size": 4, "optimizer_options": {"n_initial": 3}, "evaluator": cheap_evaluator}
+    run_study(**study_kwargs("bo", tmp_path / "a.sqlite", 6, **kw))
+    ext = run_study(**study_kwargs("bo", tmp_path / "a.sqlite", 10, **kw))
+    ref = run_study(**study_kwargs("bo", tmp_path / "b.sqlite", 10, **kw))
+    assert ext.new_evaluations == 4
+    np.testing.assert_array_equal(ext.history[PARAMS].to_numpy(), ref.history[PARAMS].to_numpy())
+
+
+def test_optimizer_instance_must_have_the_planned_budget_and_names(tmp_path):
+    db = tmp_path / "s.sqlite"
+    run_study(**study_kwargs(BayesianOptimizer(budget=3, seed=3), db, 3, evaluator=cheap_evaluator))
+    with pytest.raises(ValueError, match="optimizer's budget=5 differs from study 'sins-open-bo-3''s planned budget=3"):
+        run_study(**study_kwargs(BayesianOptimizer(budget=5, seed=3), db, 5, evaluator=never_called))
+    ext = run_study(**study_kwargs(BayesianOptimizer(budget=3, seed=3), db, 5, evaluator=cheap_evaluator))
+    assert ext.n_evaluations == 5 and ext.optimizer.budget == 5
+    with pytest.raises(ValueError, match="study_name must be a non-empty string"):
+        run_study(**study_kwargs("bo", db, 3, evaluator=never_called, study_name=""))
+    # A study `nanoauv tune` named before the one scheme is resumed under its old name.
+    run_study(**study_kwargs("random", db, 2, evaluator=cheap_evaluator, study_name="random-sins-open-seed3"))
+    old = run_study(**study_kwargs("random", db, 2, evaluator=never_called))
+    assert old.name == "random-sins-open-seed3" and old.n_evaluations == 2
 
 
 def test_bad_evaluator_and_arguments(tmp_path):
@@ -347,7 +444,7 @@ def test_fresh_seed_reading_draws_a_seed_per_evaluation_and_resumes(tmp_path):
     pd.testing.assert_frame_equal(study(tmp_path / "a.db").history[["J", "g"]], a[["J", "g"]])
     pd.testing.assert_frame_equal(study(tmp_path / "b.db").history[["J", "g"]], a[["J", "g"]])
     # The configuration is part of the study's identity.
-    with pytest.raises(ValueError, match="different settings.*config_sha256"):
+    with pytest.raises(ValueError, match="different settings: config.objective.seeds='fresh', not 'fixed'"):
         study(tmp_path / "a.db", config=None)
     with pytest.raises(ValueError, match="seeds must be None"):
         study(tmp_path / "c.db", seeds=[1])

@@ -1,4 +1,4 @@
-"""The ``nanoauv`` command line: simulate, evaluate, tune, compare, montecarlo, ablation, report, config.
+"""The ``nanoauv`` command line: simulate, evaluate, tune, compare, montecarlo, ablation, report, config, studies.
 
 Every command takes ``--config FILE.toml`` with overrides of the simulation parameters (the
 sections of ``nanoauv config --dump``) and two optional CLI-level tables::
@@ -350,9 +350,9 @@ def cmd_tune(args: argparse.Namespace, settings: Settings) -> int:
                            config=settings.config, study_name=args.study_name, threads=ex.threads)
         wall = time.perf_counter() - t0
     hist = getattr(study, "history", None)
-    _print_json({"filter": args.filter, "loop": args.loop, "optimizer": optimizer, "budget": budget, "seed": seed,
-                 "db": args.db, "evaluations": None if hist is None else len(hist), "best": _best_dict(study),
-                 "wall_time_s": round(wall, 1)})
+    _print_json({"study": study.name, "filter": args.filter, "loop": args.loop, "optimizer": optimizer,
+                 "budget": budget, "seed": seed, "db": args.db, "evaluations": None if hist is None else len(hist),
+                 "new_evaluations": study.new_evaluations, "best": _best_dict(study), "wall_time_s": round(wall, 1)})
     return 0
 
 
@@ -565,11 +565,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--filter", choices=("sins", "hmm"), required=True)
     p.add_argument("--loop", choices=("open", "closed"), required=True)
     p.add_argument("--optimizer", choices=_OPTIMIZERS)
-    p.add_argument("--budget", type=_positive_int, help="evaluations (default 225)")
+    p.add_argument("--budget", type=_positive_int,
+                   help="evaluations the study should hold (default 225); more than a stored study holds "
+                        "extends it, no more finds it done")
     p.add_argument("--seed", type=_nonneg_int, help="optimiser seed (default 0)")
     p.add_argument("--batch-size", type=_positive_int)
     p.add_argument("--db", default="study.db", metavar="FILE", help="SQLite study database")
-    p.add_argument("--study-name")
+    p.add_argument("--study-name", help="default {filter}-{loop}-{optimizer}-{seed}, e.g. sins-open-bo-0")
     scenario_opts(p)
     p.set_defaults(func=cmd_tune)
 
@@ -627,6 +629,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("config", parents=[common], help="check a config file or print every default as TOML")
     p.add_argument("--dump", action="store_true", help="print the complete configuration as TOML")
     p.set_defaults(func=cmd_config)
+
+    from .cli_studies import add_studies_parser
+
+    add_studies_parser(sub)
     return parser
 
 

@@ -73,6 +73,7 @@ __all__ = [
     "SchemaVersionError",
     "StudyStore",
     "jsonable",
+    "missing_study_message",
     "read_evaluations",
     "utc_now",
 ]
@@ -290,6 +291,39 @@ class StudyStore:
             (study_name, json.dumps(jsonable(settings), sort_keys=True), created or utc_now()),
         )
 
+    def update_settings(self, study_name: str, settings: Mapping[str, Any]) -> None:
+        """Replace a stored study's settings in one transaction (``ValueError`` if there is none)."""
+        self._con.execute("BEGIN IMMEDIATE")
+        try:
+            cur = self._con.execute("UPDATE studies SET settings = ? WHERE study_name = ?",
+                                    (json.dumps(jsonable(settings), sort_keys=True), study_name))
+            if cur.rowcount != 1:
+                raise ValueError(f"no study {study_name!r} in {self.path}")
+            self._con.execute("COMMIT")
+        except BaseException:
+            self._con.execute("ROLLBACK")
+            raise
+
+    def studies(self) -> list[tuple[str, dict[str, Any], str | None]]:
+        """``(study_name, settings, created)`` of every study, in the order they were created."""
+        rows = self._con.execute("SELECT study_name, settings, created FROM studies ORDER BY rowid").fetchall()
+        return [(r[0], dict(json.loads(r[1])), r[2]) for r in rows]
+
+    def delete_study(self, study_name: str) -> int:
+        """Remove a study and all its evaluations in one transaction; the number of evaluations
+        removed (``ValueError`` naming the file's studies if there is no such study)."""
+        self._con.execute("BEGIN IMMEDIATE")
+        try:
+            n = self._con.execute("DELETE FROM evaluations WHERE study_name = ?", (study_name,)).rowcount
+            found = self._con.execute("DELETE FROM studies WHERE study_name = ?", (study_name,)).rowcount
+            if not found and not n:
+                raise ValueError(missing_study_message(self, study_name))
+            self._con.execute("COMMIT")
+        except BaseException:
+            self._con.execute("ROLLBACK")
+            raise
+        return int(n)
+
     # ------------------------------------------------------------------ evaluations
     def _param_columns(self) -> list[str]:
         cols = [r[1] for r in self._con.execute("PRAGMA table_info(evaluations)")]
@@ -388,3 +422,15 @@ def read_evaluations(db: str | os.PathLike[str], study_name: str | None = None) 
     """:meth:`StudyStore.read_evaluations` of the database at ``db``."""
     with StudyStore.open(db) as store:
         return store.read_evaluations(study_name)
+
+
+
+def missing_study_message(store: StudyStore, study_name: str) -> str:
+    """The message for a study name the file lacks: its studies, and the closest name."""
+    import difflib
+
+    names = store.study_names()
+    close = difflib.get_close_matches(study_name, names, n=1)
+    hint = f"; did you mean {close[0]!r}?" if close else ""
+    listed = ", ".join(names[:8]) + (", ..." if len(names) > 8 else "") if names else "none"
+    return f"no study {study_name!r} in {store.path} (its studies: {listed}){hint}"

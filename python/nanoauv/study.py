@@ -16,6 +16,25 @@ points), its stored members are told from the database and only the missing
 ones are evaluated. A mismatch between a re-asked point and the stored one
 raises ``RuntimeError``.
 
+Identity: a study is what was optimised (:func:`study_identity`): filter, loop, profile, the
+full configuration (stored, with its SHA-256), the objective's seed reading and ``g_max``, the
+optimiser and its settings (bounds, batch size), the seed, trajectories, simulation seeds and
+outages. Resuming with any of them different raises ``ValueError`` naming the differing fields
+(``study 'x' ... was made with different settings: loop='open', not 'closed'``).
+
+Budget: not part of the identity. A larger budget continues the study; a budget no larger than
+the stored evaluations finds it done (the stored study is returned, nothing is evaluated). The
+optimiser is always constructed with the study's *planned* budget, the budget of its first run
+(settings ``planned_budget``), so the stored evaluations replay exactly, and then continues past
+it with :meth:`~nanoauv.tuning.Optimizer.extend_budget`, which re-plans nothing: BO keeps its
+initial design of ``min(2 d + 1, planned)`` points, PSO its ``ceil(planned / n_particles)``
+iterations and so holds the end value of its inertia schedule. Extending is therefore
+deterministic and path-independent: 3 -> 5 -> 6 gives the rows 3 -> 6 gives, and the first 3
+rows are untouched. For BO and random search a study whose planned budget was at least the
+initial design (11 in 5-D) extends into exactly the study the larger budget would have run
+from the start; PSO's schedule stays the planned one. ``settings["budget"]`` records the largest
+budget asked for.
+
 The database schema (tables ``studies`` and ``evaluations``, its version row and migration) is
 documented and owned by :mod:`nanoauv.storage`; this module only reads and writes through
 :class:`~nanoauv.storage.StudyStore`.
@@ -23,9 +42,10 @@ documented and owned by :mod:`nanoauv.storage`; this module only reads and write
 
 from __future__ import annotations
 
+import json
 import math
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -41,8 +61,6 @@ _LOOPS = {
     "open": "open", "ol": "open", "open_loop": "open", "open-loop": "open",
     "closed": "closed", "cl": "closed", "closed_loop": "closed", "closed-loop": "closed",
 }
-# settings that may differ between a run and its resumption
-_NOT_COMPARED = ("evaluator", "created")
 
 #: ``evaluate(x)`` or, with a true ``wants_indices`` attribute, ``evaluate(x, indices)``.
 Evaluator = Callable[..., pd.DataFrame]
@@ -64,6 +82,8 @@ class Study:
     db: str
     settings: dict[str, Any]
     optimizer: Optimizer | None = field(default=None, repr=False)
+    #: evaluations the :func:`run_study` call that returned this study computed (0: it was done)
+    new_evaluations: int = 0
 
     @classmethod
     def load(cls, db: str | os.PathLike[str], study_name: str) -> Study:
@@ -111,6 +131,17 @@ class Study:
     def n_evaluations(self) -> int:
         with StudyStore.open(self.db) as store:
             return store.count_evaluations(self.name)
+
+    def trials_dataframe(self) -> pd.DataFrame:
+        """One flat row per evaluation, with units in the column names (like optuna's
+        ``Study.trials_dataframe``): ``index, a1..a5, J_m, g_deg, crashed, crash_reason, feasible,
+        best_so_far_m``, every metric of the evaluator as its own column (e.g.
+        ``J_uncensored_m``, ``zigzag_rms_position_error_m``), ``started, finished`` (UTC
+        timestamps) and ``duration_s``; ``df.attrs["units"]`` maps each column to its unit.
+        See :func:`nanoauv.studies.trials_frame`."""
+        from .studies import trials_frame
+
+        return trials_frame(self.db, self.name)
 
 
 # ---------------------------------------------------------------------- evaluator
@@ -208,13 +239,27 @@ def run_study(
     config: Any = None,
     executor: Any = None,
 ) -> Study:
-    """Run (or resume) a tuning study; every evaluation is stored in ``db``.
+    """Run, resume or extend a tuning study; every evaluation is stored in ``db``.
+
+    Running it again with the same ``db`` and study name resumes the study; any difference in
+    what is optimised raises ``ValueError`` naming the fields (see the module docstring,
+    "Identity"). The budget is not part of the identity.
 
     optimizer
         ``"bo"``, ``"pso"``, ``"random"`` or a fresh :class:`~nanoauv.tuning.Optimizer`
-        (no tells yet; its budget and seed must equal ``budget`` and ``seed``).
+        (no tells yet; its seed must equal ``seed``, its budget ``budget`` for a new study and
+        the study's planned budget, ``settings["planned_budget"]``, when resuming).
     filter, loop
         Passed to the objective; ``loop`` is ``"open"`` or ``"closed"``.
+    budget
+        Evaluations the study should hold. More than it holds: the study continues (a new study,
+        or an extended one: the module docstring says how extending stays deterministic); no
+        more: it is done, and the stored study is returned without a new evaluation.
+    db, study_name
+        The SQLite file (created if needed) and the study's name in it; default name
+        :func:`default_study_name`, ``{filter}-{loop}-{optimizer}-{seed}`` (e.g. ``sins-open-bo-0``);
+        a file holding the study under its old default name (``bo-sins-open-seed0``, ``nanoauv
+        tune`` before the one naming scheme) resumes that study.
     g_max
         ``"auto"``: the config's ``objective.g_max_deg`` (3 deg, the paper's) for the open loop,
         None (unconstrained) for the closed loop.
@@ -241,6 +286,12 @@ def run_study(
         ``nanoauv.objective(x, filter=, loop=, trajectories=, seeds=, outages=, threads=)``.
     optimizer_options
         Extra constructor arguments for a string ``optimizer`` (e.g. ``{"n_particles": 10}``).
+
+    Returns
+    -------
+    Study
+        The stored study (``history``, ``best``, ``trials_dataframe()``), with the optimiser told
+        every stored evaluation and ``new_evaluations`` = how many this call computed.
     """
     from .config import as_config
     from .tuning.base import validate_seed
@@ -250,14 +301,19 @@ def run_study(
     seed = validate_seed(seed)
     batch_size = _positive_int("batch_size", batch_size)
     loop_n = normalise_loop(loop)
+    if study_name is not None and (not isinstance(study_name, str) or not study_name.strip()):
+        raise ValueError(f"study_name must be a non-empty string (or None for the default name), got {study_name!r}")
     if g_max == "auto":
         g_eff = float(cfg["objective"]["g_max_deg"]) if loop_n == "open" else None
     else:
         g_eff = None if g_max is None else float(g_max)
-    opt, opt_name = _make_optimizer(optimizer, cfg, budget=budget, seed=seed, g_max=g_max, g_eff=g_eff,
-                                    optimizer_options=optimizer_options)
 
-    name = study_name or f"{opt_name}-{filter}-{loop_n}-seed{seed}"
+    def build(planned: int) -> tuple[Optimizer, str]:
+        return _make_optimizer(optimizer, cfg, budget=planned, seed=seed, g_max=g_max, g_eff=g_eff,
+                               optimizer_options=optimizer_options)
+
+    opt, opt_name = build(budget)
+    name = study_name or default_study_name(filter=filter, loop=loop_n, optimizer=opt_name, seed=seed)
     fresh = cfg["objective"]["seeds"] == "fresh"
     if fresh and seeds is not None:
         raise ValueError("seeds must be None when the config's objective.seeds is 'fresh' (every evaluation "
@@ -269,32 +325,80 @@ def run_study(
         )
     elif executor is not None:
         raise ValueError("executor only applies to the default evaluator")
-    settings = jsonable(
-        {
-            "optimizer": opt_name,
-            "optimizer_config": opt.config(),
-            "filter": filter,
-            "loop": loop_n,
-            "budget": budget,
-            "seed": seed,
-            "trajectories": trajectories,
-            "outages": outages,
-            "seeds": seeds,
-            "batch_size": batch_size,
-            "g_max": opt.g_max,
-            "dim": opt.dim,
-            "evaluator": getattr(evaluator, "__qualname__", repr(evaluator)),
-            "config_sha256": cfg.digest(),
-            "profile": cfg.base_profile,
-            "objective_seeds": cfg["objective"]["seeds"],
-        }
-    )
 
     db_path = os.fspath(db)
     with StudyStore.create(db_path, opt.dim) as store:
-        done = _open_study(store, name, settings, budget)
-        _drive(opt, store, name, opt_name, seed, done, batch_size, budget, evaluator, progress)
-    return Study(name=name, db=db_path, settings=settings, optimizer=opt)
+        stored = store.read_settings(name)
+        if stored is None and study_name is None:  # a study `nanoauv tune` named before the one scheme
+            legacy = f"{opt_name}-{filter}-{loop_n}-seed{seed}"
+            stored = store.read_settings(legacy)
+            name = name if stored is None else legacy
+        planned = budget if stored is None else planned_budget(stored, default=budget)
+        if planned != opt.budget:
+            if isinstance(optimizer, Optimizer) and stored is None:
+                raise ValueError(f"budget={budget} differs from the optimizer's budget={opt.budget}")
+            if isinstance(optimizer, Optimizer):
+                raise ValueError(
+                    f"the optimizer's budget={opt.budget} differs from study {name!r}'s planned budget={planned}: "
+                    f"construct it with budget={planned} (run_study(budget=...) then extends the study)")
+            opt, _ = build(planned)  # the study's optimiser is the one of its first run (see extend_budget)
+        settings = jsonable(
+            {
+                "optimizer": opt_name,
+                "optimizer_config": opt.config(),
+                "filter": filter,
+                "loop": loop_n,
+                "budget": budget,
+                "planned_budget": planned,
+                "seed": seed,
+                "trajectories": trajectories,
+                "outages": outages,
+                "seeds": seeds,
+                "batch_size": batch_size,
+                "g_max": opt.g_max,
+                "dim": opt.dim,
+                "evaluator": getattr(evaluator, "__qualname__", repr(evaluator)),
+                "config_sha256": cfg.digest(),
+                "profile": cfg.base_profile,
+                "objective_seeds": cfg["objective"]["seeds"],
+                "config": cfg.to_dict(),
+            }
+        )
+        done = _open_study(store, name, settings, stored)
+        if stored is not None:
+            settings = stored
+            if budget > int(stored.get("budget") or 0) or "planned_budget" not in stored:
+                # a larger budget continues the study: record it (the planned budget stays)
+                settings = {**stored, "budget": max(budget, int(stored.get("budget") or 0)),
+                            "planned_budget": planned}
+                store.update_settings(name, settings)
+        target = max(budget, len(done))  # a budget <= the stored evaluations: the study is done
+        if target > opt.budget:
+            opt.extend_budget(target)
+        _drive(opt, store, name, opt_name, seed, done, batch_size, target, evaluator, progress)
+    return Study(name=name, db=db_path, settings=settings, optimizer=opt,
+                 new_evaluations=max(0, budget - len(done)))
+
+
+def default_study_name(*, filter: str, loop: str, optimizer: str, seed: int) -> str:
+    """The default study name, ``{filter}-{loop}-{optimizer}-{seed}`` (e.g. ``sins-open-bo-0``): the
+    scheme of the main job's studies (:mod:`nanoauv.pipeline`) and of ``nanoauv tune``."""
+    return f"{filter}-{normalise_loop(loop)}-{optimizer}-{int(seed)}"
+
+
+def planned_budget(settings: Mapping[str, Any], default: int | None = None) -> int:
+    """The budget a stored study's optimiser was constructed with (its first run's budget).
+
+    Studies written before budgets could be extended record only ``budget``, which then is the
+    planned one; ``default`` when neither is recorded.
+    """
+    for key in ("planned_budget", "budget"):
+        v = settings.get(key)
+        if v is not None:
+            return int(v)
+    if default is None:
+        raise ValueError("the study's settings record no budget")
+    return int(default)
 
 
 def _positive_int(name: str, value: Any) -> int:
@@ -312,8 +416,6 @@ def _make_optimizer(optimizer: str | Optimizer, cfg: Any, *, budget: int, seed: 
         opt = optimizer
         if opt.n_told or opt.n_pending:
             raise ValueError("optimizer must be freshly constructed (no asks or tells) for run_study")
-        if opt.budget != budget:
-            raise ValueError(f"budget={budget} differs from the optimizer's budget={opt.budget}")
         if opt.seed != seed:
             raise ValueError(f"seed={seed} differs from the optimizer's seed={opt.seed}")
         if g_max != "auto" and opt.g_max != g_eff:
@@ -334,26 +436,100 @@ def _make_optimizer(optimizer: str | Optimizer, cfg: Any, *, budget: int, seed: 
     return make_optimizer(opt_name, budget=budget, seed=seed, g_max=g_eff, **options), opt_name
 
 
-def _open_study(store: StudyStore, name: str, settings: dict[str, Any], budget: int) -> list[Evaluation]:
-    """Register the study, or check a stored one has the same settings; its stored evaluations."""
-    stored = store.read_settings(name)
+def _open_study(store: StudyStore, name: str, settings: dict[str, Any],
+                stored: dict[str, Any] | None) -> list[Evaluation]:
+    """Register the study, or check that the stored one optimised the same thing; its stored evaluations."""
     if stored is None:
         store.write_settings(name, settings)
     else:
-        a = {k: v for k, v in stored.items() if k not in _NOT_COMPARED}
-        b = {k: v for k, v in settings.items() if k not in _NOT_COMPARED}
-        if a != b:
-            diff = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+        diffs = identity_differences(stored, settings)
+        if diffs:
             raise ValueError(
-                f"study {name!r} in {store.path} was created with different settings ({', '.join(diff)}); "
-                "use another study_name or db"
-            )
+                f"study {name!r} in {store.path} was made with different settings: {'; '.join(diffs)} "
+                "(resume it with its own settings, or use another study_name or db)")
     done = store.read_study(name, int(settings["dim"]))
     if [r.index for r in done] != list(range(len(done))):
         raise ValueError(f"study {name!r}: stored evaluation indices are not contiguous")
-    if len(done) > budget:
-        raise ValueError(f"study {name!r} already holds {len(done)} evaluations > budget={budget}")
     return done
+
+
+# ---------------------------------------------------------------------- identity
+#: Settings that are not part of a study's identity: the budget (a larger one extends the study,
+#: a smaller one finds it done), the optimiser's construction budget, the evaluator's label, and
+#: the full configuration (compared through ``config_sha256``; used to name differing keys).
+NOT_IDENTITY = ("budget", "planned_budget", "evaluator", "created", "config")
+# the order in which differing fields are named
+_FIELD_ORDER = ("filter", "loop", "profile", "config_sha256", "objective_seeds", "optimizer", "optimizer_config",
+                "seed", "g_max", "dim", "trajectories", "seeds", "outages", "batch_size")
+
+
+def study_identity(settings: Mapping[str, Any]) -> dict[str, Any]:
+    """What a study optimised: its settings without :data:`NOT_IDENTITY` (and without the budget,
+    seed and g_max inside ``optimizer_config``), with the objective's defaults written out (``trajectories``
+    None = all three, ``outages`` None = :data:`nanoauv.DEFAULT_OUTAGES`, ``seeds`` None = [0]
+    under fixed seeds), so that a default given explicitly is the same study."""
+    from ._api import DEFAULT_OUTAGES, TRAJECTORIES
+
+    ident = {k: v for k, v in settings.items() if k not in NOT_IDENTITY}
+    if isinstance(ident.get("optimizer_config"), Mapping):
+        # its budget is not identity; its seed and g_max are compared as the top-level fields
+        ident["optimizer_config"] = {k: v for k, v in ident["optimizer_config"].items()
+                                     if k not in ("budget", "seed", "g_max")}
+    if "trajectories" in ident and ident["trajectories"] is None:
+        ident["trajectories"] = list(TRAJECTORIES)
+    if "outages" in ident and ident["outages"] is None:
+        ident["outages"] = jsonable(DEFAULT_OUTAGES)
+    if "seeds" in ident and ident["seeds"] is None and ident.get("objective_seeds") != "fresh":
+        ident["seeds"] = [0]
+    return jsonable(ident)
+
+
+def identity_differences(stored: Mapping[str, Any], new: Mapping[str, Any], *, limit: int = 4) -> list[str]:
+    """The fields in which ``new`` settings differ from a ``stored`` study's identity, each as
+    ``"loop='open', not 'closed'"`` (stored value first). A field the stored study does not record
+    (written by an older nanoauv) is not compared. A configuration difference names the differing
+    keys (``config.alos.sideslip='filter', not 'adaptive'``) when both record the full config."""
+    a, b = study_identity(stored), study_identity(new)
+    keys = [k for k in _FIELD_ORDER if k in a] + sorted(k for k in a if k not in _FIELD_ORDER)
+    out: list[str] = []
+    for k in keys:
+        if a[k] == b.get(k):
+            continue
+        if k == "config_sha256" and isinstance(stored.get("config"), Mapping) and isinstance(new.get("config"), Mapping):
+            out += _nested_differences("config", stored["config"], new["config"], limit)
+        elif k == "optimizer_config" and isinstance(a[k], Mapping) and isinstance(b.get(k), Mapping):
+            out += _nested_differences(k, a[k], b[k], limit)
+        else:
+            out.append(f"{k}={_short(a[k])}, not {_short(b.get(k))}")
+    return out
+
+
+def _flatten(d: Mapping[str, Any], prefix: str) -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for k, v in d.items():
+        key = f"{prefix}.{k}"
+        if isinstance(v, Mapping) and v:
+            flat.update(_flatten(v, key))
+        else:
+            flat[key] = v
+    return flat
+
+
+def _nested_differences(prefix: str, a: Mapping[str, Any], b: Mapping[str, Any], limit: int) -> list[str]:
+    fa, fb = _flatten(jsonable(a), prefix), _flatten(jsonable(b), prefix)
+    missing = object()
+    keys = [k for k in sorted(set(fa) | set(fb)) if fa.get(k, missing) != fb.get(k, missing)]
+    out = [f"{k}={_short(fa.get(k))}, not {_short(fb.get(k))}" for k in keys[:limit]]
+    if len(keys) > limit:
+        out.append(f"and {len(keys) - limit} more {prefix} key(s)")
+    if not keys:  # equal values, another digest (e.g. a float's last bit): name the digest
+        out.append(f"{prefix} (same values, another SHA-256)")
+    return out
+
+
+def _short(v: Any, width: int = 60) -> str:
+    text = repr(v) if isinstance(v, str) else json.dumps(v)
+    return text if len(text) <= width else text[: width - 3] + "..."
 
 
 def _tell_rows(opt: Optimizer, rows: list[Evaluation]) -> None:

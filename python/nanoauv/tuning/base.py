@@ -182,6 +182,23 @@ class Optimizer(abc.ABC):
     def done(self) -> bool:
         return self.n_told >= self.budget
 
+    def extend_budget(self, budget: int) -> None:
+        """Raise the budget to ``budget`` (>= the current one) to continue past the planned end.
+
+        Nothing is re-planned: what the constructor derived from the budget keeps its planned
+        value. BO keeps its initial design (``n_initial = min(2 d + 1, planned budget)``); PSO keeps
+        its number of iterations ``G = ceil(planned budget / n_particles)``, so its inertia
+        schedule holds its end value past iteration ``G`` (``inertia_end``; ``inertia_start``
+        when the plan had fewer than 2 iterations ("toolbox") or 3 ("linear")); random search
+        does not depend on the budget. Proposals therefore stay a pure function of the seed,
+        the construction budget and the history: extending 3 -> 5 -> 6 proposes what 3 -> 6
+        does (:func:`nanoauv.run_study` extends studies this way).
+        """
+        b = validate_positive_int("budget", budget)
+        if b < self.budget:
+            raise ValueError(f"budget can only be raised: {b} < the current budget {self.budget}")
+        self.budget = b
+
     def config(self) -> dict[str, Any]:
         """JSON-serialisable settings that determine the optimiser's behaviour."""
         return {
