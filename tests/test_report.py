@@ -128,4 +128,4 @@ def test_main_job_smoke_on_the_extended_profile(tmp_path):
     r = subprocess.run([sys.executable, str(ROOT / "examples" / "compare_bo_pso.py"), "--scale", "smoke",
                         "--profile", "paper", "--out", str(tmp_path / "c"), "--no-montecarlo"],
                        capture_output=True, text=True, env=env, timeout=900)
-    assert r.returncode != 0 and "different settings" in r.stderr and "config_sha256" in r.stderr
+    assert r.returncode != 0 and "was made with different settings: profile='extended', not 'paper'" in r.stderr

@@ -195,6 +195,13 @@ def test_a_legacy_study_resumes_after_migration(tmp_path):
                       db=db, progress=False, evaluator=never, study_name="bo-sins-open-seed0")
     assert study.n_evaluations == 3
     assert study.history["J"].tolist()[:2] == [e["J"] for e in ref["evaluations"][:2]]
+    # Its settings predate the planned budget (their budget is the planned one): it extends too.
+    before = _raw(db, 'SELECT * FROM evaluations WHERE study_name = "bo-sins-open-seed0" ORDER BY "index"')
+    longer = run_study(optimizer="bo", filter="sins", loop="open", budget=4, seed=0, trajectories=["lawnmower"],
+                       db=db, progress=False, study_name="bo-sins-open-seed0")
+    assert longer.new_evaluations == 1 and longer.settings["planned_budget"] == 3
+    after = _raw(db, 'SELECT * FROM evaluations WHERE study_name = "bo-sins-open-seed0" ORDER BY "index"')
+    assert len(after) == 4 and after[:3] == before
 
 
 @pytest.mark.skipif(hasattr(os, "geteuid") and os.geteuid() == 0, reason="root writes read-only files")

@@ -342,42 +342,55 @@ def run_study(
                     f"the optimizer's budget={opt.budget} differs from study {name!r}'s planned budget={planned}: "
                     f"construct it with budget={planned} (run_study(budget=...) then extends the study)")
             opt, _ = build(planned)  # the study's optimiser is the one of its first run (see extend_budget)
-        settings = jsonable(
-            {
-                "optimizer": opt_name,
-                "optimizer_config": opt.config(),
-                "filter": filter,
-                "loop": loop_n,
-                "budget": budget,
-                "planned_budget": planned,
-                "seed": seed,
-                "trajectories": trajectories,
-                "outages": outages,
-                "seeds": seeds,
-                "batch_size": batch_size,
-                "g_max": opt.g_max,
-                "dim": opt.dim,
-                "evaluator": getattr(evaluator, "__qualname__", repr(evaluator)),
-                "config_sha256": cfg.digest(),
-                "profile": cfg.base_profile,
-                "objective_seeds": cfg["objective"]["seeds"],
-                "config": cfg.to_dict(),
-            }
-        )
+        settings = _settings(opt, opt_name, cfg, evaluator, filter=filter, loop=loop_n, budget=budget, planned=planned,
+                             seed=seed, trajectories=trajectories, outages=outages, seeds=seeds,
+                             batch_size=batch_size)
         done = _open_study(store, name, settings, stored)
         if stored is not None:
-            settings = stored
-            if budget > int(stored.get("budget") or 0) or "planned_budget" not in stored:
-                # a larger budget continues the study: record it (the planned budget stays)
-                settings = {**stored, "budget": max(budget, int(stored.get("budget") or 0)),
-                            "planned_budget": planned}
-                store.update_settings(name, settings)
+            settings = _record_budget(store, name, stored, budget, planned)
         target = max(budget, len(done))  # a budget <= the stored evaluations: the study is done
         if target > opt.budget:
             opt.extend_budget(target)
         _drive(opt, store, name, opt_name, seed, done, batch_size, target, evaluator, progress)
     return Study(name=name, db=db_path, settings=settings, optimizer=opt,
                  new_evaluations=max(0, budget - len(done)))
+
+
+def _settings(opt: Optimizer, opt_name: str, cfg: Any, evaluator: Evaluator, *, filter: str, loop: str,
+              budget: int, planned: int, seed: int, trajectories: Any, outages: Any, seeds: Any,
+              batch_size: int) -> dict[str, Any]:
+    """The settings a new study stores (``studies.settings``, see :mod:`nanoauv.storage`)."""
+    return jsonable({
+        "optimizer": opt_name,
+        "optimizer_config": opt.config(),
+        "filter": filter,
+        "loop": loop,
+        "budget": budget,
+        "planned_budget": planned,
+        "seed": seed,
+        "trajectories": trajectories,
+        "outages": outages,
+        "seeds": seeds,
+        "batch_size": batch_size,
+        "g_max": opt.g_max,
+        "dim": opt.dim,
+        "evaluator": getattr(evaluator, "__qualname__", repr(evaluator)),
+        "config_sha256": cfg.digest(),
+        "profile": cfg.base_profile,
+        "objective_seeds": cfg["objective"]["seeds"],
+        "config": cfg.to_dict(),
+    })
+
+
+def _record_budget(store: StudyStore, name: str, stored: dict[str, Any], budget: int, planned: int) -> dict[str, Any]:
+    """A resumed study's settings: a larger budget than recorded (or a study from before the planned
+    budget) is written back; the planned budget never changes."""
+    recorded = int(stored.get("budget") or 0)
+    if budget <= recorded and "planned_budget" in stored:
+        return stored
+    settings = {**stored, "budget": max(budget, recorded), "planned_budget": planned}
+    store.update_settings(name, settings)
+    return settings
 
 
 def default_study_name(*, filter: str, loop: str, optimizer: str, seed: int) -> str:
