@@ -33,12 +33,16 @@ Schema, version 1 (:data:`SCHEMA_VERSION`)::
                 seed INTEGER,             -- the study's optimiser seed
                 PRIMARY KEY (study_name, "index"))
 
-``studies.settings`` is the JSON object :func:`nanoauv.run_study` compares on resumption:
-``optimizer``, ``optimizer_config``, ``filter`` (``sins``/``hmm``), ``loop`` (``open``/``closed``),
-``budget``, ``seed``, ``trajectories``, ``outages`` (``[start_s, duration_s]`` pairs), ``seeds``,
-``batch_size``, ``g_max`` (deg; null = unconstrained), ``dim``, ``evaluator``, ``config_sha256``,
-``profile`` and ``objective_seeds`` (null = the objective's default). An evaluation is
-*feasible* when it did not crash, J is finite and g <= the study's ``g_max``.
+``studies.settings`` is the JSON object :func:`nanoauv.run_study` writes and compares on
+resumption (:func:`nanoauv.study.study_identity`): ``optimizer``, ``optimizer_config``, ``filter``
+(``sins``/``hmm``), ``loop`` (``open``/``closed``), ``budget`` (the largest asked for; not
+compared), ``planned_budget`` (the optimiser's construction budget; absent before budgets could
+be extended: then ``budget``), ``seed``, ``trajectories``, ``outages`` (``[start_s, duration_s]``
+pairs), ``seeds``, ``batch_size``, ``g_max`` (deg; null = unconstrained), ``dim``, ``evaluator``
+(a label, not compared), ``config_sha256``, ``profile``, ``objective_seeds`` (null = the
+objective's default) and ``config`` (the complete configuration; absent in older files). An
+evaluation is *feasible* when it did not crash, J is finite and g <= the study's ``g_max``.
+Study management (list, show, delete, export) is :mod:`nanoauv.studies`.
 
 Versions: 0 is a file written before the ``meta`` table existed (nanoauv up to commit 3cda5e8):
 the same two tables without ``meta``. Opening one adds ``meta`` in place (it is read as is when
