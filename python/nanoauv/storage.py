@@ -33,12 +33,16 @@ Schema, version 1 (:data:`SCHEMA_VERSION`)::
                 seed INTEGER,             -- the study's optimiser seed
                 PRIMARY KEY (study_name, "index"))
 
-``studies.settings`` is the JSON object :func:`nanoauv.run_study` compares on resumption:
-``optimizer``, ``optimizer_config``, ``filter`` (``sins``/``hmm``), ``loop`` (``open``/``closed``),
-``budget``, ``seed``, ``trajectories``, ``outages`` (``[start_s, duration_s]`` pairs), ``seeds``,
-``batch_size``, ``g_max`` (deg; null = unconstrained), ``dim``, ``evaluator``, ``config_sha256``,
-``profile`` and ``objective_seeds`` (null = the objective's default). An evaluation is
-*feasible* when it did not crash, J is finite and g <= the study's ``g_max``.
+``studies.settings`` is the JSON object :func:`nanoauv.run_study` writes and compares on
+resumption (:func:`nanoauv.study.study_identity`): ``optimizer``, ``optimizer_config``, ``filter``
+(``sins``/``hmm``), ``loop`` (``open``/``closed``), ``budget`` (the largest asked for; not
+compared), ``planned_budget`` (the optimiser's construction budget; absent before budgets could
+be extended: then ``budget``), ``seed``, ``trajectories``, ``outages`` (``[start_s, duration_s]``
+pairs), ``seeds``, ``batch_size``, ``g_max`` (deg; null = unconstrained), ``dim``, ``evaluator``
+(a label, not compared), ``config_sha256``, ``profile``, ``objective_seeds`` (null = the
+objective's default) and ``config`` (the complete configuration; absent in older files). An
+evaluation is *feasible* when it did not crash, J is finite and g <= the study's ``g_max``.
+Study management (list, show, delete, export) is :mod:`nanoauv.studies`.
 
 Versions: 0 is a file written before the ``meta`` table existed (nanoauv up to commit 3cda5e8):
 the same two tables without ``meta``. Opening one adds ``meta`` in place (it is read as is when
@@ -73,6 +77,7 @@ __all__ = [
     "SchemaVersionError",
     "StudyStore",
     "jsonable",
+    "missing_study_message",
     "read_evaluations",
     "utc_now",
 ]
@@ -290,6 +295,39 @@ class StudyStore:
             (study_name, json.dumps(jsonable(settings), sort_keys=True), created or utc_now()),
         )
 
+    def update_settings(self, study_name: str, settings: Mapping[str, Any]) -> None:
+        """Replace a stored study's settings in one transaction (``ValueError`` if there is none)."""
+        self._con.execute("BEGIN IMMEDIATE")
+        try:
+            cur = self._con.execute("UPDATE studies SET settings = ? WHERE study_name = ?",
+                                    (json.dumps(jsonable(settings), sort_keys=True), study_name))
+            if cur.rowcount != 1:
+                raise ValueError(f"no study {study_name!r} in {self.path}")
+            self._con.execute("COMMIT")
+        except BaseException:
+            self._con.execute("ROLLBACK")
+            raise
+
+    def studies(self) -> list[tuple[str, dict[str, Any], str | None]]:
+        """``(study_name, settings, created)`` of every study, in the order they were created."""
+        rows = self._con.execute("SELECT study_name, settings, created FROM studies ORDER BY rowid").fetchall()
+        return [(r[0], dict(json.loads(r[1])), r[2]) for r in rows]
+
+    def delete_study(self, study_name: str) -> int:
+        """Remove a study and all its evaluations in one transaction; the number of evaluations
+        removed (``ValueError`` naming the file's studies if there is no such study)."""
+        self._con.execute("BEGIN IMMEDIATE")
+        try:
+            n = self._con.execute("DELETE FROM evaluations WHERE study_name = ?", (study_name,)).rowcount
+            found = self._con.execute("DELETE FROM studies WHERE study_name = ?", (study_name,)).rowcount
+            if not found and not n:
+                raise ValueError(missing_study_message(self, study_name))
+            self._con.execute("COMMIT")
+        except BaseException:
+            self._con.execute("ROLLBACK")
+            raise
+        return int(n)
+
     # ------------------------------------------------------------------ evaluations
     def _param_columns(self) -> list[str]:
         cols = [r[1] for r in self._con.execute("PRAGMA table_info(evaluations)")]
@@ -388,3 +426,15 @@ def read_evaluations(db: str | os.PathLike[str], study_name: str | None = None) 
     """:meth:`StudyStore.read_evaluations` of the database at ``db``."""
     with StudyStore.open(db) as store:
         return store.read_evaluations(study_name)
+
+
+
+def missing_study_message(store: StudyStore, study_name: str) -> str:
+    """The message for a study name the file lacks: its studies, and the closest name."""
+    import difflib
+
+    names = store.study_names()
+    close = difflib.get_close_matches(study_name, names, n=1)
+    hint = f"; did you mean {close[0]!r}?" if close else ""
+    listed = ", ".join(names[:8]) + (", ..." if len(names) > 8 else "") if names else "none"
+    return f"no study {study_name!r} in {store.path} (its studies: {listed}){hint}"
