@@ -272,12 +272,14 @@ def cmd_simulate(args: argparse.Namespace, settings: Settings) -> int:
                                                      indent=2))
         written.append(str(out / "summary.json"))
         if args.plot:
-            from .plots import plot_estimation_error, plot_trajectories
+            from .plots import plot_estimation_error, plot_trajectories, profile_label, save_figure
 
             if args.trajectory != "static":
-                written += plot_trajectories([run], out / "trajectory", formats=("png",))
+                profile = profile_label(settings.config)
+                written += save_figure(plot_trajectories([run], profile=profile), out / "trajectory", "png")
                 if args.navigation != "truth":
-                    written += plot_estimation_error(run, out / "estimation_error", formats=("png",))
+                    written += save_figure(plot_estimation_error(run, profile=profile), out / "estimation_error",
+                                           "png")
     _print_json({"summary": run.summary, "settings": run.settings, "wall_time_s": round(wall, 3),
                  "written": written})
     return 0
@@ -396,9 +398,10 @@ def cmd_montecarlo(args: argparse.Namespace, settings: Settings) -> int:
     summ.to_csv(out.with_name(out.stem + "_summary.csv"), index=False)
     written = [str(out), str(out.with_name(out.stem + "_summary.csv"))]
     if args.figure:
-        from .plots import plot_monte_carlo
+        from .plots import plot_monte_carlo, profile_label, save_figure
 
-        written += plot_monte_carlo(df, args.figure, formats=tuple(args.formats))
+        fig = plot_monte_carlo(df, profile=profile_label(settings.config))
+        written += save_figure(fig, args.figure, tuple(args.formats))
     with pd.option_context("display.width", 200, "display.max_columns", 30):
         print(summ.to_string(index=False))
     print(f"{len(df)} runs in {wall:.1f} s; wrote {', '.join(written)}")

@@ -238,8 +238,9 @@ def _tables(out: Path, db: Path, sim: dict[str, Any], scenario: dict[str, Any]) 
     mw = report.bo_pso_mann_whitney(best)
     (out / "mann_whitney.json").write_text(json.dumps(mw, indent=2))
     written = [str(out / n) for n in ("tuned_params.csv", "table4.csv", "table4.md", "mann_whitney.json")]
-    written += plots.plot_convergence(report.convergence_histories(ev, *MAIN_CASE), out / "convergence_bo_pso.png",
-                                      nominal=nominal[MAIN_CASE], formats=("png",))
+    fig = plots.plot_convergence(report.convergence_histories(ev, *MAIN_CASE), nominal=nominal[MAIN_CASE],
+                                 filter=MAIN_CASE[0], loop=MAIN_CASE[1], profile=plots.profile_label(sim.get("config")))
+    written += plots.save_figure(fig, out / "convergence_bo_pso.png", ("png",))
     return written, {"tuned": best, "table4": t4, "mann_whitney": mw}
 
 

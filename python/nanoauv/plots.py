@@ -1,21 +1,34 @@
-"""Figures of the study (paper section "Results"), written to files without a display.
+"""Figures of the study (paper section "Results") on matplotlib figures without pyplot state.
 
-Every function draws on a fresh :class:`matplotlib.figure.Figure` (Agg canvas, no pyplot state),
-writes one file per entry of ``formats`` next to ``path`` (its suffix is replaced) and returns the
-written paths.
+Every ``plot_*`` function returns the :class:`matplotlib.figure.Figure` it drew on. It draws on
+the caller's Axes when given (``ax=`` for one-panel figures, ``axes=`` for several panels), else on
+a fresh figure (Agg canvas); with a ``path`` it also writes one file per entry of ``formats``
+(``png``, ``pdf``, ``svg``; the suffix of ``path`` is replaced), which :func:`save_figure` does
+for a figure drawn without one and returns the written paths.
+
+Each figure says what it shows: the profile (``profile=``, a name or :func:`profile_label` of a
+configuration), the filter, the loop and whether the parameter vector is nominal or tuned
+(``label=``, e.g. ``"CL-tuned vector (study sins-closed-bo-0)"``; without it a vector a = 0 is
+called nominal and any other "tuned" with its values). An empty panel reads "no data". Colours
+are fixed per filter (:data:`FILTER_COLORS`) and per optimiser (:data:`OPTIMIZER_COLORS`).
 """
 
 from __future__ import annotations
 
 import math
+import textwrap
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
+import matplotlib
 import numpy as np
 import pandas as pd
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from . import _core
 
@@ -26,40 +39,197 @@ __all__ = [
     "plot_allan",
     "plot_estimation_error",
     "plot_convergence",
+    "save_figure",
+    "profile_label",
+    "vector_label",
     "allan_deviation",
     "best_so_far",
     "FORMATS",
+    "FILTER_COLORS",
+    "OPTIMIZER_COLORS",
 ]
 
 FORMATS = ("png", "pdf", "svg")
-_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
+#: One colour per filter in every figure (the estimate's track, its error, its boxes and bars).
+FILTER_COLORS: dict[str, str] = {"sins": "tab:blue", "hmm": "tab:orange"}
+#: One colour per optimiser in the convergence figures.
+OPTIMIZER_COLORS: dict[str, str] = {"BO": "tab:purple", "PSO": "tab:green", "RANDOM": "tab:brown"}
+_SPARE = ("tab:cyan", "tab:olive", "tab:pink", "tab:gray")
+_AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")  # x, y, z of a sensor
+_FS = {"suptitle": 11.0, "title": 9.5, "label": 9.0, "tick": 8.0, "legend": 8.0, "note": 7.5}
+_DPI = 200
+_MANY = 30  # curves with at most this many points get markers
 
 
-def _figure(w: float, h: float) -> Figure:
-    fig = Figure(figsize=(w, h), layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
+# --------------------------------------------------------------------------------------------
+# figures, axes, files
 
 
-def _save(fig: Figure, path: str | Path, formats: Sequence[str]) -> list[str]:
-    if isinstance(formats, str):
-        formats = (formats,)
-    formats = tuple(formats)
-    if not formats:
+def _check_formats(formats: Sequence[str] | str) -> tuple[str, ...]:
+    fs = (formats,) if isinstance(formats, str) else tuple(formats)
+    if not fs:
         raise ValueError("formats must name at least one of " + ", ".join(FORMATS))
-    for f in formats:
+    for f in fs:
         if f not in FORMATS:
             raise ValueError(f"formats: {f!r} is not one of {', '.join(FORMATS)}")
+    return fs
+
+
+def save_figure(fig: Figure, path: str | Path, formats: Sequence[str] | str = ("png", "pdf")) -> list[str]:
+    """Write ``fig`` once per format next to ``path`` (its suffix replaced, folders created);
+    returns the written paths. PNG at 200 dpi; PDF and SVG keep the text as text."""
+    fs = _check_formats(formats)
     p = Path(path)
     if p.suffix.lstrip(".") in FORMATS:
         p = p.with_suffix("")
     p.parent.mkdir(parents=True, exist_ok=True)
     out = []
-    for f in formats:
-        target = p.with_name(p.name + "." + f)
-        fig.savefig(target, format=f, dpi=150)
-        out.append(str(target))
+    with matplotlib.rc_context({"pdf.fonttype": 42, "ps.fonttype": 42, "svg.fonttype": "none"}):
+        for f in fs:
+            target = p.with_name(p.name + "." + f)
+            fig.savefig(target, format=f, dpi=_DPI)
+            out.append(str(target))
     return out
+
+
+def _finish(fig: Figure, path: str | Path | None, formats: Sequence[str] | str) -> Figure:
+    if path is not None:
+        save_figure(fig, path, formats)
+    return fig
+
+
+def _root(ax: Axes) -> Figure:
+    f: Any = ax.figure
+    while not isinstance(f, Figure):  # a SubFigure
+        f = f.figure
+    return f
+
+
+def _panels(axes: Any, n: int, what: str, size: tuple[float, float], grid: tuple[int, int] | None = None
+            ) -> tuple[Figure, list[Axes], bool]:
+    """The figure, ``n`` Axes (row-major) and whether the figure is ours. ``axes``: the caller's
+    (one Axes or a sequence/array of ``n``), or None for a new figure of ``size`` inches."""
+    if axes is None:
+        fig = Figure(figsize=size, layout="constrained")
+        FigureCanvasAgg(fig)
+        rows, cols = grid or (1, n)
+        made = fig.subplots(rows, cols, squeeze=False, sharex=grid is not None and cols > 1)
+        return fig, list(np.asarray(made).ravel())[:n], True
+    given = [axes] if isinstance(axes, Axes) else list(np.asarray(axes, dtype=object).ravel())
+    if len(given) != n or not all(isinstance(a, Axes) for a in given):
+        raise ValueError(f"axes must be {n} matplotlib Axes ({what}), got {len(given)} "
+                         f"object{'s' if len(given) != 1 else ''}")
+    return _root(given[0]), given, False
+
+
+def _one_axes(ax: Any, size: tuple[float, float]) -> tuple[Figure, Axes, bool]:
+    if ax is not None and not isinstance(ax, Axes):
+        raise ValueError(f"ax must be a matplotlib Axes, got {type(ax).__name__}")
+    fig, axes, own = _panels(ax, 1, "one panel", size)
+    return fig, axes[0], own
+
+
+def _style(ax: Axes, *, grid: Literal["both", "x", "y"] = "both") -> None:
+    ax.tick_params(labelsize=_FS["tick"])
+    ax.grid(True, axis=grid, which="major", alpha=0.3)
+
+
+def _no_data(ax: Axes, text: str = "no data") -> None:
+    ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=_FS["title"],
+            color="0.35")
+
+
+def _legend(fig: Figure, axes: Sequence[Axes], own: bool, *, ncol: int = 4, order: Sequence[str] = (),
+            **kw: Any) -> None:
+    """One legend of every labelled artist (each label once): below the panels of our own figure,
+    inside the first panel of the caller's."""
+    handles: dict[str, Any] = {}
+    for ax in axes:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(lab, h)
+    if not handles:
+        return
+    if order:
+        rank = {lab: k for k, lab in enumerate(order)}
+        handles = dict(sorted(handles.items(), key=lambda kv: rank.get(kv[0], len(rank))))
+    if own:
+        rows = math.ceil(len(handles) / ncol)
+        fig.legend(list(handles.values()), list(handles), loc="outside lower center", fontsize=_FS["legend"],
+                   ncol=math.ceil(len(handles) / rows), frameon=False, **kw)
+    else:
+        axes[0].legend(list(handles.values()), list(handles), fontsize=_FS["legend"], loc="best", **kw)
+
+
+def _heading(fig: Figure, axes: Sequence[Axes], own: bool, text: str) -> None:
+    """The figure's title: above the panels of our own figure, above the first of the caller's."""
+    if own:  # wrapped to the figure's width (about 0.55 em per character)
+        width = max(40, int(fig.get_figwidth() * 72 / (0.55 * _FS["suptitle"])))
+        fig.suptitle(textwrap.fill(text, width, break_on_hyphens=False), fontsize=_FS["suptitle"])
+    else:
+        first = axes[0].get_title()
+        axes[0].set_title(text + ("\n" + first if first else ""), fontsize=_FS["title"])
+
+
+# --------------------------------------------------------------------------------------------
+# what a figure shows
+
+
+def profile_label(config: Any = None) -> str:
+    """The profile a configuration is: ``"paper"``, ``"extended"`` or ``"paper + overrides"``.
+
+    ``config``: a :class:`nanoauv.Config`, a dict of overrides of the paper profile, a profile
+    name (returned as is) or None (the paper profile).
+    """
+    if isinstance(config, str):
+        return config
+    from .config import Config, as_config
+
+    cfg = as_config(config)
+    base = cfg.base_profile
+    return base if cfg == Config.profile(base) else f"{base} + overrides"
+
+
+def vector_label(params: Any = None, label: str | None = None) -> str:
+    """``label`` if given, else ``"nominal vector (a = 0)"`` for a = 0 or None, else
+    ``"tuned vector a = [...]"``."""
+    if label:
+        return label
+    a = np.zeros(5) if params is None else np.asarray(params, dtype=float).ravel()
+    if not np.any(a):
+        return "nominal vector (a = 0)"
+    return "tuned vector a = [" + ", ".join(f"{x:.2f}" for x in a) + "]"
+
+
+def _case(filter: str | None = None, loop: str | None = None, profile: str | None = None) -> str:
+    """E.g. ``"SINS open loop, profile paper"`` (the parts given)."""
+    flt = ("true state (no filter)" if filter == "truth" else filter.upper()) if filter else ""
+    head = " ".join(p for p in (flt, f"{loop} loop" if loop else "") if p)
+    return ", ".join(p for p in (head, f"profile {profile}" if profile else "") if p)
+
+
+def _run_text(run: Any, profile: str | None, label: str | None) -> str:
+    st = getattr(run, "settings", None) or {}
+    nav = st.get("navigation")
+    bits = [_case(nav, st.get("loop"))]
+    if nav != "truth":
+        bits.append(vector_label(st.get("params"), label))
+    if profile:
+        bits.append(f"profile {profile}")
+    if "seed" in st:
+        bits.append(f"seed {st['seed']}")
+    return ", ".join(b for b in bits if b)
+
+
+def _filter_color(name: str | None, fallback: str = "tab:gray") -> str:
+    key = str(name or "").lower()
+    for f, c in FILTER_COLORS.items():
+        if key == f or key.startswith(f + " "):
+            return c
+    return fallback
+
+
+# --------------------------------------------------------------------------------------------
+# the figures
 
 
 def _runs_list(runs: Any) -> list[tuple[str, Any]]:
@@ -67,132 +237,206 @@ def _runs_list(runs: Any) -> list[tuple[str, Any]]:
         return [(str(k), v) for k, v in runs.items()]
     if hasattr(runs, "truth"):
         runs = [runs]
-    out = []
-    for r in runs:
-        out.append((str(r.settings.get("trajectory", "")), r))
-    if not out:
-        raise ValueError("runs must not be empty")
-    return out
+    return [(str(r.settings.get("trajectory", "")), r) for r in runs]
 
 
-def plot_trajectories(runs: Any, path: str | Path, *, formats: Sequence[str] = ("png", "pdf"),
-                      waypoints: Mapping[str, np.ndarray] | None = None) -> list[str]:
+def plot_trajectories(runs: Any, path: str | Path | None = None, *, axes: Any = None,
+                      formats: Sequence[str] = ("png", "pdf"), waypoints: Mapping[str, np.ndarray] | None = None,
+                      profile: str | None = None, label: str | None = None, title: str | None = None) -> Figure:
     """Top view (north-east) of each run's planned path, true and estimated track (paper fig. 3).
 
-    ``runs``: a mapping ``trajectory -> Run``, a list of Runs or one Run. ``waypoints``: the
-    waypoint arrays to mark (default :func:`nanoauv.trajectories` for built-in names).
+    ``runs``: a mapping ``trajectory -> Run``, a list of Runs or one Run (none: a "no data"
+    panel). ``axes``: one Axes per run to draw on (default: a new figure, one panel per run).
+    ``waypoints``: the waypoint arrays to mark (default :func:`nanoauv.trajectories` for built-in
+    names). ``profile``, ``label``: the profile and the vector's name for the title (see the
+    module docstring); ``title`` replaces the title. With ``path``: written in ``formats``.
     """
     items = _runs_list(runs)
+    if path is not None:
+        _check_formats(formats)
     if waypoints is None:
-        try:
-            from ._api import trajectories as _trajs
+        from ._api import trajectories as _trajs
 
-            waypoints = _trajs()
-        except Exception:  # pragma: no cover - only without the native module
-            waypoints = {}
-    n = len(items)
-    fig = _figure(4.2 * n, 4.4)
-    axes = fig.subplots(1, n, squeeze=False)[0]
-    for ax, (name, run) in zip(axes, items):
+        waypoints = _trajs()
+    n = max(1, len(items))
+    fig, panels, own = _panels(axes, n, "one per run", (3.4 * n, 4.1))
+    if not items:
+        _no_data(panels[0])
+    texts = [_run_text(run, profile, label) for _, run in items]
+    shared = len(set(texts)) <= 1
+    for ax, (name, run), text in zip(panels, items, texts):
         ref, tr, est = run.reference, run.truth, run.estimate
-        ax.plot(ref["e"], ref["n"], "k--", lw=1.0, label="reference path")
-        ax.plot(tr["e"], tr["n"], color="tab:blue", lw=1.2, label="true")
-        if not est[["n", "e"]].equals(tr[["n", "e"]]):
-            ax.plot(est["e"], est["n"], color="tab:orange", lw=0.9, alpha=0.9, label="estimated")
+        nav = (getattr(run, "settings", None) or {}).get("navigation")
+        _style(ax)
+        if len(tr) == 0:
+            _no_data(ax)
+        ax.plot(ref["e"], ref["n"], "k--", lw=0.9, label="reference path")
+        ax.plot(tr["e"], tr["n"], color="0.3", lw=1.3, label="true track")
+        if len(est) and not est[["n", "e"]].equals(tr[["n", "e"]]):
+            ax.plot(est["e"], est["n"], color=_filter_color(nav), lw=1.0, label=f"estimated track ({nav.upper()})"
+                    if nav else "estimated track")
         u = run.usbl
         if len(u):
-            ax.plot(u["e"], u["n"], ".", ms=1.5, color="tab:gray", alpha=0.6, label="USBL fixes")
+            ax.plot(u["e"], u["n"], ".", ms=1.6, color="0.6", alpha=0.7, label="USBL fixes")
         w = waypoints.get(name) if waypoints else None
         if w is not None:
             w = np.asarray(w)
             ax.plot(w[:, 1], w[:, 0], "s", ms=5, mfc="none", mec="tab:red", label="waypoints")
         ax.plot([0], [0], "^", color="k", ms=7, label="USBL home")
         s = run.summary
-        ax.set_title(f"{name}: goal {'reached' if s.get('goal_reached') else 'missed'}, "
-                     f"max TE {s.get('max_tracking_error_m', math.nan):.2f} m", fontsize=9)
-        ax.set_xlabel("east (m)")
-        ax.set_ylabel("north (m)")
+        outcome = "crashed" if s.get("crashed") else ("goal reached" if s.get("goal_reached") else "goal missed")
+        head = name if shared else f"{name}: {text}"
+        ax.set_title(f"{head}\n{outcome}, max tracking error {s.get('max_tracking_error_m', math.nan):.2f} m",
+                     fontsize=_FS["title"])
+        ax.set_xlabel("east (m)", fontsize=_FS["label"])
+        ax.set_ylabel("north (m)", fontsize=_FS["label"])
         ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(True, alpha=0.3)
-    axes[0].legend(fontsize=7, loc="best")
-    return _save(fig, path, formats)
+    heading = title or ("Trajectories" + (f": {texts[0]}" if shared and texts and texts[0] else ""))
+    _heading(fig, panels, own, heading)
+    _legend(fig, panels, own)
+    return _finish(fig, path, formats)
 
 
-def plot_monte_carlo(df: pd.DataFrame, path: str | Path, *, formats: Sequence[str] = ("png", "pdf"),
-                     order: Sequence[str] | None = None) -> list[str]:
+def plot_monte_carlo(df: pd.DataFrame, path: str | Path | None = None, *, ax: Axes | None = None,
+                     formats: Sequence[str] = ("png", "pdf"), order: Sequence[str] | None = None,
+                     profile: str | None = None, sources: Mapping[str, str] | None = None,
+                     title: str | None = None) -> Figure:
     """Box plot of the closed-loop maximum tracking error of the goal-reaching runs per
-    configuration, annotated with the goals reached (and the paper's count where known; paper fig. 6)."""
+    configuration, every run as a dot, annotated with the goals reached (and the paper's count
+    where known; paper fig. 6).
+
+    ``df``: the runs of :func:`nanoauv.monte_carlo` (empty: a "no data" panel). ``order``: the
+    configurations to show, in order (default: as in ``df``). ``sources``: a line under a
+    configuration's name saying where its vector came from (e.g. ``{"SINS CL-tuned": "study
+    sins-closed-bo-0"}``). ``profile``, ``title``, ``ax``, ``path``, ``formats``: see the module
+    docstring.
+    """
+    if path is not None:
+        _check_formats(formats)
+    fig, ax, own = _one_axes(ax, (7.0, 4.3))
+    _style(ax, grid="y")
+    heading = title or "Monte Carlo, " + _case(None, "closed", profile)  # monte_carlo runs closed loop
+    ax.set_ylabel("max tracking error of the goal-reaching runs (m)", fontsize=_FS["label"])
+    if len(df) == 0:
+        _no_data(ax)
+        ax.set_title(heading, fontsize=_FS["title"])
+        return _finish(fig, path, formats)
     from .montecarlo import summarize_monte_carlo
 
     summ = summarize_monte_carlo(df).set_index("config")
     names = list(order) if order is not None else list(summ.index)
-    data = [df.loc[(df["config"] == c) & df["goal_reached"].astype(bool), "max_tracking_error_m"].to_numpy(float)
-            for c in names]
-    fig = _figure(max(5.0, 1.3 * len(names) + 1.5), 4.4)
-    ax = fig.subplots()
+    unknown = [c for c in names if c not in summ.index]
+    if unknown:
+        raise ValueError(f"order: {unknown} not among the configurations {list(summ.index)}")
+    ok = df["goal_reached"].astype(bool)
+    data = [df.loc[(df["config"] == c) & ok, "max_tracking_error_m"].to_numpy(float) for c in names]
     pos = np.arange(1, len(names) + 1)
+    colors = [_filter_color(summ.loc[c, "filter"] if "filter" in summ else c, _filter_color(c)) for c in names]
     nonempty = [i for i, d in enumerate(data) if len(d)]
+    top = max([float(d.max()) for d in data if len(d)] + [1.0])
     if nonempty:
         bp = ax.boxplot([data[i] for i in nonempty], positions=pos[nonempty], widths=0.55, patch_artist=True,
-                        showfliers=True)
+                        showfliers=False, medianprops={"color": "k", "lw": 2.0},
+                        whiskerprops={"color": "0.2"}, capprops={"color": "0.2"}, boxprops={"edgecolor": "0.2"})
         for i, patch in zip(nonempty, bp["boxes"]):
-            patch.set_facecolor(_COLORS[0] if "SINS" in names[i].upper() else _COLORS[1])
-            patch.set_alpha(0.55)
-    ax.set_xticks(pos, names, rotation=20, ha="right", fontsize=8)
-    ax.set_ylabel("max tracking error of goal-reaching runs (m)")
-    top = max([float(d.max()) for d in data if len(d)] + [1.0])
-    ax.set_ylim(0, top * 1.25)
+            patch.set_facecolor(colors[i])
+            patch.set_alpha(0.45)
+        rng = np.random.default_rng(0)  # a fixed jitter: the same figure every time
+        for i in nonempty:
+            x = pos[i] + rng.uniform(-0.14, 0.14, len(data[i]))
+            ax.plot(x, data[i], "o", ms=2.6 if len(data[i]) <= 200 else 1.5, color=colors[i], mec="k", mew=0.3,
+                    alpha=0.8, zorder=3)
+    for i in range(len(names)):
+        if not len(data[i]):
+            ax.text(float(pos[i]), top * 0.08, "no goal-\nreaching\nrun", ha="center", va="bottom",
+                    fontsize=_FS["note"], color="0.35")
+    labels = [textwrap.fill(c, 15, break_on_hyphens=False)
+              + (f"\n{textwrap.fill(sources[c], 18, break_on_hyphens=False)}" if sources and c in sources else "")
+              for c in names]
+    ax.set_xticks(pos, labels, fontsize=_FS["tick"])
+    ax.set_xlim(0.4, len(names) + 0.6)
+    ax.set_ylim(0, top * 1.28)
     for x, c in zip(pos, names):
         r = summ.loc[c]
-        txt = f"{r['goals']}"
-        if r["paper_goals"]:
-            txt += f"\n(paper {r['paper_goals']})"
-        ax.text(float(x), top * 1.04, txt, ha="center", va="bottom", fontsize=7)
-    ax.set_title("Monte Carlo, closed loop: tracking error and goals reached", fontsize=10)
-    ax.grid(True, axis="y", alpha=0.3)
-    return _save(fig, path, formats)
+        txt = f"goals {r['goals']}" + (f"\n(paper {r['paper_goals']})" if r["paper_goals"] else "")
+        ax.text(float(x), top * 1.04, txt, ha="center", va="bottom", fontsize=_FS["note"])
+    runs = sorted(set(summ.loc[names, "runs"]))
+    per = f"{runs[0]} run{'s' if runs[0] != 1 else ''} per configuration" if len(runs) == 1 else "runs per configuration vary"
+    ax.set_title(heading if title else f"{heading}: {per}", fontsize=_FS["title"])
+    return _finish(fig, path, formats)
 
 
-def plot_tuning_results(table: pd.DataFrame, path: str | Path, *,
-                        formats: Sequence[str] = ("png", "pdf")) -> list[str]:
-    """Tuned vs nominal objective per case (paper fig. 4 / table 4).
+def _tuning_panel(ax: Axes, sub: pd.DataFrame) -> None:
+    """Bars of one loop's cases (see :func:`plot_tuning_results`)."""
+    if sub.empty:
+        _no_data(ax)
+        return
+    tops = [1e-9]
+    for i, r in sub.iterrows():
+        x = float(i)
+        color = _filter_color(str(r["filter"]))
+        best = float(r["best"])
+        worst = float(r["worst"]) if "worst" in sub and pd.notna(r.get("worst")) else best
+        if math.isfinite(best):
+            ax.bar(x, best, width=0.6, color=color, alpha=0.75, edgecolor="0.2", lw=0.6, label="tuned (best run)")
+            ax.text(x, best / 2, f"{best:.2f}", ha="center", va="center", fontsize=_FS["note"])
+            tops.append(best)
+        else:
+            ax.text(x, 0.0, "no feasible\nrun", ha="center", va="bottom", fontsize=_FS["note"], color="0.35")
+        if math.isfinite(worst) and math.isfinite(best) and worst > best:
+            ax.errorbar(x, best, yerr=[[0.0], [worst - best]], color="k", capsize=4, lw=1.0, label="worst run")
+            tops.append(worst)
+        nom = float(r["nominal"])
+        unc = float(r["nominal_uncensored"]) if "nominal_uncensored" in sub and pd.notna(
+            r.get("nominal_uncensored")) else math.nan
+        for v, style, lab in ((nom, "k--", "nominal (a = 0)"), (unc if not math.isfinite(nom) else math.nan, "k:",
+                                                                  "nominal (a = 0), a goal missed")):
+            if math.isfinite(v):
+                ax.plot([x - 0.38, x + 0.38], [v, v], style, lw=1.4, label=lab)
+                ax.annotate(f"{v:.2f}", (x + 0.38, v), xytext=(0, 2), textcoords="offset points", ha="right",
+                            va="bottom", fontsize=_FS["note"], bbox={"fc": "w", "ec": "none", "alpha": 0.8, "pad": 0.5})
+                tops.append(v)
+        for col, marker, lab in (("paper_best", "D", "paper tuned"), ("paper_nominal", "x", "paper nominal")):
+            if col in sub and pd.notna(r.get(col)):
+                ax.plot(x + 0.22, float(r[col]), marker, color="tab:red", ms=5, label=lab)
+                tops.append(float(r[col]))
+    ticks = [str(f).upper() + (f"\n({int(n)} run{'s' if int(n) != 1 else ''})" if "runs" in sub else "")
+             for f, n in zip(sub["filter"], sub["runs"] if "runs" in sub else [0] * len(sub))]
+    ax.set_xticks(range(len(sub)), ticks, fontsize=_FS["tick"])
+    ax.set_xlim(-0.6, len(sub) - 0.4)
+    ax.set_ylim(0, 1.1 * max(tops))
+
+
+def plot_tuning_results(table: pd.DataFrame, path: str | Path | None = None, *, axes: Any = None,
+                        formats: Sequence[str] = ("png", "pdf"), profile: str | None = None,
+                        title: str | None = None) -> Figure:
+    """Tuned vs nominal objective per case (paper fig. 4 / table 4), one panel per loop.
 
     ``table``: one row per (filter, loop) with columns ``filter``, ``loop``, ``nominal`` (J at a = 0),
-    ``best`` and optionally ``worst`` (best and worst tuned J over the optimisation runs),
+    ``best`` and optionally ``worst`` (best and worst tuned J over the optimisation runs), ``runs``,
+    ``nominal_uncensored`` (J at a = 0 when a mission missed its goal, drawn dotted),
     ``paper_nominal``, ``paper_best``, ``paper_worst``. Bars: tuned best (error bar to worst);
-    dashed lines: nominal; diamonds: the paper's values.
+    dashed lines: nominal; red markers: the paper's values. ``axes``: two Axes (open, closed loop).
     """
     need = {"filter", "loop", "nominal", "best"} - set(table.columns)
     if need:
         raise ValueError(f"plot_tuning_results: missing columns {sorted(need)}")
-    fig = _figure(8.0, 3.8)
-    axes = fig.subplots(1, 2)
-    titles = {"open": "open loop: state estimation error J (m)", "closed": "closed loop: tracking error J (m)"}
-    for ax, lp in zip(axes, ("open", "closed")):
-        sub = table[table["loop"] == lp].reset_index(drop=True)
-        for i, r in sub.iterrows():
-            color = _COLORS[i % len(_COLORS)]
-            best = float(r["best"])
-            worst = float(r["worst"]) if "worst" in sub and pd.notna(r.get("worst")) else best
-            ax.bar(i, best if math.isfinite(best) else 0.0, width=0.6, color=color, alpha=0.7,
-                   label="tuned (best)" if i == 0 else None)
-            if math.isfinite(worst) and worst > best:
-                ax.errorbar(i, best, yerr=[[0.0], [worst - best]], color="k", capsize=4,
-                            label="worst run" if i == 0 else None)
-            nom = float(r["nominal"])
-            if math.isfinite(nom):
-                ax.hlines(nom, i - 0.4, i + 0.4, colors="k", linestyles="--", label="nominal" if i == 0 else None)
-            for col, marker, lab in (("paper_best", "D", "paper tuned"), ("paper_nominal", "x", "paper nominal")):
-                if col in sub and pd.notna(r.get(col)):
-                    ax.plot(i + 0.2, float(r[col]), marker, color="tab:red", ms=5, label=lab if i == 0 else None)
-            if math.isfinite(best):
-                ax.text(i, best / 2, f"{best:.2f}", ha="center", va="center", fontsize=8)
-        ax.set_xticks(range(len(sub)), [str(f).upper() for f in sub["filter"]])
-        ax.set_title(titles[lp], fontsize=9)
-        ax.grid(True, axis="y", alpha=0.3)
-        if len(sub):
-            ax.legend(fontsize=7)
-    return _save(fig, path, formats)
+    if path is not None:
+        _check_formats(formats)
+    fig, panels, own = _panels(axes, 2, "open loop, closed loop", (7.2, 3.9))
+    what = {"open": "open loop: J = RMS position error", "closed": "closed loop: J = mean max tracking error"}
+    rank = {f: k for k, f in enumerate(FILTER_COLORS)}
+    for ax, lp in zip(panels, ("open", "closed")):
+        sub = table[table["loop"] == lp]
+        sub = sub.iloc[sorted(range(len(sub)), key=lambda k: rank.get(str(sub["filter"].iloc[k]), 99))]
+        _style(ax, grid="y")
+        _tuning_panel(ax, sub.reset_index(drop=True))
+        ax.set_title(what[lp], fontsize=_FS["title"])
+        ax.set_ylabel("J (m)", fontsize=_FS["label"])
+    _heading(fig, panels, own, title or f"Tuning results{', profile ' + profile if profile else ''}: best tuned J vs nominal")
+    _legend(fig, panels, own, ncol=3, order=("tuned (best run)", "worst run", "nominal (a = 0)",
+                                             "nominal (a = 0), a goal missed", "paper tuned", "paper nominal"))
+    return _finish(fig, path, formats)
 
 
 def allan_deviation(y: np.ndarray, dt: float, taus: np.ndarray | None = None,
@@ -216,18 +460,25 @@ def _noise_params(cfg: Mapping[str, Any]) -> dict[str, dict[str, np.ndarray]]:
     }
 
 
-def plot_allan(run: Any, path: str | Path, *, formats: Sequence[str] = ("png", "pdf"),
-               config: Mapping[str, Any] | None = None) -> list[str]:
+def plot_allan(run: Any, path: str | Path | None = None, *, axes: Any = None,
+               formats: Sequence[str] = ("png", "pdf"), config: Mapping[str, Any] | None = None,
+               profile: str | None = None, title: str | None = None) -> Figure:
     """Allan deviation of the simulated IMU (accelerometer, gyroscope) and magnetometer output of a
     static run (``simulate("static", duration_s=...)``) against the model's asymptotes (paper fig. 2):
     white noise N/sqrt(tau), bias instability 0.664 B (flat) and rate random walk K sqrt(tau/3).
 
-    ``config``: the configuration the run used (default :func:`nanoauv.default_config`).
+    ``config``: the configuration the run used (default :func:`nanoauv.default_config`);
+    ``profile``: its name for the title (default :func:`profile_label` of ``config``). ``axes``:
+    three Axes (accelerometer, gyroscope, magnetometer).
     """
     if config is None:
         from .config import default_config
 
         config = default_config()
+    if profile is None:
+        profile = profile_label(config)
+    if path is not None:
+        _check_formats(formats)
     par = _noise_params(config)
     imu, mag = run.imu, run.mag
     if len(imu) < 100 or len(mag) < 100:
@@ -235,89 +486,93 @@ def plot_allan(run: Any, path: str | Path, *, formats: Sequence[str] = ("png", "
     dt_imu = float(np.median(np.diff(imu["t"].to_numpy())))
     dt_mag = float(np.median(np.diff(mag["t"].to_numpy())))
     panels = (
-        ("accel", imu, ("fx", "fy", "fz"), dt_imu, 1.0, "accelerometer (m/s²)"),
-        ("gyro", imu, ("wx", "wy", "wz"), dt_imu, 1.0, "gyroscope (rad/s)"),
-        ("mag", mag, ("mx", "my", "mz"), dt_mag, 1e9, "magnetometer (nT)"),
+        ("accel", imu, ("fx", "fy", "fz"), dt_imu, 1.0, "accelerometer", "m/s²"),
+        ("gyro", imu, ("wx", "wy", "wz"), dt_imu, 1.0, "gyroscope", "rad/s"),
+        ("mag", mag, ("mx", "my", "mz"), dt_mag, 1e9, "magnetometer", "nT"),
     )
-    fig = _figure(12.0, 4.0)
-    axes = fig.subplots(1, 3)
-    for ax, (key, table, cols, dt, scale, title) in zip(axes, panels):
+    fig, axs, own = _panels(axes, 3, "accelerometer, gyroscope, magnetometer", (10.0, 3.9))
+    for ax, (key, table, cols, dt, scale, name, unit) in zip(axs, panels):
         p = par[key]
         lows = []
         for j, c in enumerate(cols):
             tau, ad = allan_deviation(table[c].to_numpy() * scale, dt)
             lows.append(float(np.min(ad)))
-            color = _COLORS[j]
-            ax.loglog(tau, ad, color=color, lw=1.3, label=f"{c} simulated")
+            color = _AXIS_COLORS[j]
+            ax.loglog(tau, ad, color=color, lw=1.4, label=f"{'xyz'[j]} axis, simulated")
             n_, b_, k_ = p["n"][j] * scale, p["b"][j] * scale, p["k"][j] * scale
             if n_ > 0:
-                ax.loglog(tau, n_ / np.sqrt(tau), ":", color=color, lw=0.9)
+                ax.loglog(tau, n_ / np.sqrt(tau), ":", color=color, lw=1.0)
             if b_ > 0:
-                ax.loglog(tau, np.full_like(tau, 0.664 * b_), "--", color=color, lw=0.8)
+                ax.loglog(tau, np.full_like(tau, 0.664 * b_), "--", color=color, lw=0.9)
             if k_ > 0:
-                ax.loglog(tau, k_ * np.sqrt(tau / 3.0), "-.", color=color, lw=0.8)
+                ax.loglog(tau, k_ * np.sqrt(tau / 3.0), "-.", color=color, lw=0.9)
         floor = [0.664 * float(b) * scale for b in p["b"] if b > 0]
         ax.set_ylim(bottom=0.2 * min(lows + floor))  # the K asymptote would otherwise squash the data
-        ax.set_title(title, fontsize=9)
-        ax.set_xlabel("averaging time τ (s)")
-        ax.grid(True, which="both", alpha=0.3)
-    axes[0].set_ylabel("Allan deviation")
-    axes[0].plot([], [], "k:", label="N/√τ")
-    axes[0].plot([], [], "k--", label="0.664 B")
-    axes[0].plot([], [], "k-.", label="K√(τ/3)")
-    axes[0].legend(fontsize=7)
-    return _save(fig, path, formats)
+        ax.set_title(f"{name} ({', '.join(cols)})", fontsize=_FS["title"])
+        ax.set_xlabel("averaging time τ (s)", fontsize=_FS["label"])
+        ax.set_ylabel(f"Allan deviation σ(τ) ({unit})", fontsize=_FS["label"])
+        _style(ax)
+        ax.grid(True, which="minor", alpha=0.12)
+    axs[0].plot([], [], "k:", label="model N/√τ (white noise)")
+    axs[0].plot([], [], "k--", label="model 0.664 B (bias instability)")
+    axs[0].plot([], [], "k-.", label="model K√(τ/3) (random walk)")
+    st = getattr(run, "settings", None) or {}
+    t_rec = float(imu["t"].iloc[-1] - imu["t"].iloc[0])
+    _heading(fig, axs, own, title or f"Allan deviation of the simulated sensors, static run of {t_rec:.0f} s, "
+             f"seed {st.get('seed', '?')}, profile {profile} (sensor models only: no filter, no loop)")
+    _legend(fig, axs, own)
+    return _finish(fig, path, formats)
 
 
-def _shade_outages(ax, outages: Iterable[Any], t_max: float) -> None:
-    first = True
+def _shade_outages(ax: Axes, outages: Iterable[Any], t_max: float) -> None:
     for start, dur in outages or ():
         if start < t_max:
-            ax.axvspan(start, min(start + dur, t_max), color="tab:gray", alpha=0.25,
-                       label="USBL outage" if first else None)
-            first = False
+            ax.axvspan(start, min(start + dur, t_max), color="tab:gray", alpha=0.25, lw=0, label="USBL outage")
 
 
-def plot_estimation_error(run: Any, path: str | Path, *, formats: Sequence[str] = ("png", "pdf"),
-                          sigma: float = 3.0) -> list[str]:
+def plot_estimation_error(run: Any, path: str | Path | None = None, *, axes: Any = None,
+                          formats: Sequence[str] = ("png", "pdf"), sigma: float = 3.0, profile: str | None = None,
+                          label: str | None = None, title: str | None = None) -> Figure:
     """Position (north, east, down) and attitude (roll, pitch, yaw) estimation error vs time with the
-    filter's +-3 sigma bounds (from ``run.covariance``) and the USBL outages shaded."""
+    filter's ±3σ bounds (from ``run.covariance``) and the USBL outages shaded.
+
+    ``axes``: six Axes in row-major order of a 3 x 2 grid (north, roll, east, pitch, down, yaw).
+    ``profile``, ``label``, ``title``: see the module docstring.
+    """
+    if path is not None:
+        _check_formats(formats)
     tr, est, cov = run.truth, run.estimate, run.covariance
-    t = tr["t"].to_numpy()
-    fig = _figure(10.0, 7.0)
-    axes = fig.subplots(3, 2, sharex=True)
-    outages = run.settings.get("outages", []) if getattr(run, "settings", None) else []
+    fig, axs, own = _panels(axes, 6, "north, roll, east, pitch, down, yaw", (7.5, 6.6), grid=(3, 2))
+    st = getattr(run, "settings", None) or {}
+    outages = st.get("outages", [])
+    color = _filter_color(st.get("navigation"), "tab:blue")
     have_cov = len(cov) == len(tr) and len(cov) > 0
-    for i, (c, lab) in enumerate((("n", "north"), ("e", "east"), ("d", "down"))):
-        ax = axes[i, 0]
-        err = est[c].to_numpy() - tr[c].to_numpy()
-        _shade_outages(ax, outages, t[-1])
-        ax.plot(t, err, color="tab:blue", lw=0.9, label="error")
-        if have_cov:
-            s = sigma * cov[f"std_{c}"].to_numpy()
-            ax.plot(t, s, "r--", lw=0.7, label=f"±{sigma:g}σ")
-            ax.plot(t, -s, "r--", lw=0.7)
-        ax.set_ylabel(f"{lab} (m)")
-        ax.grid(True, alpha=0.3)
-    for i, (c, lab) in enumerate((("phi", "roll"), ("theta", "pitch"), ("psi", "yaw"))):
-        ax = axes[i, 1]
-        d = est[c].to_numpy() - tr[c].to_numpy()
-        err = np.degrees(np.arctan2(np.sin(d), np.cos(d)))
-        _shade_outages(ax, outages, t[-1])
-        ax.plot(t, err, color="tab:blue", lw=0.9, label="error")
-        if have_cov:
-            s = sigma * np.degrees(cov[f"std_{c}"].to_numpy())
-            ax.plot(t, s, "r--", lw=0.7, label=f"±{sigma:g}σ")
-            ax.plot(t, -s, "r--", lw=0.7)
-        ax.set_ylabel(f"{lab} (deg)")
-        ax.grid(True, alpha=0.3)
-    axes[2, 0].set_xlabel("t (s)")
-    axes[2, 1].set_xlabel("t (s)")
-    axes[0, 0].legend(fontsize=7, loc="upper left")
-    st = getattr(run, "settings", {}) or {}
-    fig.suptitle(f"estimation error: {st.get('trajectory', '')}, {st.get('navigation', '')}, "
-                 f"{st.get('loop', '')} loop, seed {st.get('seed', '')}", fontsize=10)
-    return _save(fig, path, formats)
+    t = tr["t"].to_numpy()
+    rows = ((("n", "north"), ("phi", "roll")), (("e", "east"), ("theta", "pitch")), (("d", "down"), ("psi", "yaw")))
+    for i, row in enumerate(rows):
+        for j, (c, name) in enumerate(row):
+            ax = axs[2 * i + j]
+            _style(ax)
+            unit = "m" if j == 0 else "deg"
+            ax.set_ylabel(f"{name} error ({unit})", fontsize=_FS["label"])
+            if i == 2 or not own:
+                ax.set_xlabel("time t (s)", fontsize=_FS["label"])
+            if len(tr) == 0 or len(est) != len(tr):
+                _no_data(ax)
+                continue
+            d = est[c].to_numpy() - tr[c].to_numpy()
+            scale = 1.0 if j == 0 else math.degrees(1.0)
+            err = d if j == 0 else np.degrees(np.arctan2(np.sin(d), np.cos(d)))
+            _shade_outages(ax, outages, t[-1])
+            ax.plot(t, err, color=color, lw=0.9, label="estimate − truth")
+            if have_cov:
+                s = sigma * scale * cov[f"std_{c}"].to_numpy()
+                ax.plot(t, s, "k--", lw=0.7, label=f"±{sigma:g}σ of the filter")
+                ax.plot(t, -s, "k--", lw=0.7)
+    what = _run_text(run, profile, label)
+    _heading(fig, axs, own, title or f"Estimation error, {st.get('trajectory', '')}: {what}")
+    _legend(fig, axs, own)
+    return _finish(fig, path, formats)
 
 
 def best_so_far(values: Any) -> np.ndarray:
@@ -330,51 +585,72 @@ def best_so_far(values: Any) -> np.ndarray:
     return np.where(np.isfinite(out), out, np.nan)
 
 
-def plot_convergence(history_by_optimizer: Mapping[str, Any], path: str | Path, *, nominal: float | None = None,
-                     formats: Sequence[str] = ("png", "pdf"), title: str | None = None,
-                     ylabel: str = "best J so far (m)") -> list[str]:
+def _curves(runs: Any) -> np.ndarray:
+    """Best-so-far of each run as rows (shorter runs extended with their last value)."""
+    if isinstance(runs, (pd.DataFrame, pd.Series, np.ndarray)) or (
+            isinstance(runs, Sequence) and len(runs) and np.isscalar(runs[0])):
+        runs = [runs]
+    curves = [c for c in (best_so_far(r) for r in runs) if len(c)]
+    n = max((len(c) for c in curves), default=0)
+    mat = np.full((len(curves), n), np.nan)
+    for j, c in enumerate(curves):
+        mat[j, : len(c)] = c
+        mat[j, len(c):] = c[-1]
+    return mat
+
+
+def plot_convergence(history_by_optimizer: Mapping[str, Any], path: str | Path | None = None, *,
+                     ax: Axes | None = None, nominal: float | None = None, formats: Sequence[str] = ("png", "pdf"),
+                     filter: str | None = None, loop: str | None = None, profile: str | None = None,
+                     title: str | None = None, ylabel: str | None = None) -> Figure:
     """Best-so-far objective vs evaluation: median and min-max band over the runs of each optimiser,
     the nominal parametrisation dashed (paper fig. 5, BO vs PSO).
 
     ``history_by_optimizer``: ``{name: [run1, run2, ...]}`` where each run is a sequence of J values
     in evaluation order (NaN = crashed or infeasible) or a DataFrame with column ``J``; a single run
     may be given without the enclosing list. Shorter runs are extended with their last best value.
+    No run: a "no data" panel. ``filter``, ``loop``, ``profile``: the case for the title and the
+    y label (``title``, ``ylabel`` replace them); ``nominal``: J of a = 0 (m).
     """
-    if not history_by_optimizer:
-        raise ValueError("history_by_optimizer must not be empty")
-    fig = _figure(6.5, 4.2)
-    ax = fig.subplots()
+    if path is not None:
+        _check_formats(formats)
+    fig, ax, own = _one_axes(ax, (6.0, 4.0))
+    _style(ax)
+    n_max = 0
     for i, (name, runs) in enumerate(history_by_optimizer.items()):
-        if isinstance(runs, (pd.DataFrame, pd.Series, np.ndarray)) or (
-                isinstance(runs, Sequence) and runs and np.isscalar(runs[0])):
-            runs = [runs]
-        curves = [best_so_far(r) for r in runs]
-        curves = [c for c in curves if len(c)]
-        if not curves:
+        mat = _curves(runs)
+        if mat.size == 0:
             continue
-        n = max(len(c) for c in curves)
-        mat = np.full((len(curves), n), np.nan)
-        for j, c in enumerate(curves):
-            mat[j, : len(c)] = c
-            mat[j, len(c):] = c[-1]
+        k, n = mat.shape
+        n_max = max(n_max, n)
         x = np.arange(1, n + 1)
-        color = _COLORS[i % len(_COLORS)]
-        with np.errstate(all="ignore"):
-            import warnings
-
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                med = np.nanmedian(mat, axis=0)
-                lo, hi = np.nanmin(mat, axis=0), np.nanmax(mat, axis=0)
-        ax.plot(x, med, color=color, lw=1.6, label=f"{name} median ({len(curves)} runs)")
-        if len(curves) > 1:
-            ax.fill_between(x, lo, hi, color=color, alpha=0.2, lw=0, label=f"{name} min-max")
+        color = OPTIMIZER_COLORS.get(str(name).upper(), _SPARE[i % len(_SPARE)])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns: no feasible evaluation yet
+            med = np.nanmedian(mat, axis=0)
+            lo, hi = np.nanmin(mat, axis=0), np.nanmax(mat, axis=0)
+        # a staircase (the best so far holds until the next improvement), drawn on to n + 0.5
+        xs = np.append(x, n + 0.5)
+        med, lo, hi = (np.append(v, v[-1]) for v in (med, lo, hi))
+        marker = "o" if n <= _MANY else None
+        lab = f"{name}, median of {k} runs" if k > 1 else f"{name} (1 run)"
+        ax.plot(xs, med, color=color, lw=1.6, drawstyle="steps-post", marker=marker, ms=3.5,
+                markevery=list(range(n)), label=lab)
+        if k > 1:
+            ax.fill_between(xs, lo, hi, color=color, alpha=0.18, lw=0, step="post", label=f"{name}, min–max")
     if nominal is not None and math.isfinite(nominal):
-        ax.axhline(nominal, color="k", ls="--", lw=1.0, label="nominal")
-    ax.set_xlabel("evaluation")
-    ax.set_ylabel(ylabel)
-    if title:
-        ax.set_title(title, fontsize=10)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    return _save(fig, path, formats)
+        ax.axhline(nominal, color="k", ls="--", lw=1.0, label=f"nominal (a = 0): J = {nominal:.2f} m")
+    if n_max == 0:
+        _no_data(ax)
+    else:
+        ax.set_xlim(0.5, n_max + 0.5)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_xlabel("evaluation number (1 = first)", fontsize=_FS["label"])
+    what = {"open": ": RMS position error", "closed": ": mean max tracking error"}.get(loop or "", "")
+    ax.set_ylabel(ylabel or f"best J so far{what} (m)", fontsize=_FS["label"])
+    case = _case(filter, loop, profile)
+    names = " vs ".join(str(k) for k in history_by_optimizer) or "tuning"
+    ax.set_title(title or f"{names} convergence{', ' + case if case else ''}", fontsize=_FS["title"])
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=_FS["legend"], loc="best")
+    return _finish(fig, path, formats)

@@ -11,6 +11,8 @@ Tables of a study database (:mod:`nanoauv.storage`, read with
 - :func:`tuning_table`: per case, best and worst over all runs, runs, evaluations, the best vector
   (``tuning_results.csv`` of :func:`build_report`);
 - :func:`convergence_histories`: J in evaluation order of every run, for the convergence figures;
+- :func:`tuned_vectors`: the best vector of each (filter, loop) and the study it came from (the
+  figures name it);
 - :func:`bo_pso_mann_whitney`: final best J of the BO against the PSO runs, SINS open loop
   (``mann_whitney.json``).
 
@@ -40,7 +42,6 @@ from __future__ import annotations
 
 import math
 import os
-import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -58,6 +59,7 @@ __all__ = [
     "markdown_table",
     "paper_findings",
     "table4",
+    "tuned_vectors",
     "tuning_table",
 ]
 
@@ -295,11 +297,14 @@ def build_report(out_dir: str | os.PathLike[str], *, db: str | os.PathLike[str] 
 
     With ``simulate_figures`` it also runs the nominal objective of every case (for the tuning table
     and the convergence figures' dashed lines), one closed-loop mission per trajectory (trajectory
-    figure, SINS CL-tuned or nominal), a SINS open-loop lawnmower (estimation-error figure) and a
-    static run (Allan-deviation figure). ``outages`` None: ``DEFAULT_OUTAGES``; ``trajectories``
-    None: all three.
+    figure, SINS CL-tuned or nominal), a SINS open-loop lawnmower (estimation-error figure, SINS
+    OL-tuned or nominal) and a static run (Allan-deviation figure); every figure names the profile,
+    filter, loop and vector (nominal, or tuned and by which study). ``outages`` None:
+    ``DEFAULT_OUTAGES``; ``trajectories`` None: all three.
     """
     from ._api import DEFAULT_OUTAGES, TRAJECTORIES
+    from .plots import profile_label
+    from .storage import read_evaluations
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -307,31 +312,74 @@ def build_report(out_dir: str | os.PathLike[str], *, db: str | os.PathLike[str] 
     trajectories = TRAJECTORIES if trajectories is None else trajectories
     sim = {"config": config, "outages": outages, "trajectories": trajectories, "threads": threads,
            "executor": executor, "progress": progress}
+    profile = profile_label(config)
     written: list[str] = []
-    best: dict[str, dict[str, Any]] = {}
+    tuned: dict[str, dict[str, Any]] | None = None
     if db is not None:
-        written += _report_study(out, db, formats, sim if simulate_figures else None)
-        from .montecarlo import paper_configs
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            best = paper_configs(db, warn=False, allow_missing=True)
+        ev = read_evaluations(db)
+        tuned = tuned_vectors(ev)
+        written += _report_study(out, ev, formats, sim if simulate_figures else None, profile)
     if montecarlo_csv is not None:
-        written += _report_montecarlo(out, montecarlo_csv, formats)
+        written += _report_montecarlo(out, montecarlo_csv, formats, profile, tuned)
     if simulate_figures:
-        written += _report_simulations(out, best, formats, config=config, outages=outages, trajectories=trajectories,
-                                       allan_duration_s=allan_duration_s)
+        written += _report_simulations(out, tuned, formats, config=config, outages=outages, trajectories=trajectories,
+                                       allan_duration_s=allan_duration_s, profile=profile)
     return written
 
 
-def _report_study(out: Path, db: str | os.PathLike[str], formats: Sequence[str],
-                  sim: dict[str, Any] | None) -> list[str]:
+def tuned_vectors(ev: pd.DataFrame) -> dict[str, dict[str, Any]]:
+    """The tuned vectors of a study database's evaluations, keyed by configuration name
+    (:func:`nanoauv.montecarlo.config_name`, e.g. ``"SINS CL-tuned"``): ``params``, ``study``
+    (the study it came from) and ``J`` of the best feasible evaluation of each (filter, loop), the
+    one :func:`nanoauv.montecarlo.paper_configs` picks. Cases without one are absent."""
+    from .montecarlo import config_name
+
+    out: dict[str, dict[str, Any]] = {}
+    for (flt, lp), g in ev[ev["feasible"]].groupby(["filter", "loop"], sort=True):
+        best = g.loc[g["J"].idxmin()]
+        out[config_name(str(flt), str(lp))] = {"params": [float(best[f"a{k}"]) for k in range(1, 6)],
+                                                "study": str(best["study_name"]), "J": float(best["J"])}
+    return out
+
+
+def _vector(tuned: Mapping[str, Mapping[str, Any]] | None, filter: str, loop: str) -> tuple[list[float], str]:
+    """The tuned vector of (filter, loop) and its label for a figure; the nominal vector, saying
+    so, when the database has no such study."""
+    from .montecarlo import config_name
+
+    name = config_name(filter, loop)
+    t = None if tuned is None else tuned.get(name)
+    if t is None:
+        why = "no study database" if tuned is None else f"no feasible {filter.upper()} {loop}-loop study"
+        return [0.0] * 5, f"nominal vector (a = 0; {why})"
+    return list(t["params"]), f"{name.split()[1]} vector (study {t['study']}, J = {t['J']:.2f} m)"
+
+
+def _mc_sources(mc: pd.DataFrame, tuned: Mapping[str, Mapping[str, Any]] | None) -> dict[str, str]:
+    """Per Monte Carlo configuration, where its vector came from: a = 0, the database's study
+    (when the vector is that study's best), or neither."""
+    out: dict[str, str] = {}
+    cols = [f"a{k}" for k in range(1, 6)]
+    if not set(cols) <= set(mc.columns):
+        return out
+    for name, g in mc.groupby("config", sort=False):
+        a = g[cols].iloc[0].to_numpy(float)
+        t = None if tuned is None else tuned.get(str(name))
+        if not np.any(a):
+            out[str(name)] = "a = 0"
+        elif t is not None and np.allclose(a, t["params"], rtol=0, atol=1e-9):
+            out[str(name)] = f"study {t['study']}"
+        elif tuned is not None:
+            out[str(name)] = "not a study of this database"
+    return out
+
+
+def _report_study(out: Path, ev: pd.DataFrame, formats: Sequence[str], sim: dict[str, Any] | None,
+                  profile: str) -> list[str]:
     """``tuning_results.csv/.md/figure`` and one convergence figure per case (nominal J when ``sim``)."""
     from . import plots
     from ._api import objective
-    from .storage import read_evaluations
 
-    ev = read_evaluations(db)
     cases = sorted(set(zip(ev["filter"], ev["loop"])))
     nominal: dict[tuple[str, str], float] = {}
     uncensored: dict[tuple[str, str], float] = {}
@@ -349,15 +397,17 @@ def _report_study(out: Path, db: str | os.PathLike[str], formats: Sequence[str],
     table.to_csv(out / "tuning_results.csv", index=False)
     (out / "tuning_results.md").write_text(markdown_table(table))
     written = [str(out / "tuning_results.csv"), str(out / "tuning_results.md")]
-    written += plots.plot_tuning_results(table, out / "tuning_results", formats=formats)
+    fig = plots.plot_tuning_results(table, profile=profile)
+    written += plots.save_figure(fig, out / "tuning_results", formats)
     for flt, lp in cases:
         hist = convergence_histories(ev, flt, lp)
-        written += plots.plot_convergence(hist, out / f"convergence_{flt}_{lp}", nominal=nominal.get((flt, lp)),
-                                          formats=formats, title=f"{flt.upper()} {lp} loop")
+        fig = plots.plot_convergence(hist, nominal=nominal.get((flt, lp)), filter=flt, loop=lp, profile=profile)
+        written += plots.save_figure(fig, out / f"convergence_{flt}_{lp}", formats)
     return written
 
 
-def _report_montecarlo(out: Path, montecarlo_csv: str | os.PathLike[str], formats: Sequence[str]) -> list[str]:
+def _report_montecarlo(out: Path, montecarlo_csv: str | os.PathLike[str], formats: Sequence[str], profile: str,
+                       tuned: Mapping[str, Mapping[str, Any]] | None) -> list[str]:
     """``montecarlo_summary.csv/.md`` and the box plot."""
     from . import plots
     from .montecarlo import summarize_monte_carlo
@@ -370,23 +420,28 @@ def _report_montecarlo(out: Path, montecarlo_csv: str | os.PathLike[str], format
     summ.to_csv(out / "montecarlo_summary.csv", index=False)
     (out / "montecarlo_summary.md").write_text(markdown_table(summ))
     written = [str(out / "montecarlo_summary.csv"), str(out / "montecarlo_summary.md")]
-    return written + plots.plot_monte_carlo(mc, out / "montecarlo_boxplot", formats=formats)
+    fig = plots.plot_monte_carlo(mc, profile=profile, sources=_mc_sources(mc, tuned))
+    return written + plots.save_figure(fig, out / "montecarlo_boxplot", formats)
 
 
-def _report_simulations(out: Path, best: Mapping[str, Mapping[str, Any]], formats: Sequence[str], *, config: Any,
-                        outages: Any, trajectories: Sequence[str], allan_duration_s: float) -> list[str]:
+def _report_simulations(out: Path, tuned: Mapping[str, Mapping[str, Any]] | None, formats: Sequence[str], *,
+                        config: Any, outages: Any, trajectories: Sequence[str], allan_duration_s: float,
+                        profile: str) -> list[str]:
     """The figures needing simulations: trajectories (SINS CL-tuned), estimation error (SINS
-    OL-tuned, lawnmower), Allan deviation (a static run)."""
+    OL-tuned, lawnmower), Allan deviation (a static run); each names the vector it ran."""
     from . import plots
     from ._api import simulate
+    from .config import as_config
 
-    cl = best.get("SINS CL-tuned", {"params": [0.0] * 5})["params"]
-    ol = best.get("SINS OL-tuned", {"params": [0.0] * 5})["params"]
+    cl, cl_label = _vector(tuned, "sins", "closed")
+    ol, ol_label = _vector(tuned, "sins", "open")
     runs = {t: simulate(t, navigation="sins", loop="closed", seed=0, outages=outages, config=config, params=cl)
             for t in trajectories}
-    written = plots.plot_trajectories(runs, out / "trajectories", formats=formats)
+    fig = plots.plot_trajectories(runs, profile=profile, label=cl_label)
+    written = plots.save_figure(fig, out / "trajectories", formats)
     run = simulate("lawnmower", navigation="sins", loop="open", seed=0, outages=outages, config=config, params=ol)
-    written += plots.plot_estimation_error(run, out / "estimation_error_sins_open", formats=formats)
+    fig = plots.plot_estimation_error(run, profile=profile, label=ol_label)
+    written += plots.save_figure(fig, out / "estimation_error_sins_open", formats)
     static = simulate("static", duration_s=allan_duration_s, seed=0, outages=(), config=config)
-    cfg = config.to_dict() if hasattr(config, "to_dict") else None
-    return written + plots.plot_allan(static, out / "allan", formats=formats, config=cfg)
+    fig = plots.plot_allan(static, config=as_config(config).to_dict(), profile=profile)
+    return written + plots.save_figure(fig, out / "allan", formats)
