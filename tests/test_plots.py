@@ -1,4 +1,6 @@
-"""Every figure function writes valid, non-empty PNG (and PDF) files; the Allan deviation is right."""
+"""Every figure function returns its Figure, draws on given Axes, writes valid files when given a
+path, says what it shows (profile, filter, loop, nominal or tuned vector) and reads "no data" when
+empty; the Allan deviation is right."""
 
 import math
 from pathlib import Path
@@ -6,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
 import nanoauv
 from nanoauv import plots
@@ -17,12 +21,35 @@ def check_files(paths, formats=("png", "pdf")):
     assert len(paths) == len(formats)
     for p, f in zip(paths, formats):
         data = Path(p).read_bytes()
-        assert p.endswith("." + f)
+        assert str(p).endswith("." + f)
         assert len(data) > 1024, (p, len(data))
         if f == "png":
             assert data[:8] == PNG_SIGNATURE
         elif f == "pdf":
             assert data[:5] == b"%PDF-"
+        elif f == "svg":
+            assert b"<svg" in data[:1000]
+
+
+def written(stem, formats=("png", "pdf")):
+    return [Path(f"{stem}.{f}") for f in formats]
+
+
+def texts(fig):
+    """Every text of the figure: titles, suptitle, legends, annotations, tick labels."""
+    fig.canvas.draw()
+    return " | ".join(t.get_text() for t in fig.findobj(match=lambda a: hasattr(a, "get_text")))
+
+
+def flat(fig):
+    """:func:`texts` with line breaks (of wrapped titles) as spaces."""
+    return " ".join(texts(fig).split())
+
+
+def user_axes(rows=1, cols=1):
+    fig = Figure()
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(rows, cols, squeeze=False)
 
 
 @pytest.fixture(scope="module")
@@ -31,17 +58,56 @@ def sins_open():
                             outages=((60.0, 10.0), (180.0, 30.0)))
 
 
+def _tuning_table():
+    return pd.DataFrame([
+        dict(filter="sins", loop="open", nominal=1.41, best=0.54, worst=0.60, runs=3, paper_nominal=1.41,
+             paper_best=0.544),
+        dict(filter="hmm", loop="open", nominal=0.70, best=0.61, worst=0.63, runs=1, paper_nominal=0.70,
+             paper_best=0.608),
+        dict(filter="sins", loop="closed", nominal=5.07, best=1.37, worst=2.23, runs=1, paper_nominal=5.07,
+             paper_best=1.37),
+        dict(filter="hmm", loop="closed", nominal=float("nan"), nominal_uncensored=2.9, best=float("nan"),
+             worst=float("nan"), runs=1, paper_nominal=2.44, paper_best=1.83),
+    ])
+
+
 def test_trajectories(tmp_path, sins_open):
     runs = {t: nanoauv.simulate(t, seed=1) for t in ("spiral", "zigzag")}
     runs["lawnmower"] = sins_open
-    check_files(plots.plot_trajectories(runs, tmp_path / "traj.png"))  # suffix replaced per format
-    check_files(plots.plot_trajectories([sins_open], tmp_path / "one", formats=("png",)), ("png",))
+    fig = plots.plot_trajectories(runs, tmp_path / "traj.png", profile="paper")  # suffix replaced per format
+    assert isinstance(fig, Figure) and len(fig.axes) == 3
+    check_files(written(tmp_path / "traj"))
+    t = flat(fig)
+    # Different runs: each panel names its own filter and loop.
+    assert "true state (no filter) closed loop" in t and "SINS open loop, nominal vector (a = 0)" in t
+    assert "profile paper" in t
+    tuned = nanoauv.simulate("spiral", navigation="hmm", seed=3, params=[0.5, 0, 0, 0, -0.5])
+    t = flat(plots.plot_trajectories([tuned], profile="extended"))
+    assert "HMM closed loop, tuned vector a = [0.50, 0.00, 0.00, 0.00, -0.50], profile extended, seed 3" in t
+    t = flat(plots.plot_trajectories(tuned, label="CL-tuned vector (study hmm-closed-bo-0)"))
+    assert "CL-tuned vector (study hmm-closed-bo-0)" in t and "nominal" not in t
+
+
+def test_trajectories_on_given_axes_and_empty(sins_open):
+    ufig, ax = user_axes(1, 2)
+    fig = plots.plot_trajectories([sins_open, sins_open], axes=ax)
+    assert fig is ufig and all(len(a.lines) >= 4 for a in ax[0])
+    assert "SINS open loop" in ax[0, 0].get_title() and not fig.legends  # legend inside the caller's axes
+    with pytest.raises(ValueError, match="axes must be 2 matplotlib Axes"):
+        plots.plot_trajectories([sins_open, sins_open], axes=ax[0, 0])
+    assert "no data" in texts(plots.plot_trajectories([]))
 
 
 def test_estimation_error(tmp_path, sins_open):
     assert sins_open.settings["outages"] == [(60.0, 10.0), (180.0, 30.0)]
     assert len(sins_open.covariance) == len(sins_open.truth)
-    check_files(plots.plot_estimation_error(sins_open, tmp_path / "err"))
+    fig = plots.plot_estimation_error(sins_open, tmp_path / "err", profile="paper", label="OL-tuned vector (study x)")
+    check_files(written(tmp_path / "err"))
+    t = fig.texts[0].get_text().replace("\n", " ")  # the suptitle
+    assert "lawnmower" in t and "SINS open loop, OL-tuned vector (study x), profile paper, seed 2" in t
+    assert "±3σ band of the filter" in texts(fig) and "north error (m)" in texts(fig) and "yaw error (deg)" in texts(fig)
+    ufig, ax = user_axes(3, 2)
+    assert plots.plot_estimation_error(sins_open, axes=ax) is ufig and all(a.lines for a in ax.ravel())
 
 
 def test_allan_deviation_of_white_noise():
@@ -59,7 +125,10 @@ def test_allan_deviation_of_white_noise():
 
 def test_allan_figure_and_simulated_gyro_white_noise(tmp_path):
     run = nanoauv.simulate("static", duration_s=120.0, seed=4)
-    check_files(plots.plot_allan(run, tmp_path / "allan"))
+    fig = plots.plot_allan(run, tmp_path / "allan", formats=("png", "pdf", "svg"))
+    check_files(written(tmp_path / "allan", ("png", "pdf", "svg")), ("png", "pdf", "svg"))
+    t = flat(fig)
+    assert "profile paper" in t and "no filter, no loop" in t and "Allan deviation σ(τ) (rad/s)" in t
     cfg = nanoauv.default_config()
     # At tau = 0.1 s the white noise dominates the simulated gyro: ADEV ~ N / sqrt(tau).
     for j, c in enumerate(("wx", "wy", "wz")):
@@ -68,7 +137,7 @@ def test_allan_figure_and_simulated_gyro_white_noise(tmp_path):
         assert ad[0] == pytest.approx(n / math.sqrt(0.1), rel=0.35), (c, ad[0], n)
 
 
-def test_monte_carlo_figure(tmp_path):
+def _mc_runs():
     rng = np.random.default_rng(1)
     rows = []
     for name in ("SINS nominal", "SINS OL-tuned", "SINS CL-tuned", "HMM nominal"):
@@ -77,18 +146,49 @@ def test_monte_carlo_figure(tmp_path):
                          "max_tracking_error_m": float(rng.gamma(4.0, 0.5)), "crashed": False})
     rows.append({"config": "HMM OL-tuned", "filter": "hmm", "goal_reached": False, "max_tracking_error_m": 99.0,
                  "crashed": True})  # no goal-reaching run: an empty box, still annotated
-    check_files(plots.plot_monte_carlo(pd.DataFrame(rows), tmp_path / "mc"))
+    return pd.DataFrame(rows)
+
+
+def test_monte_carlo_figure(tmp_path):
+    df = _mc_runs()
+    fig = plots.plot_monte_carlo(df, tmp_path / "mc", profile="extended",
+                                 sources={"SINS CL-tuned": "study sins-closed-bo-0"})
+    check_files(written(tmp_path / "mc"))
+    ax = fig.axes[0]
+    t = texts(fig)
+    assert ax.get_title() == "Monte Carlo, closed loop, profile extended: 1–30 runs per configuration"
+    assert "SINS CL-tuned\nstudy\nsins-closed-bo-0" in t
+    assert "no goal-\nreaching\nrun" in [x.get_text() for x in ax.texts] and "goals 0/1" in t
+    # The medians are black, not the colour of their boxes; every goal-reaching run is a dot.
+    medians = [ln for ln in ax.lines if ln.get_linewidth() == 2.0]
+    assert len(medians) == 4 and all(ln.get_color() == "k" for ln in medians)
+    dots = sum(len(ln.get_xdata()) for ln in ax.lines if ln.get_marker() == "o")
+    assert dots == int(df["goal_reached"].sum())
+    ufig, uax = user_axes()
+    assert plots.plot_monte_carlo(df, ax=uax[0, 0]) is ufig and uax[0, 0].lines
+    empty = plots.plot_monte_carlo(df.iloc[:0])
+    assert [x.get_text() for x in empty.axes[0].texts] == ["no data"]
+    with pytest.raises(ValueError, match="order"):
+        plots.plot_monte_carlo(df, order=["SINS tuned"])
 
 
 def test_tuning_results_figure(tmp_path):
-    table = pd.DataFrame([
-        dict(filter="sins", loop="open", nominal=1.41, best=0.54, worst=0.60, paper_nominal=1.41, paper_best=0.544),
-        dict(filter="hmm", loop="open", nominal=0.70, best=0.61, worst=0.63, paper_nominal=0.70, paper_best=0.608),
-        dict(filter="sins", loop="closed", nominal=5.07, best=1.37, worst=2.23, paper_nominal=5.07, paper_best=1.37),
-        dict(filter="hmm", loop="closed", nominal=2.44, best=float("nan"), worst=float("nan"),
-             paper_nominal=2.44, paper_best=1.83),
-    ])
-    check_files(plots.plot_tuning_results(table, tmp_path / "tuning"))
+    table = _tuning_table()
+    fig = plots.plot_tuning_results(table, tmp_path / "tuning", profile="paper")
+    check_files(written(tmp_path / "tuning"))
+    t = texts(fig)
+    assert "profile paper" in t and "open loop" in t and "closed loop" in t and "SINS\n(3 runs)" in t
+    assert "HMM\n(1 run)" in t and "no feasible\nrun" in t and "nominal (a = 0), a goal missed" in t
+    # The legend sits below the panels: it covers neither the nominal lines nor the bars.
+    assert len(fig.legends) == 1 and all(ax.get_legend() is None for ax in fig.axes)
+    box = fig.legends[0].get_window_extent()
+    assert all(not box.overlaps(ax.get_window_extent()) for ax in fig.axes)
+    assert {"nominal (a = 0)", "tuned (best run)", "worst run", "paper tuned"} <= {
+        x.get_text() for x in fig.legends[0].get_texts()}
+    ufig, ax = user_axes(1, 2)
+    assert plots.plot_tuning_results(table, axes=ax) is ufig and ax[0, 0].get_legend() is not None
+    only_open = plots.plot_tuning_results(table[table["loop"] == "open"])
+    assert [x.get_text() for x in only_open.axes[1].texts] == ["no data"]
     with pytest.raises(ValueError, match="best"):
         plots.plot_tuning_results(table.drop(columns=["best"]), tmp_path / "bad")
 
@@ -102,10 +202,50 @@ def test_convergence_figure_and_best_so_far(tmp_path):
         "PSO": [rng.gamma(2.0, 0.5, 35) for _ in range(3)] + [pd.DataFrame({"J": [np.nan, 2.0, 1.0]})],
         "random": rng.gamma(2.0, 0.5, 20),  # a single run without the enclosing list
     }
-    check_files(plots.plot_convergence(hist, tmp_path / "conv", nominal=1.41))
-    check_files(plots.plot_convergence(hist, tmp_path / "conv_svg", formats=("png", "svg")), ("png", "svg"))
+    fig = plots.plot_convergence(hist, tmp_path / "conv", nominal=1.41, filter="sins", loop="open", profile="paper")
+    check_files(written(tmp_path / "conv"))
+    ax = fig.axes[0]
+    assert ax.get_title() == "BO vs PSO vs random convergence, SINS open loop, profile paper"
+    assert ax.get_ylabel() == "best J so far: RMS position error (m)"
+    labels = [x.get_text() for x in ax.get_legend().get_texts()]
+    assert "BO, median of 3 runs" in labels and "random (1 run)" in labels and "nominal (a = 0): J = 1.41 m" in labels
+    plots.plot_convergence(hist, tmp_path / "conv_svg", formats=("png", "svg"))
+    check_files(written(tmp_path / "conv_svg", ("png", "svg")), ("png", "svg"))
 
 
-def test_bad_format(tmp_path, sins_open):
+def test_convergence_with_few_evaluations():
+    ufig, ax = user_axes()
+    fig = plots.plot_convergence({"BO": [3.5, 3.5, 3.6, 0.7]}, ax=ax[0, 0], loop="closed")
+    assert fig is ufig
+    fig.canvas.draw()
+    ticks = [t for t in ax[0, 0].get_xticks() if 0.5 <= t <= 4.5]
+    assert ticks and all(float(t).is_integer() for t in ticks)  # no "1.5 evaluations"
+    line = ax[0, 0].lines[0]
+    assert line.get_marker() == "o" and line.get_drawstyle() == "steps-post"
+    assert [x.get_text() for x in ax[0, 0].get_legend().get_texts()] == ["BO (1 run)"]
+    assert ax[0, 0].get_ylabel() == "best J so far: mean max tracking error (m)"
+    empty = plots.plot_convergence({})
+    assert [x.get_text() for x in empty.axes[0].texts] == ["no data"]
+    with pytest.raises(ValueError, match="ax must be a matplotlib Axes"):
+        plots.plot_convergence({"BO": [1.0]}, ax=ax)
+
+
+def test_labels():
+    assert plots.profile_label(None) == "paper"
+    assert plots.profile_label(nanoauv.Config.profile("extended")) == "extended"
+    assert plots.profile_label(nanoauv.Config({"alos": {"sideslip": "adaptive"}})) == "paper + overrides"
+    assert plots.vector_label([0.0] * 5) == "nominal vector (a = 0)"
+    assert plots.vector_label([0.0, 1.0, 0.0, 0.0, 0.0]).startswith("tuned vector a = [0.00, 1.00")
+    assert plots.vector_label([1.0] * 5, "OL-tuned vector") == "OL-tuned vector"
+
+
+def test_bad_format_and_save_figure(tmp_path, sins_open):
     with pytest.raises(ValueError, match="formats"):
         plots.plot_estimation_error(sins_open, tmp_path / "x", formats=("jpg",))
+    fig = plots.plot_estimation_error(sins_open)  # no path: nothing written
+    assert not list(tmp_path.iterdir())
+    paths = plots.save_figure(fig, tmp_path / "sub" / "err.pdf", ("pdf", "svg"))
+    assert paths == [str(tmp_path / "sub" / "err.pdf"), str(tmp_path / "sub" / "err.svg")]
+    check_files(paths, ("pdf", "svg"))
+    with pytest.raises(ValueError, match="formats"):
+        plots.save_figure(fig, tmp_path / "e", ())

@@ -21,6 +21,7 @@ from nanoauv.report import (
     markdown_table,
     paper_findings,
     table4,
+    tuned_vectors,
     tuning_table,
 )
 
@@ -113,6 +114,12 @@ def test_study_tables():
     assert list(hist) == ["BO", "PSO"] and len(hist["BO"]) == 2
     np.testing.assert_array_equal(hist["BO"][1], [1.2, np.nan, 0.7])
     np.testing.assert_array_equal(hist["PSO"][0], [0.95, np.nan, 0.65])
+    # The vectors the report's figures run, with the study each came from (0.6 is infeasible).
+    tv = tuned_vectors(ev)
+    assert sorted(tv) == ["HMM CL-tuned", "SINS OL-tuned"]
+    assert tv["SINS OL-tuned"]["study"] == "sins-open-pso-0" and tv["SINS OL-tuned"]["J"] == 0.65
+    assert tv["SINS OL-tuned"]["params"] == pytest.approx([1.2, 2.2, 3.2, 4.2, 5.2])
+    assert tv["HMM CL-tuned"]["study"] == "hmm-closed-bo-0" and tv["HMM CL-tuned"]["J"] == 2.0
 
 
 def test_main_job_smoke_on_the_extended_profile(tmp_path):

@@ -135,6 +135,8 @@ def _style(ax: Axes, *, grid: Literal["both", "x", "y"] = "both") -> None:
 
 
 def _no_data(ax: Axes, text: str = "no data") -> None:
+    ax.set_xticks([])  # no scale without data
+    ax.set_yticks([])
     ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=_FS["title"],
             color="0.35")
 
@@ -152,7 +154,9 @@ def _legend(fig: Figure, axes: Sequence[Axes], own: bool, *, ncol: int = 4, orde
     if order:
         rank = {lab: k for k, lab in enumerate(order)}
         handles = dict(sorted(handles.items(), key=lambda kv: rank.get(kv[0], len(rank))))
-    if own:
+    if own:  # as many columns as fit the figure's width (about 0.55 em per character)
+        longest = max(len(lab) for lab in handles) * 0.55 * _FS["legend"] / 72 + 0.6
+        ncol = max(1, min(ncol, int(fig.get_figwidth() / longest)))
         rows = math.ceil(len(handles) / ncol)
         fig.legend(list(handles.values()), list(handles), loc="outside lower center", fontsize=_FS["legend"],
                    ncol=math.ceil(len(handles) / rows), frameon=False, **kw)
@@ -164,7 +168,9 @@ def _heading(fig: Figure, axes: Sequence[Axes], own: bool, text: str) -> None:
     """The figure's title: above the panels of our own figure, above the first of the caller's."""
     if own:  # wrapped to the figure's width (about 0.55 em per character)
         width = max(40, int(fig.get_figwidth() * 72 / (0.55 * _FS["suptitle"])))
-        fig.suptitle(textwrap.fill(text, width, break_on_hyphens=False), fontsize=_FS["suptitle"])
+        nb = "\u00a0"  # no line break inside "a = 0"
+        wrapped = textwrap.fill(text.replace(" = ", f"{nb}={nb}"), width, break_on_hyphens=False)
+        fig.suptitle(wrapped.replace(f"{nb}={nb}", " = "), fontsize=_FS["suptitle"])
     else:
         first = axes[0].get_title()
         axes[0].set_title(text + ("\n" + first if first else ""), fontsize=_FS["title"])
@@ -259,7 +265,7 @@ def plot_trajectories(runs: Any, path: str | Path | None = None, *, axes: Any = 
 
         waypoints = _trajs()
     n = max(1, len(items))
-    fig, panels, own = _panels(axes, n, "one per run", (3.4 * n, 4.1))
+    fig, panels, own = _panels(axes, n, "one per run", (max(4.4, 3.4 * n), 4.2))
     if not items:
         _no_data(panels[0])
     texts = [_run_text(run, profile, label) for _, run in items]
@@ -361,7 +367,8 @@ def plot_monte_carlo(df: pd.DataFrame, path: str | Path | None = None, *, ax: Ax
         txt = f"goals {r['goals']}" + (f"\n(paper {r['paper_goals']})" if r["paper_goals"] else "")
         ax.text(float(x), top * 1.04, txt, ha="center", va="bottom", fontsize=_FS["note"])
     runs = sorted(set(summ.loc[names, "runs"]))
-    per = f"{runs[0]} run{'s' if runs[0] != 1 else ''} per configuration" if len(runs) == 1 else "runs per configuration vary"
+    per = (f"{runs[0]} run{'s' if runs[0] != 1 else ''}" if len(runs) == 1 else f"{runs[0]}–{runs[-1]} runs")
+    per += " per configuration"
     ax.set_title(heading if title else f"{heading}: {per}", fontsize=_FS["title"])
     return _finish(fig, path, formats)
 
@@ -527,7 +534,7 @@ def plot_allan(run: Any, path: str | Path | None = None, *, axes: Any = None,
 def _shade_outages(ax: Axes, outages: Iterable[Any], t_max: float) -> None:
     for start, dur in outages or ():
         if start < t_max:
-            ax.axvspan(start, min(start + dur, t_max), color="tab:gray", alpha=0.25, lw=0, label="USBL outage")
+            ax.axvspan(start, min(start + dur, t_max), color="tab:red", alpha=0.13, lw=0, label="USBL outage")
 
 
 def plot_estimation_error(run: Any, path: str | Path | None = None, *, axes: Any = None,
@@ -564,11 +571,10 @@ def plot_estimation_error(run: Any, path: str | Path | None = None, *, axes: Any
             scale = 1.0 if j == 0 else math.degrees(1.0)
             err = d if j == 0 else np.degrees(np.arctan2(np.sin(d), np.cos(d)))
             _shade_outages(ax, outages, t[-1])
-            ax.plot(t, err, color=color, lw=0.9, label="estimate − truth")
+            ax.plot(t, err, color=color, lw=0.9, label="estimate − truth", zorder=3)
             if have_cov:
                 s = sigma * scale * cov[f"std_{c}"].to_numpy()
-                ax.plot(t, s, "k--", lw=0.7, label=f"±{sigma:g}σ of the filter")
-                ax.plot(t, -s, "k--", lw=0.7)
+                ax.fill_between(t, -s, s, color="0.55", alpha=0.4, lw=0, label=f"±{sigma:g}σ band of the filter")
     what = _run_text(run, profile, label)
     _heading(fig, axs, own, title or f"Estimation error, {st.get('trajectory', '')}: {what}")
     _legend(fig, axs, own)
@@ -640,11 +646,11 @@ def plot_convergence(history_by_optimizer: Mapping[str, Any], path: str | Path |
             ax.fill_between(xs, lo, hi, color=color, alpha=0.18, lw=0, step="post", label=f"{name}, min–max")
     if nominal is not None and math.isfinite(nominal):
         ax.axhline(nominal, color="k", ls="--", lw=1.0, label=f"nominal (a = 0): J = {nominal:.2f} m")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     if n_max == 0:
         _no_data(ax)
     else:
         ax.set_xlim(0.5, n_max + 0.5)
-    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("evaluation number (1 = first)", fontsize=_FS["label"])
     what = {"open": ": RMS position error", "closed": ": mean max tracking error"}.get(loop or "", "")
     ax.set_ylabel(ylabel or f"best J so far{what} (m)", fontsize=_FS["label"])
