@@ -207,8 +207,9 @@ def test_convergence_figure_and_best_so_far(tmp_path):
     ax = fig.axes[0]
     assert ax.get_title() == "BO vs PSO vs random convergence, SINS open loop, profile paper"
     assert ax.get_ylabel() == "best J so far: RMS position error (m)"
-    labels = [x.get_text() for x in ax.get_legend().get_texts()]
+    labels = [x.get_text() for x in fig.legends[0].get_texts()]  # below the axes, covering no curve
     assert "BO, median of 3 runs" in labels and "random (1 run)" in labels and "nominal (a = 0): J = 1.41 m" in labels
+    assert "PSO, median of 4 runs; 1 of 108 evaluations infeasible" in labels
     plots.plot_convergence(hist, tmp_path / "conv_svg", formats=("png", "svg"))
     check_files(written(tmp_path / "conv_svg", ("png", "svg")), ("png", "svg"))
 

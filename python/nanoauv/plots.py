@@ -525,8 +525,8 @@ def plot_allan(run: Any, path: str | Path | None = None, *, axes: Any = None,
     axs[0].plot([], [], "k-.", label="model K√(τ/3) (random walk)")
     st = getattr(run, "settings", None) or {}
     t_rec = float(imu["t"].iloc[-1] - imu["t"].iloc[0])
-    _heading(fig, axs, own, title or f"Allan deviation of the simulated sensors, static run of {t_rec:.0f} s, "
-             f"seed {st.get('seed', '?')}, profile {profile} (sensor models only: no filter, no loop)")
+    _heading(fig, axs, own, title or f"Allan deviation, static run of {t_rec:.0f} s, seed {st.get('seed', '?')}, "
+             f"profile {profile}: sensor models only (no filter, no loop)")
     _legend(fig, axs, own)
     return _finish(fig, path, formats)
 
@@ -591,18 +591,20 @@ def best_so_far(values: Any) -> np.ndarray:
     return np.where(np.isfinite(out), out, np.nan)
 
 
-def _curves(runs: Any) -> np.ndarray:
-    """Best-so-far of each run as rows (shorter runs extended with their last value)."""
+def _curves(runs: Any) -> tuple[np.ndarray, int, int]:
+    """Best-so-far of each run as rows (shorter runs extended with their last value), and the
+    number of infeasible (NaN) and of all evaluations."""
     if isinstance(runs, (pd.DataFrame, pd.Series, np.ndarray)) or (
             isinstance(runs, Sequence) and len(runs) and np.isscalar(runs[0])):
         runs = [runs]
-    curves = [c for c in (best_so_far(r) for r in runs) if len(c)]
+    raw = [np.asarray(r["J"] if isinstance(r, pd.DataFrame) else r, dtype=float) for r in runs]
+    curves = [c for c in (best_so_far(r) for r in raw) if len(c)]
     n = max((len(c) for c in curves), default=0)
     mat = np.full((len(curves), n), np.nan)
     for j, c in enumerate(curves):
         mat[j, : len(c)] = c
         mat[j, len(c):] = c[-1]
-    return mat
+    return mat, sum(int(np.sum(~np.isfinite(r))) for r in raw), sum(len(r) for r in raw)
 
 
 def plot_convergence(history_by_optimizer: Mapping[str, Any], path: str | Path | None = None, *,
@@ -624,7 +626,7 @@ def plot_convergence(history_by_optimizer: Mapping[str, Any], path: str | Path |
     _style(ax)
     n_max = 0
     for i, (name, runs) in enumerate(history_by_optimizer.items()):
-        mat = _curves(runs)
+        mat, bad, total = _curves(runs)
         if mat.size == 0:
             continue
         k, n = mat.shape
@@ -640,13 +642,15 @@ def plot_convergence(history_by_optimizer: Mapping[str, Any], path: str | Path |
         med, lo, hi = (np.append(v, v[-1]) for v in (med, lo, hi))
         marker = "o" if n <= _MANY else None
         lab = f"{name}, median of {k} runs" if k > 1 else f"{name} (1 run)"
+        if bad:
+            lab += f"; {bad} of {total} evaluations infeasible"
         ax.plot(xs, med, color=color, lw=1.6, drawstyle="steps-post", marker=marker, ms=3.5,
                 markevery=list(range(n)), label=lab)
         if k > 1:
             ax.fill_between(xs, lo, hi, color=color, alpha=0.18, lw=0, step="post", label=f"{name}, min–max")
     if nominal is not None and math.isfinite(nominal):
         ax.axhline(nominal, color="k", ls="--", lw=1.0, label=f"nominal (a = 0): J = {nominal:.2f} m")
-    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True, steps=[1, 2, 5, 10]))
     if n_max == 0:
         _no_data(ax)
     else:
@@ -657,6 +661,5 @@ def plot_convergence(history_by_optimizer: Mapping[str, Any], path: str | Path |
     case = _case(filter, loop, profile)
     names = " vs ".join(str(k) for k in history_by_optimizer) or "tuning"
     ax.set_title(title or f"{names} convergence{', ' + case if case else ''}", fontsize=_FS["title"])
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize=_FS["legend"], loc="best")
+    _legend(fig, [ax], own, ncol=2)
     return _finish(fig, path, formats)
