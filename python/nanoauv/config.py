@@ -92,7 +92,7 @@ def _merge(base: dict[str, Any], over: Mapping[str, Any], path: str = "") -> dic
         # An unknown key is copied as it is: the core rejects it, naming the key path.
         if isinstance(base.get(key), dict):
             if not isinstance(value, Mapping):
-                raise _core.ConfigError(f"invalid config at `{where}`: expected a table, got {type(value).__name__}")
+                raise _core.ConfigError(f"invalid config at `{where}`: expected a table, got {value!r}")
             out[key] = _merge(base[key], value, where)
         else:
             out[key] = copy.deepcopy(value)

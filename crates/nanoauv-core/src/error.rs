@@ -83,3 +83,22 @@ pub fn check_nonnegative(name: &str, value: f64) -> Result<()> {
     }
     Ok(())
 }
+
+/// Schema counterpart of [`check_positive`]: `exclusiveMinimum: 0` on a number, or on every
+/// number of a (nested) list (`#[schemars(transform = ...)]` on a config field).
+pub fn schema_positive(schema: &mut schemars::Schema) {
+    set_number_bound(schema, "exclusiveMinimum");
+}
+
+/// Schema counterpart of [`check_nonnegative`]: `minimum: 0` on a number, or on every number of
+/// a (nested) list.
+pub fn schema_nonnegative(schema: &mut schemars::Schema) {
+    set_number_bound(schema, "minimum");
+}
+
+fn set_number_bound(schema: &mut schemars::Schema, keyword: &str) {
+    if let Some(items) = schema.get_mut("items").and_then(|i| i.try_into().ok()) {
+        return set_number_bound(items, keyword);
+    }
+    schema.insert(keyword.to_string(), 0.0.into());
+}

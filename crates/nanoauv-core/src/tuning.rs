@@ -37,7 +37,9 @@ pub fn check_tuning_vector(name: &str, a: &[f64]) -> Result<()> {
 }
 
 /// The Euler-angle error statistic `g`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum EulerMetric {
     /// The largest of the per-angle (roll, pitch, yaw) RMS errors over the missions (paper).
@@ -49,7 +51,9 @@ pub enum EulerMetric {
 }
 
 /// How the closed-loop J combines the three missions' maximum tracking errors.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum ClAggregate {
     /// Mean over the missions of each mission's maximum tracking error (our reading).
@@ -60,7 +64,9 @@ pub enum ClAggregate {
 }
 
 /// Which simulation seeds an evaluation uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum SeedMode {
     /// The same seeds at every evaluation (common random numbers; deterministic objective).
@@ -72,12 +78,13 @@ pub enum SeedMode {
 }
 
 /// The objective's definition.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct ObjectiveParams {
     /// Statistic of the Euler-angle error (default `"max_angle"`, the paper's).
     pub euler_metric: EulerMetric,
     /// Open-loop constraint bound g_max, deg (default 3, the paper's).
+    #[schemars(extend("x-unit" = "deg"), range(min = 0.0, max = 180.0))]
     pub g_max_deg: f64,
     /// Closed-loop aggregation over the missions (default `"mean"`).
     pub cl_aggregate: ClAggregate,
@@ -104,7 +111,9 @@ impl ObjectiveParams {
 }
 
 /// The BO acquisition function.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Acquisition {
     /// Constrained max-value entropy search (Perrone et al. 2019), the paper's.
@@ -115,7 +124,9 @@ pub enum Acquisition {
 }
 
 /// The PSO inertia-weight schedule over the generations.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum InertiaSchedule {
     /// The toolbox's: `w = start - (start - end) (k - 1) / (G - 1)` set after generation k's
@@ -127,7 +138,9 @@ pub enum InertiaSchedule {
 }
 
 /// What the PSO does with a particle that leaves the box.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum PsoBoundary {
     /// Evaluate it at its projection, penalise the distance outside and stop it (the toolbox's
@@ -145,7 +158,9 @@ pub enum PsoBoundary {
 }
 
 /// Initial particle velocities.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum InitialVelocity {
     /// All zero (the toolbox's default).
@@ -159,24 +174,31 @@ pub enum InitialVelocity {
 /// (MATLAB File Exchange 25986, "Another Particle Swarm Toolbox", S. S. Chen: `psooptimset`,
 /// `psoiterate`), except the swarm size (15 x 15 generations = the paper's budget of 225, where
 /// the toolbox's 40 particles would leave 5.6 generations).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct PsoParams {
     /// Swarm size (default 15; toolbox 40).
+    #[schemars(extend("x-unit" = "1"), range(min = 1))]
     pub n_particles: u32,
     /// Cognitive (personal-best) attraction (toolbox default 0.5).
+    #[schemars(extend("x-unit" = "1"), range(min = 0.0, max = 10.0))]
     pub c1: f64,
     /// Social (global-best) attraction (toolbox default 1.25).
+    #[schemars(extend("x-unit" = "1"), range(min = 0.0, max = 10.0))]
     pub c2: f64,
     /// Inertia weight at the start (toolbox 0.9).
+    #[schemars(extend("x-unit" = "1"), range(min = 0.0, max = 2.0))]
     pub inertia_start: f64,
     /// Inertia weight at the end (toolbox: 0.9 - 0.4 = 0.5).
+    #[schemars(extend("x-unit" = "1"), range(min = 0.0, max = 2.0))]
     pub inertia_end: f64,
     /// Inertia schedule (default `"toolbox"`).
     pub inertia_schedule: InertiaSchedule,
     /// Absolute velocity limit per component (0 = none, the toolbox's default).
+    #[schemars(extend("x-unit" = "1"), range(min = 0.0, max = 1e6))]
     pub velocity_limit: f64,
     /// Velocity limit as a fraction of the box width (0 = none).
+    #[schemars(extend("x-unit" = "1"), range(min = 0.0, max = 100.0))]
     pub velocity_limit_fraction: f64,
     /// Boundary handling (default `"penalize"`, the toolbox's).
     pub boundary: PsoBoundary,
@@ -229,7 +251,7 @@ impl PsoParams {
 }
 
 /// Default optimiser settings of a study.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct TunerParams {
     /// BO acquisition (default `"cmes"`, the paper's).

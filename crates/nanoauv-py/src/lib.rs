@@ -17,6 +17,7 @@ use nanoauv_core::scenario::{
 };
 use nanoauv_core::sensors::allan_deviation_table;
 use nanoauv_core::sim::{
+    key_docs,
     profile::{switches, Profile, PROFILE_NAMES},
     run, LoopMode, Mission, Navigation, Prepared, RunLog, RunOptions, RunSummary, SimConfig,
 };
@@ -102,6 +103,36 @@ fn trajectory_names() -> Vec<&'static str> {
 #[pyfunction]
 fn summary_columns() -> Vec<&'static str> {
     RunSummary::column_names()
+}
+
+/// `(name, unit)` of every column of `evaluate`'s per-run table, in order.
+#[pyfunction]
+fn summary_units() -> Vec<(&'static str, &'static str)> {
+    RunSummary::column_units()
+}
+
+/// The JSON Schema of a configuration document (descriptions, defaults, units, ranges).
+#[pyfunction]
+fn config_schema_json() -> String {
+    SimConfig::schema_json()
+}
+
+/// Every table and key of the configuration: dicts with `key` (dotted), `unit`, `meaning`,
+/// `allowed` (the valid values in words) and `table`.
+#[pyfunction]
+fn config_key_docs(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    key_docs()
+        .into_iter()
+        .map(|k| {
+            let d = PyDict::new(py);
+            d.set_item("key", k.key)?;
+            d.set_item("unit", k.unit)?;
+            d.set_item("meaning", k.meaning)?;
+            d.set_item("allowed", k.allowed)?;
+            d.set_item("table", k.table)?;
+            Ok(d)
+        })
+        .collect()
 }
 
 /// Check a tuning vector (each entry finite with |a| <= 10); the error names `{name}[i]`.
@@ -295,6 +326,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(start_position, m)?)?;
     m.add_function(wrap_pyfunction!(trajectory_names, m)?)?;
     m.add_function(wrap_pyfunction!(summary_columns, m)?)?;
+    m.add_function(wrap_pyfunction!(summary_units, m)?)?;
+    m.add_function(wrap_pyfunction!(config_schema_json, m)?)?;
+    m.add_function(wrap_pyfunction!(config_key_docs, m)?)?;
     m.add_function(wrap_pyfunction!(check_params, m)?)?;
     m.add_function(wrap_pyfunction!(check_outages, m)?)?;
     m.add_function(wrap_pyfunction!(allan_deviation, m)?)?;

@@ -27,14 +27,17 @@ use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
 /// Gauss-Markov current parameters (paper `eq:water_current_simulation`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct CurrentParams {
     /// Inverse correlation time mu, 1/s.
+    #[schemars(extend("x-unit" = "1/s"), transform = crate::error::schema_positive)]
     pub mu: f64,
     /// sqrt of the white-noise PSD per NED axis, m/s^1.5 (see module docs).
+    #[schemars(extend("x-unit" = "m/s^1.5"), transform = crate::error::schema_nonnegative)]
     pub sigma: [f64; 3],
     /// Saturation per NED axis, m/s.
+    #[schemars(extend("x-unit" = "m/s"), transform = crate::error::schema_nonnegative)]
     pub limit: [f64; 3],
     /// false: zero current, no random draws.
     pub enabled: bool,
@@ -42,6 +45,7 @@ pub struct CurrentParams {
     /// `initial_n`.
     pub start_stationary: bool,
     /// Initial current when `start_stationary` is false, m/s (clamped to the limits).
+    #[schemars(extend("x-unit" = "m/s"), inner(range(min = -1e3, max = 1e3)))]
     pub initial_n: [f64; 3],
 }
 

@@ -8,10 +8,11 @@ use crate::math::Vec3;
 use serde::{Deserialize, Serialize};
 
 /// Earth magnetic field in NED, tesla.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct MagneticFieldParams {
     /// Field vector m_n (north, east, down), T.
+    #[schemars(extend("x-unit" = "T", "x-constraint" = "not all zero"), inner(range(min = -1e-3, max = 1e-3)))]
     pub field_n: [f64; 3],
 }
 

@@ -38,7 +38,17 @@
 use crate::error::{check_positive, check_range, Result};
 
 /// Where the sideslip (and angle-of-attack) compensation of the LOS law comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum SideslipMode {
     /// `beta_est = atan2(v, u)`, `alpha_est = atan2(w, u)` from the navigation solution's body
@@ -50,12 +60,14 @@ pub enum SideslipMode {
 }
 
 /// ALOS parameters (defaults: our choice, see field docs; the paper gives no values).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct AlosParams {
     /// Horizontal lookahead distance Delta_h [m] (default 2 m = 4 vehicle lengths).
+    #[schemars(extend("x-unit" = "m"), transform = crate::error::schema_positive)]
     pub lookahead_h_m: f64,
     /// Vertical lookahead distance Delta_v [m] (default 3 m).
+    #[schemars(extend("x-unit" = "m"), transform = crate::error::schema_positive)]
     pub lookahead_v_m: f64,
     /// Source of `beta_est` / `alpha_est` (default `"filter"`, the paper profile; `"adaptive"`
     /// in the extended profile).
@@ -63,17 +75,22 @@ pub struct AlosParams {
     /// Sideslip adaptation gain gamma_h [1/m^2] of the adaptive mode (default 0.05: the
     /// linearised error dynamics `y'' + (U/Delta) y' + gamma U^2 y = 0` then have damping
     /// `1/(2 Delta sqrt(gamma)) = 1.12`).
+    #[schemars(extend("x-unit" = "1/m^2"), range(min = 0.0, max = 1e3))]
     pub gamma_h: f64,
     /// Angle-of-attack adaptation gain gamma_v [1/m^2] of the adaptive mode (default 0.02).
+    #[schemars(extend("x-unit" = "1/m^2"), range(min = 0.0, max = 1e3))]
     pub gamma_v: f64,
     /// Switch for both adaptive laws in the adaptive mode (false: plain LOS, estimates stay 0).
     pub enabled_adaptation: bool,
     /// Projection bound of beta_hat [rad] (default 0.6 rad ~ 34 deg; a 0.2 m/s cross current at
     /// 0.5 m/s needs asin(0.4) = 0.41 rad).
+    #[schemars(extend("x-unit" = "rad"), range(min = 0.0, max = 1.5))]
     pub beta_max_rad: f64,
     /// Projection bound of alpha_hat [rad] (default 0.3 rad).
+    #[schemars(extend("x-unit" = "rad"), range(min = 0.0, max = 1.5))]
     pub alpha_max_rad: f64,
     /// Bound of the commanded pitch |theta_d| [rad] (default 0.5 rad ~ 29 deg).
+    #[schemars(extend("x-unit" = "rad"), range(min = 0.0, max = 1.5))]
     pub max_pitch_rad: f64,
 }
 

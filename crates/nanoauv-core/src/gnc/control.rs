@@ -23,26 +23,33 @@ pub const LQR_NX: usize = 12;
 
 /// LQR design parameters. Weights are diagonal, chosen by Bryson's rule
 /// (`q_i = 1 / max_deviation_i^2`, `r_i = 1 / max_input_i^2`).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct LqrParams {
     /// Surge speed of the linearisation point [m/s] (default 0.5, the planner's cruise speed).
+    #[schemars(extend("x-unit" = "m/s"), range(min = 0.0, max = 10.0))]
     pub cruise_speed: f64,
     /// Controller sample time used for the discretisation [s] (default 0.01 = 100 Hz).
+    #[schemars(extend("x-unit" = "s"), transform = crate::error::schema_positive)]
     pub dt: f64,
     /// State weights for `[u, v, w, p, q, r, phi, theta, psi]` (default
     /// `[400, 0, 0, 0, 25, 25, 0, 100, 100]`: 0.05 m/s surge, 0.2 rad/s pitch/yaw rate,
     /// 0.1 rad pitch/yaw; sway, heave and roll are left free: they are not controllable
     /// independently with three thrusters).
+    #[schemars(extend("x-unit" = "1/(state unit)^2"), transform = crate::error::schema_nonnegative)]
     pub q_diag: [f64; 9],
     /// Integral-state weights for `[u, theta, psi]` errors (default `[100, 20, 20]`).
+    #[schemars(extend("x-unit" = "1/(integrated error unit)^2"), transform = crate::error::schema_positive)]
     pub q_int: [f64; 3],
     /// Input weights for `[port, starboard, vertical]` (default `[4, 4, 4]`, i.e. 0.5 N).
+    #[schemars(extend("x-unit" = "1/N^2"), transform = crate::error::schema_positive)]
     pub r_diag: [f64; 3],
     /// Thrust saturation per thruster [N] (default `[1, 1, 0.6]` N for port, starboard,
     /// vertical; must match the vehicle's thrusters).
+    #[schemars(extend("x-unit" = "N"), transform = crate::error::schema_positive)]
     pub max_thrust_n: [f64; 3],
     /// Relative finite-difference step for the linearisation (default 1e-6).
+    #[schemars(extend("x-unit" = "1"), range(min = 1e-12, max = 1e-2))]
     pub fd_step: f64,
     /// Feed the planned yaw rate `r_d = U kappa` of the Dubins path forward, so the regulator
     /// does not resist a planned turn (default false: the paper's LQR regulates `r` to zero;

@@ -21,16 +21,19 @@ use crate::error::{check_positive, NanoauvError, Result};
 use crate::math::Vec3;
 
 /// Planner parameters.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct PlannerParams {
     /// Planned (constant) surge speed [m/s] (default 0.5).
+    #[schemars(extend("x-unit" = "m/s"), transform = crate::error::schema_positive)]
     pub cruise_speed: f64,
     /// Minimum turning radius of the Dubins paths [m] (default 5).
+    #[schemars(extend("x-unit" = "m"), transform = crate::error::schema_positive)]
     pub turning_radius: f64,
     /// Radius around the final waypoint within which the goal counts as reached [m]
     /// (default 10, our choice; docs/models.md §5.1 "Dubins planner"); see
     /// [`WaypointPlanner::goal_reached`].
+    #[schemars(extend("x-unit" = "m"), transform = crate::error::schema_positive)]
     pub goal_radius: f64,
     /// Goal heading at an intermediate waypoint: the bisector of the incoming and outgoing legs
     /// (true, the extended profile) or the direction of the outgoing leg (default false, the

@@ -49,51 +49,70 @@ fn check_scales(name: &str, a: &[f64; 5]) -> Result<()> {
 /// Discretisation (explicit Euler, paper): `Q_d = G Q_c G^T dt` with `G` the identity blocks
 /// mapping [w_a, w_g, w_b_a, w_b_g] onto [nu1, attitude, b_a, b_g]; no noise enters the position
 /// directly.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct SinsParams {
     /// Unscented transform (paper: alpha = 1).
     pub ukf: UkfParams,
     /// Gravity magnitude (m/s^2); must equal the vehicle model's g.
+    #[schemars(extend("x-unit" = "m/s^2"), range(min = 0.0, max = 100.0))]
     pub gravity: f64,
     /// Initial std of the body velocity nu1 (m/s), paper table 2.
+    #[schemars(extend("x-unit" = "m/s"), transform = crate::error::schema_positive)]
     pub p0_nu1_std: f64,
     /// Initial std of the NED position eta1 (m).
+    #[schemars(extend("x-unit" = "m"), transform = crate::error::schema_positive)]
     pub p0_eta1_std: f64,
     /// Initial std of each attitude error component (rad), paper: 2.5 deg.
+    #[schemars(extend("x-unit" = "rad"), range(min = 1e-12, max = std::f64::consts::PI))]
     pub p0_att_std: f64,
     /// Initial std of the accelerometer bias (m/s^2).
+    #[schemars(extend("x-unit" = "m/s^2"), transform = crate::error::schema_positive)]
     pub p0_ba_std: f64,
     /// Initial std of the gyroscope bias (rad/s), paper: 1e-3 deg/s.
+    #[schemars(extend("x-unit" = "rad/s"), transform = crate::error::schema_positive)]
     pub p0_bg_std: f64,
     /// Accelerometer white noise N per axis (m/s^1.5).
+    #[schemars(extend("x-unit" = "m/s^1.5"), transform = crate::error::schema_positive)]
     pub accel_n: [f64; 3],
     /// Accelerometer bias instability B per axis (m/s^2).
+    #[schemars(extend("x-unit" = "m/s^2"), transform = crate::error::schema_nonnegative)]
     pub accel_b: [f64; 3],
     /// Accelerometer rate random walk K per axis (m/s^2.5).
+    #[schemars(extend("x-unit" = "m/s^2.5", "x-constraint" = "per axis K or B > 0 (the bias random walk must not vanish)"), transform = crate::error::schema_nonnegative)]
     pub accel_k: [f64; 3],
     /// Accelerometer bias-instability correlation time per axis (s).
+    #[schemars(extend("x-unit" = "s"), transform = crate::error::schema_positive)]
     pub accel_tc: [f64; 3],
     /// Gyroscope white noise N per axis (rad/s^0.5).
+    #[schemars(extend("x-unit" = "rad/s^0.5"), transform = crate::error::schema_positive)]
     pub gyro_n: [f64; 3],
     /// Gyroscope bias instability B per axis (rad/s).
+    #[schemars(extend("x-unit" = "rad/s"), transform = crate::error::schema_nonnegative)]
     pub gyro_b: [f64; 3],
     /// Gyroscope rate random walk K per axis (rad/s^1.5).
+    #[schemars(extend("x-unit" = "rad/s^1.5", "x-constraint" = "per axis K or B > 0 (the bias random walk must not vanish)"), transform = crate::error::schema_nonnegative)]
     pub gyro_k: [f64; 3],
     /// Gyroscope bias-instability correlation time per axis (s).
+    #[schemars(extend("x-unit" = "s"), transform = crate::error::schema_positive)]
     pub gyro_tc: [f64; 3],
     /// Fold the bias-instability Gauss-Markov driving noise into the bias random walks.
     pub bias_instability_in_q: bool,
     /// Magnetometer white noise N per axis (T/sqrt(Hz)), RM3100.
+    #[schemars(extend("x-unit" = "T/Hz^0.5"), transform = crate::error::schema_positive)]
     pub mag_n: [f64; 3],
     /// Magnetometer sample rate (Hz): `R_MAG = diag(N^2 * rate)` (discrete std N / sqrt(dt)).
+    #[schemars(extend("x-unit" = "Hz"), transform = crate::error::schema_positive)]
     pub mag_rate_hz: f64,
     /// Pressure measurement noise std (Pa), paper table 3.
+    #[schemars(extend("x-unit" = "Pa"), transform = crate::error::schema_positive)]
     pub depth_std_pa: f64,
     /// USBL base std (paper table 3: 1 m). `R_USBL = (usbl_std_m * accuracy)^2 I`, where the
     /// caller supplies the range-dependent accuracy (the predicted fix std in m).
+    #[schemars(extend("x-unit" = "m"), transform = crate::error::schema_positive)]
     pub usbl_std_m: f64,
     /// Covariance multipliers of [Q_a, Q_g, Q_b_a, Q_b_g, R_MAG] (tuning, 1 = nominal).
+    #[schemars(extend("x-unit" = "1"), transform = crate::error::schema_positive)]
     pub cov_scale: [f64; 5],
 }
 
@@ -226,16 +245,20 @@ impl SinsParams {
 }
 
 /// Mahony AHRS gains (paper `tab:mahony_params`, BO-tuned).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct MahonyParams {
     /// Proportional gain kP.
+    #[schemars(extend("x-unit" = "1/s"), transform = crate::error::schema_nonnegative)]
     pub kp: f64,
     /// Integral gain kI.
+    #[schemars(extend("x-unit" = "1/s^2"), transform = crate::error::schema_nonnegative)]
     pub ki: f64,
     /// Accelerometer (gravity direction) weight k1.
+    #[schemars(extend("x-unit" = "1"), transform = crate::error::schema_nonnegative)]
     pub k1: f64,
     /// Magnetometer weight k2.
+    #[schemars(extend("x-unit" = "1"), transform = crate::error::schema_nonnegative)]
     pub k2: f64,
 }
 
@@ -267,40 +290,54 @@ impl MahonyParams {
 /// m/s). Here nu1 is the linear body velocity (m/s) and nu2 the angular rate (rad/s).
 /// The process-noise stds are the paper's table-1 values; how they are discretised is
 /// documented in [`crate::nav::hmm`].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct HmmParams {
     /// Unscented transform (paper: alpha = 1e-3).
     pub ukf: UkfParams,
     /// Process noise std of nu1 (m/s).
+    #[schemars(extend("x-unit" = "m/s"), transform = crate::error::schema_positive)]
     pub q_nu1_std: f64,
     /// Process noise std of nu2 (rad/s).
+    #[schemars(extend("x-unit" = "rad/s"), transform = crate::error::schema_positive)]
     pub q_nu2_std: f64,
     /// Process noise std of eta1 (m).
+    #[schemars(extend("x-unit" = "m"), transform = crate::error::schema_positive)]
     pub q_eta1_std: f64,
     /// Process noise std of the attitude eta2 (rad), paper: 0.01 deg.
+    #[schemars(extend("x-unit" = "rad"), transform = crate::error::schema_positive)]
     pub q_eta2_std: f64,
     /// Process noise std of the current components u_c, v_c (m/s).
+    #[schemars(extend("x-unit" = "m/s"), transform = crate::error::schema_positive)]
     pub q_current_std: f64,
     /// Initial std of nu1 (m/s).
+    #[schemars(extend("x-unit" = "m/s"), transform = crate::error::schema_positive)]
     pub p0_nu1_std: f64,
     /// Initial std of nu2 (rad/s).
+    #[schemars(extend("x-unit" = "rad/s"), transform = crate::error::schema_positive)]
     pub p0_nu2_std: f64,
     /// Initial std of eta1 (m).
+    #[schemars(extend("x-unit" = "m"), transform = crate::error::schema_positive)]
     pub p0_eta1_std: f64,
     /// Initial std of each attitude error component (rad), paper: 2.5 deg.
+    #[schemars(extend("x-unit" = "rad"), range(min = 1e-12, max = std::f64::consts::PI))]
     pub p0_att_std: f64,
     /// Initial std of the current components (m/s).
+    #[schemars(extend("x-unit" = "m/s"), transform = crate::error::schema_positive)]
     pub p0_current_std: f64,
     /// AHRS Euler-angle measurement std [phi, theta, psi] (rad), paper: [0.25, 0.25, 0.80] deg.
+    #[schemars(extend("x-unit" = "rad"), transform = crate::error::schema_positive)]
     pub r_ahrs_std: [f64; 3],
     /// Pressure measurement noise std (Pa).
+    #[schemars(extend("x-unit" = "Pa"), transform = crate::error::schema_positive)]
     pub depth_std_pa: f64,
     /// USBL base std (m), multiplied by the caller's range-dependent accuracy.
+    #[schemars(extend("x-unit" = "m"), transform = crate::error::schema_positive)]
     pub usbl_std_m: f64,
     /// Mahony AHRS gains.
     pub mahony: MahonyParams,
     /// Covariance multipliers of [Q_nu1, Q_eta1, Q_nu2, Q_eta2, R_AHRS] (tuning, 1 = nominal).
+    #[schemars(extend("x-unit" = "1"), transform = crate::error::schema_positive)]
     pub cov_scale: [f64; 5],
 }
 

@@ -11,20 +11,26 @@ use rand_distr::StandardNormal;
 
 /// Depth sensor parameters (RBRoem P defaults; docs/models.md §4.4 "Depth: RBRoem P, 500 dbar,
 /// 2 Hz").
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct DepthParams {
     /// Output rate (Hz), default 2.
+    #[schemars(extend("x-unit" = "Hz", "x-constraint" = "1 / `sim.dt` must be a whole multiple of it"), transform = crate::error::schema_positive)]
     pub rate_hz: f64,
     /// Hydrostatic gain k_p (Pa/m), default 9806.38.
+    #[schemars(extend("x-unit" = "Pa/m"), transform = crate::error::schema_positive)]
     pub k_p: f64,
     /// Atmospheric pressure p0 (Pa), default 101325.
+    #[schemars(extend("x-unit" = "Pa"), transform = crate::error::schema_nonnegative)]
     pub p0: f64,
     /// Full-scale pressure (Pa), default 5e6; the output saturates at `[0, full_scale]`.
+    #[schemars(extend("x-unit" = "Pa"), transform = crate::error::schema_positive)]
     pub full_scale: f64,
     /// White-noise standard deviation (Pa), default 2500.
+    #[schemars(extend("x-unit" = "Pa"), transform = crate::error::schema_nonnegative)]
     pub noise_std: f64,
     /// Quantisation step (Pa), default 250; 0 disables quantisation.
+    #[schemars(extend("x-unit" = "Pa"), transform = crate::error::schema_nonnegative)]
     pub resolution: f64,
 }
 

@@ -19,17 +19,20 @@ use rand_chacha::ChaCha8Rng;
 /// IMU parameters: sample rate and the accelerometer and gyroscope error models (STIM300
 /// defaults, identified by the paper's first author; docs/models.md §4.2 "IMU: Sensonor STIM300,
 /// 100 Hz").
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct ImuParams {
     /// Output rate (Hz), default 100.
+    #[schemars(extend("x-unit" = "Hz", "x-constraint" = "1 / `sim.dt` must be a whole multiple of it"), transform = crate::error::schema_positive)]
     pub rate_hz: f64,
     /// Accelerometer error model (m/s^2). A partial object overrides the STIM300 values.
     #[serde(deserialize_with = "super::stochastic::de_stim300_accel")]
+    #[schemars(extend("x-units" = {"u": "m/s^2", "resolution": "m/s^2"}))]
     pub accel: StochasticErrorParams,
     /// Gyroscope error model (rad/s). Its `resolution` is the datasheet's angle increment per
     /// sample (rad); the rate quantum used is `resolution * rate_hz`.
     #[serde(deserialize_with = "super::stochastic::de_stim300_gyro")]
+    #[schemars(extend("x-units" = {"u": "rad/s", "resolution": "rad"}))]
     pub gyro: StochasticErrorParams,
     /// How both instruments' turn-on bias is drawn (`"uniform"` in +-`turn_on_bias`, the first
     /// author's STIM300 simulator and the paper profile; `"gaussian"` with 1 sigma =

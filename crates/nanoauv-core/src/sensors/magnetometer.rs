@@ -11,13 +11,15 @@ use rand_chacha::ChaCha8Rng;
 
 /// Magnetometer parameters (RM3100 defaults of docs/models.md §4.3 "Magnetometer: PNI RM3100,
 /// 100 Hz", converted to tesla).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct MagnetometerParams {
     /// Output rate (Hz), default 100.
+    #[schemars(extend("x-unit" = "Hz", "x-constraint" = "1 / `sim.dt` must be a whole multiple of it"), transform = crate::error::schema_positive)]
     pub rate_hz: f64,
     /// Error model (T). A partial object overrides the RM3100 values.
     #[serde(deserialize_with = "super::stochastic::de_rm3100")]
+    #[schemars(extend("x-units" = {"u": "T", "resolution": "T"}))]
     pub error: StochasticErrorParams,
     /// How the turn-on bias (zero by default: iron calibrated) is drawn.
     pub turn_on_bias_distribution: TurnOnBiasDistribution,

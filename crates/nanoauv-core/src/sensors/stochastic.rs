@@ -39,7 +39,17 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
 /// How the constant turn-on bias is drawn (once per run and axis).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum TurnOnBiasDistribution {
     /// Uniform in `[-turn_on_bias, +turn_on_bias]` (1 sigma = value / sqrt(3)): the first
@@ -65,24 +75,31 @@ pub const BIAS_INSTABILITY_FACTOR: f64 = 0.4365;
 
 /// Parameters of a 3-axis stochastic error model (Farrell 2022; paper `eq:imu_model` and
 /// `eq:magnetometer_simulation`). SI units of the measured quantity `u` (m/s^2, rad/s, T).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct StochasticErrorParams {
     /// White-noise density N per axis (u * s^0.5) (discrete std N / sqrt(dt)).
+    #[schemars(extend("x-unit" = "{u} s^0.5"), transform = crate::error::schema_nonnegative)]
     pub n: [f64; 3],
     /// Bias-instability floor B per axis (u).
+    #[schemars(extend("x-unit" = "{u}"), transform = crate::error::schema_nonnegative)]
     pub b: [f64; 3],
     /// Rate-random-walk density K per axis (u / s^0.5) (PSD K^2 of the bias derivative).
+    #[schemars(extend("x-unit" = "{u} / s^0.5"), transform = crate::error::schema_nonnegative)]
     pub k: [f64; 3],
     /// Correlation time T_c of the bias-instability Gauss-Markov process per axis (s).
+    #[schemars(extend("x-unit" = "s"), transform = crate::error::schema_positive)]
     pub t_c: [f64; 3],
     /// Size of the constant turn-on bias, same for all axes (u): the half-width of the interval
     /// for a uniform draw, the standard deviation for a Gaussian one (see
     /// [`TurnOnBiasDistribution`], chosen per instrument, e.g. `imu.turn_on_bias_distribution`).
+    #[schemars(extend("x-unit" = "{u}"), transform = crate::error::schema_nonnegative)]
     pub turn_on_bias: f64,
     /// Saturation limit: the output is clamped to `[-range, range]` (u); 0 disables saturation.
+    #[schemars(extend("x-unit" = "{u}"), transform = crate::error::schema_nonnegative)]
     pub range: f64,
     /// Quantisation step (u); 0 disables quantisation.
+    #[schemars(extend("x-unit" = "{resolution}"), transform = crate::error::schema_nonnegative)]
     pub resolution: f64,
 }
 

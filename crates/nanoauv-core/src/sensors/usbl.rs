@@ -53,24 +53,32 @@ type TdoaVec = SVector<f64, N_PAIRS>;
 
 /// USBL parameters (docs/models.md §4.5 "USBL: EvoLogics OEM, inverted, 1 Hz"; SI units,
 /// radians).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct UsblParams {
     /// Fix rate (Hz), default 1.
+    #[schemars(extend("x-unit" = "Hz", "x-constraint" = "1 / `sim.dt` must be a whole multiple of it"), transform = crate::error::schema_positive)]
     pub rate_hz: f64,
     /// Speed of sound (m/s), default 1500.
+    #[schemars(extend("x-unit" = "m/s"), transform = crate::error::schema_positive)]
     pub c: f64,
     /// Round-trip-time noise std (s), default 6.67e-6.
+    #[schemars(extend("x-unit" = "s"), transform = crate::error::schema_nonnegative)]
     pub rtt_std: f64,
     /// Round-trip-time quantisation (s), default 1e-6; 0 disables.
+    #[schemars(extend("x-unit" = "s"), transform = crate::error::schema_nonnegative)]
     pub rtt_resolution: f64,
     /// TDOA noise std per hydrophone pair (s) (0.3e-6, paper; 0.26e-6 vendor-derived).
+    #[schemars(extend("x-unit" = "s"), transform = crate::error::schema_nonnegative)]
     pub tdoa_std: f64,
     /// Hydrophone positions in the array (= body) frame (m).
+    #[schemars(extend("x-unit" = "m", "x-constraint" = "not all in one plane (the array must resolve a 3-D direction)"))]
     pub hydrophones: [[f64; 3]; N_HYDROPHONES],
     /// Std of the USBL's internal AHRS roll, pitch, yaw error (rad) (0.2, 0.2, 1.0 deg).
+    #[schemars(extend("x-unit" = "rad"), transform = crate::error::schema_nonnegative)]
     pub ahrs_std: [f64; 3],
     /// Maximum range (m), default 300; no fix beyond.
+    #[schemars(extend("x-unit" = "m"), transform = crate::error::schema_positive)]
     pub max_range: f64,
 }
 

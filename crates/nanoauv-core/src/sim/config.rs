@@ -17,27 +17,34 @@ use crate::tuning::{ObjectiveParams, TunerParams};
 use crate::vehicle::VehicleParams;
 
 /// Run-loop settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct SimParams {
     /// Fixed integration and control step, s (RK4 truth, 100 Hz sensors need dt = 0.01 s).
+    #[schemars(extend("x-unit" = "s"), range(min = 1e-4, max = 0.1))]
     pub dt: f64,
     /// Initial surge speed, m/s (missions start in cruise).
+    #[schemars(extend("x-unit" = "m/s"), range(min = 0.0, max = 3.0))]
     pub initial_speed: f64,
     /// Shallowest allowed depth, m (under the ice); shallower is a crash when `depth_crash`.
+    #[schemars(extend("x-unit" = "m"), range(min = 0.0, max = 1000.0))]
     pub min_depth: f64,
     /// Deepest allowed depth, m; deeper is a crash when `depth_crash`.
+    #[schemars(extend("x-unit" = "m", "x-constraint" = "at least `sim.min_depth` + 1"), range(max = 10000.0))]
     pub max_depth: f64,
     /// Count leaving `[min_depth, max_depth]` as a crash (default false: the paper's crash is
     /// only "goal not reached or filter diverged"; true in the extended profile).
     pub depth_crash: bool,
     /// A run longer than this factor times the nominal duration is a crash (goal not reached).
+    #[schemars(extend("x-unit" = "1"), range(min = 1.0, max = 100.0))]
     pub timeout_factor: f64,
     /// An estimate farther than this from the truth, m, is a crash (filter diverged): our
     /// reading of the paper's "filter diverging", with a non-finite state and a covariance that
     /// is not positive definite (default 50 m in both profiles).
+    #[schemars(extend("x-unit" = "m"), transform = crate::error::schema_positive)]
     pub max_estimate_error: f64,
     /// Record every n-th step in the logged tables (1 = every step).
+    #[schemars(extend("x-unit" = "1"), range(min = 1))]
     pub log_every: u32,
     /// Velocity-aided AHRS for the HMM filter: subtract omega x nu1 (filter velocity) from the
     /// accelerometer before the Mahony filter (default false = the paper's plain Mahony AHRS on
@@ -99,7 +106,7 @@ impl SimParams {
 }
 
 /// Every parameter of a simulation.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct SimConfig {
     /// Vehicle (truth model and the HMM filter's nominal model).
@@ -176,18 +183,18 @@ impl SimConfig {
     /// Parse a JSON document (partial documents are merged over the defaults) and validate it.
     pub fn from_json(text: &str) -> Result<Self> {
         let de = &mut serde_json::Deserializer::from_str(text);
-        let cfg: SimConfig = serde_path_to_error::deserialize(de).map_err(|e| {
-            // The path names the key; the position in the (generated) JSON text would not help.
-            let inner = e.inner();
-            let message = inner.to_string();
-            let at = format!(" at line {} column {}", inner.line(), inner.column());
-            NanoauvError::Config {
-                path: e.path().to_string(),
-                message: message.strip_suffix(&at).unwrap_or(&message).to_string(),
-            }
-        })?;
+        // The error names the dotted key and what is expected there in plain words
+        // (`schema::parse_error`); a position in the generated JSON text would not help.
+        let cfg: SimConfig = serde_path_to_error::deserialize(de)
+            .map_err(|e| super::schema::parse_error(e.path(), e.inner(), text))?;
         cfg.validate()?;
         Ok(cfg)
+    }
+
+    /// The JSON Schema (draft 2020-12) of a configuration document: every key's description,
+    /// default, unit (`x-unit`) and valid range ([`super::schema`]).
+    pub fn schema_json() -> String {
+        serde_json::to_string_pretty(super::schema::schema()).expect("schema serialises")
     }
 
     /// The configuration as pretty JSON.
@@ -210,7 +217,7 @@ mod tests {
         let e = SimConfig::from_json(r#"{"tuner": {"pso": {"bad": 1}}}"#).unwrap_err();
         let text = e.to_string();
         assert!(
-            text.starts_with("invalid config at `tuner.pso.bad`: unknown field `bad`"),
+            text.starts_with("invalid config at `tuner.pso.bad`: unknown key 'bad'; allowed keys"),
             "{text}"
         );
         assert!(!text.contains("line 1"), "{text}");

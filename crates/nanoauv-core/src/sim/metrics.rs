@@ -105,6 +105,8 @@ pub struct SummaryColumn {
     /// Part of a single run's summary; the others (sample count and sums of squares) are only
     /// for pooling RMS errors over several runs.
     pub per_run: bool,
+    /// Unit of the values (`-` for flags and names, `1` for counts).
+    pub unit: &'static str,
 }
 
 /// The value of one column for one run.
@@ -132,11 +134,17 @@ impl SummaryColumn {
     }
 }
 
-const fn float(name: &'static str, f: fn(&RunSummary) -> f64, per_run: bool) -> SummaryColumn {
+const fn float(
+    name: &'static str,
+    unit: &'static str,
+    f: fn(&RunSummary) -> f64,
+    per_run: bool,
+) -> SummaryColumn {
     SummaryColumn {
         name,
         field: SummaryField::Float(f),
         per_run,
+        unit,
     }
 }
 
@@ -145,42 +153,87 @@ const fn flag(name: &'static str, f: fn(&RunSummary) -> bool) -> SummaryColumn {
         name,
         field: SummaryField::Bool(f),
         per_run: true,
+        unit: "-",
     }
 }
 
 impl RunSummary {
     /// The columns of the per-run table (Python `evaluate`), in table order.
     pub const COLUMNS: &'static [SummaryColumn] = &[
-        float("rms_position_error_m", |s| s.rms_position_error_m, true),
-        float("rms_euler_error_deg", |s| s.rms_euler_error_deg, true),
-        float("max_tracking_error_m", |s| s.max_tracking_error_m, true),
-        float("rms_tracking_error_m", |s| s.rms_tracking_error_m, true),
-        float("final_distance_m", |s| s.final_distance_m, true),
+        float(
+            "rms_position_error_m",
+            "m",
+            |s| s.rms_position_error_m,
+            true,
+        ),
+        float(
+            "rms_euler_error_deg",
+            "deg",
+            |s| s.rms_euler_error_deg,
+            true,
+        ),
+        float(
+            "max_tracking_error_m",
+            "m",
+            |s| s.max_tracking_error_m,
+            true,
+        ),
+        float(
+            "rms_tracking_error_m",
+            "m",
+            |s| s.rms_tracking_error_m,
+            true,
+        ),
+        float("final_distance_m", "m", |s| s.final_distance_m, true),
         flag("goal_reached", |s| s.goal_reached),
         flag("crashed", |s| s.crashed),
         SummaryColumn {
             name: "crash_reason",
             field: SummaryField::Reason,
             per_run: true,
+            unit: "-",
         },
-        float("sim_time_s", |s| s.sim_time_s, true),
-        float("nominal_duration_s", |s| s.nominal_duration_s, true),
+        float("sim_time_s", "s", |s| s.sim_time_s, true),
+        float("nominal_duration_s", "s", |s| s.nominal_duration_s, true),
         SummaryColumn {
             name: "samples",
             field: SummaryField::Count(|s| s.samples),
             per_run: false,
+            unit: "1",
         },
-        float("sum_sq_position_error", |s| s.sum_sq_position_error, false),
-        float("sum_sq_euler_error", |s| s.sum_sq_euler_error, false),
-        float("sum_sq_roll_error", |s| s.sum_sq_euler_error_axes[0], false),
+        float(
+            "sum_sq_position_error",
+            "m^2",
+            |s| s.sum_sq_position_error,
+            false,
+        ),
+        float(
+            "sum_sq_euler_error",
+            "deg^2",
+            |s| s.sum_sq_euler_error,
+            false,
+        ),
+        float(
+            "sum_sq_roll_error",
+            "deg^2",
+            |s| s.sum_sq_euler_error_axes[0],
+            false,
+        ),
         float(
             "sum_sq_pitch_error",
+            "deg^2",
             |s| s.sum_sq_euler_error_axes[1],
             false,
         ),
-        float("sum_sq_yaw_error", |s| s.sum_sq_euler_error_axes[2], false),
+        float(
+            "sum_sq_yaw_error",
+            "deg^2",
+            |s| s.sum_sq_euler_error_axes[2],
+            false,
+        ),
         float(
             "max_rms_euler_angle_error_deg",
+            "deg",
             |s| s.max_rms_euler_angle_error_deg,
             true,
         ),
@@ -189,6 +242,11 @@ impl RunSummary {
     /// The names of [`RunSummary::COLUMNS`], in table order.
     pub fn column_names() -> Vec<&'static str> {
         Self::COLUMNS.iter().map(|c| c.name).collect()
+    }
+
+    /// `(name, unit)` of every column of [`RunSummary::COLUMNS`], in table order.
+    pub fn column_units() -> Vec<(&'static str, &'static str)> {
+        Self::COLUMNS.iter().map(|c| (c.name, c.unit)).collect()
     }
 }
 
@@ -273,6 +331,12 @@ mod tests {
         assert_eq!(value("samples"), SummaryValue::Count(7));
         assert_eq!(value("sum_sq_pitch_error"), SummaryValue::Float(2.0));
         assert_eq!(value("final_distance_m"), SummaryValue::Float(1.5));
+        for (name, unit) in RunSummary::column_units() {
+            assert!(!unit.is_empty(), "{name}");
+            if let Some(u) = ["_m", "_s", "_deg"].iter().find(|u| name.ends_with(*u)) {
+                assert_eq!(format!("_{unit}"), *u, "{name}: the name's unit suffix");
+            }
+        }
         let per_run = RunSummary::COLUMNS.iter().filter(|c| c.per_run).count();
         assert_eq!(per_run, 11);
     }

@@ -15,6 +15,7 @@ pub mod options;
 pub mod prepared;
 pub mod profile;
 pub mod run;
+pub mod schema;
 mod state;
 mod step;
 
@@ -25,3 +26,4 @@ pub use options::{LoopMode, Mission, Navigation, RunOptions};
 pub use prepared::Prepared;
 pub use profile::{switches, Profile, Switch, SwitchKind, PROFILE_NAMES};
 pub use run::run;
+pub use schema::{key_docs, KeyDoc};

@@ -56,20 +56,26 @@ use serde::{Deserialize, Serialize};
 /// The three thrusters: two horizontal stern thrusters (port at `y = -y_h`, starboard at
 /// `y = +y_h`, both at `x = x_h`, thrust along +x_b) and one vertical thruster at `x = x_v`
 /// on the centre line (thrust along +z_b, i.e. + = downward force).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct ThrusterParams {
     /// Saturation of each horizontal thruster, N (symmetric, reversible thrusters).
+    #[schemars(extend("x-unit" = "N"), transform = crate::error::schema_positive)]
     pub max_thrust_n: f64,
     /// Saturation of the vertical thruster, N (symmetric).
+    #[schemars(extend("x-unit" = "N"), transform = crate::error::schema_positive)]
     pub max_vertical_thrust_n: f64,
     /// First-order lag time constant of all thrusters, s (0 = instantaneous).
+    #[schemars(extend("x-unit" = "s"), transform = crate::error::schema_nonnegative)]
     pub time_constant_s: f64,
     /// Lateral offset of the horizontal pair, m (port at -y_h, starboard at +y_h).
+    #[schemars(extend("x-unit" = "m"), range(min = 0.0, max = 10.0))]
     pub y_h_m: f64,
     /// Longitudinal position of the horizontal pair, m (no effect on tau: forces are along x).
+    #[schemars(extend("x-unit" = "m"), range(min = -10.0, max = 10.0))]
     pub x_h_m: f64,
     /// Longitudinal position of the vertical thruster, m (negative = stern).
+    #[schemars(extend("x-unit" = "m"), range(min = -10.0, max = 10.0))]
     pub x_v_m: f64,
 }
 
@@ -112,12 +118,14 @@ impl ThrusterParams {
 }
 
 /// Buoyancy engine: net buoyancy change `delta B` (+ = more buoyant), rate limited and saturated.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct BuoyancyEngineParams {
     /// Saturation `|delta B| <= max_delta_n`, N.
+    #[schemars(extend("x-unit" = "N"), transform = crate::error::schema_nonnegative)]
     pub max_delta_n: f64,
     /// Rate limit, N/s.
+    #[schemars(extend("x-unit" = "N/s"), transform = crate::error::schema_positive)]
     pub rate_n_per_s: f64,
 }
 
@@ -141,14 +149,17 @@ impl BuoyancyEngineParams {
 
 /// Movable (trim) mass along the body x axis. It is part of the vehicle mass `m`; at `x = 0` the
 /// CG is at `(0, 0, z_g)`, at `x` the CG moves by `mass_kg * x / m` along x.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct MovableMassParams {
     /// Mass of the movable part, kg (must be below the vehicle mass).
+    #[schemars(extend("x-unit" = "kg", "x-constraint" = "below the vehicle mass 4/3 pi rho (length/2) (diameter/2)^2"), transform = crate::error::schema_nonnegative)]
     pub mass_kg: f64,
     /// Saturation `|x| <= max_x_m`, m.
+    #[schemars(extend("x-unit" = "m"), transform = crate::error::schema_nonnegative)]
     pub max_x_m: f64,
     /// Rate limit, m/s.
+    #[schemars(extend("x-unit" = "m/s"), transform = crate::error::schema_positive)]
     pub rate_m_per_s: f64,
 }
 
@@ -174,20 +185,26 @@ impl MovableMassParams {
 
 /// Parameters of the nanoAUV truth model (and of the HMM filter model). See the module docs for
 /// the derivation and the reasoning behind each default.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct VehicleParams {
     /// Hull length L, m (spheroid major axis 2a).
+    #[schemars(extend("x-unit" = "m"), range(min = 1e-3, max = 100.0))]
     pub length: f64,
     /// Hull diameter D, m (spheroid minor axis 2b), must be below `length`.
+    #[schemars(extend("x-unit" = "m", "x-constraint" = "below `vehicle.length`"), transform = crate::error::schema_positive)]
     pub diameter: f64,
     /// Water density, kg/m^3.
+    #[schemars(extend("x-unit" = "kg/m^3"), range(min = 1.0, max = 2000.0))]
     pub rho: f64,
     /// Gravity, m/s^2.
+    #[schemars(extend("x-unit" = "m/s^2"), range(min = 0.1, max = 100.0))]
     pub g: f64,
     /// CG below the CB (= CO), m (gives roll/pitch restoring).
+    #[schemars(extend("x-unit" = "m", "x-constraint" = "at most `vehicle.diameter` / 2"), transform = crate::error::schema_nonnegative)]
     pub z_g: f64,
     /// Damping time constants T_i [u, v, w, p, q, r], s: `D_ii = M_ii / T_i`.
+    #[schemars(extend("x-unit" = "s"), inner(range(min = 1e-3, max = 1e4)))]
     pub damping_time_constants: [f64; 6],
     /// Include the Froude-Krylov force `rho V a_c` of an accelerating current (pressure gradient
     /// of the accelerating water on the displaced volume). The paper's `eq:fossen_model` omits
@@ -201,6 +218,7 @@ pub struct VehicleParams {
     /// Movable mass.
     pub movable_mass: MovableMassParams,
     /// Truth-model mismatch range: factors uniform in `[1 - r, 1 + r]` (0 = off).
+    #[schemars(extend("x-unit" = "1"), range(min = 0.0, max = 0.9))]
     pub mismatch_range: f64,
 }
 

@@ -12,14 +12,17 @@ use super::manifold::ManifoldState;
 use crate::error::{check_nonnegative, check_range, Result};
 
 /// Parameters of the scaled unscented transform.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct UkfParams {
     /// Spread of the sigma points, (0, 1]. Paper: 1 for the SINS filter, 1e-3 for the HMM filter.
+    #[schemars(extend("x-unit" = "1"), range(min = 1e-6, max = 1.0))]
     pub alpha: f64,
     /// Prior-distribution parameter, 2 is optimal for Gaussians.
+    #[schemars(extend("x-unit" = "1"), transform = crate::error::schema_nonnegative)]
     pub beta: f64,
     /// Secondary scaling parameter; `N + kappa` must be > 0.
+    #[schemars(extend("x-unit" = "1", "x-constraint" = "N + kappa > 0 for the filter's state dimension N"), range(min = -1e3, max = 1e3))]
     pub kappa: f64,
 }
 
