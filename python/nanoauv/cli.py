@@ -33,7 +33,7 @@ import sys
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -99,31 +99,94 @@ def _choice(path: str, v: Any, allowed: Sequence[str]) -> str:
     return v
 
 
+class _Key(NamedTuple):
+    """A key of the CLI-level ``[scenario]`` / ``[tuning]`` tables: its check and its documentation."""
+
+    check: Callable[[str, Any], Any]
+    unit: str
+    meaning: str
+    allowed: str
+    default: Callable[[], Any]  # the value written (commented out) by `config --dump`
+    default_note: str = ""
+
+
+def _default_outages() -> list:
+    from ._api import DEFAULT_OUTAGES
+
+    return [list(o) for o in DEFAULT_OUTAGES]
+
+
+def _mc_outages() -> list:
+    from .montecarlo import MC_OUTAGES
+
+    return [list(o) for o in MC_OUTAGES]
+
+
+def _default_budget() -> int:
+    from .tuning.base import DEFAULT_BUDGET
+
+    return DEFAULT_BUDGET
+
+
+_OUTAGE_WORDS = "a list of [start_s, duration_s] pairs, each number >= 0 (an empty list: no outages)"
 _SCENARIO_SCHEMA = {
-    "trajectories": _trajectory_list,
-    "outages": _outage_list,
-    "mc_outages": _outage_list,
-    "n_seeds": lambda p, v: _int(p, v, 1),
-    "seed_base": lambda p, v: _int(p, v, 0),
+    "trajectories": _Key(_trajectory_list, "-", "missions of each evaluation (evaluate, tune, montecarlo, compare, "
+                         "report)", "a non-empty list of " + ", ".join(map(repr, _TRAJECTORIES)),
+                         lambda: list(_TRAJECTORIES)),
+    "outages": _Key(_outage_list, "s", "USBL outage windows of each run of an evaluation (simulate, evaluate, tune, "
+                    "report; compare's optimisation)", _OUTAGE_WORDS, _default_outages),
+    "mc_outages": _Key(_outage_list, "s", "USBL outage windows of the Monte Carlo runs (montecarlo, compare)",
+                       _OUTAGE_WORDS, _mc_outages),
+    "n_seeds": _Key(lambda p, v: _int(p, v, 1), "1", "Monte Carlo seeds per trajectory", "a whole number >= 1",
+                    lambda: 120, "montecarlo 120; compare: the scale's mc_seeds"),
+    "seed_base": _Key(lambda p, v: _int(p, v, 0), "1", "first Monte Carlo seed (seeds seed_base ... seed_base + "
+                      "n_seeds - 1)", "a whole number >= 0", lambda: 1000),
 }
 _TUNING_SCHEMA = {
-    "optimizer": lambda p, v: _choice(p, v, _OPTIMIZERS),
-    "budget": lambda p, v: _int(p, v, 1),
-    "seed": lambda p, v: _int(p, v, 0),
-    "batch_size": lambda p, v: _int(p, v, 1),
-    "runs": lambda p, v: _int(p, v, 1),
+    "optimizer": _Key(lambda p, v: _choice(p, v, _OPTIMIZERS), "-", "optimiser of `tune`",
+                      "one of " + ", ".join(map(repr, _OPTIMIZERS)), lambda: "bo"),
+    "budget": _Key(lambda p, v: _int(p, v, 1), "1", "objective evaluations per optimisation run", "a whole number >= 1",
+                   _default_budget, "tune 225; compare: the scale's budgets"),
+    "seed": _Key(lambda p, v: _int(p, v, 0), "1", "optimiser seed (compare: of the first run)", "a whole number >= 0",
+                 lambda: 0),
+    "batch_size": _Key(lambda p, v: _int(p, v, 1), "1", "points proposed and evaluated together",
+                       "a whole number >= 1", lambda: 1),
+    "runs": _Key(lambda p, v: _int(p, v, 1), "1", "optimisation runs per case (compare)", "a whole number >= 1",
+                 lambda: 5, "the scale's main_runs / other_runs"),
 }
 
 
-def _check_table(name: str, table: Any, schema: Mapping[str, Any]) -> dict[str, Any]:
+def _check_table(name: str, table: Any, schema: Mapping[str, _Key]) -> dict[str, Any]:
     if not isinstance(table, Mapping):
         raise _err(name, f"expected a table, got {type(table).__name__}")
     out = {}
     for k, v in table.items():
         if k not in schema:
             raise _err(f"{name}.{k}", f"unknown key; allowed here: {', '.join(sorted(schema))}")
-        out[k] = schema[k](f"{name}.{k}", v)
+        out[k] = schema[k].check(f"{name}.{k}", v)
     return out
+
+
+def cli_tables_toml() -> str:
+    """The ``[scenario]`` and ``[tuning]`` tables, every key documented and commented out.
+
+    They are optional: a key left out takes the command's default (some depend on the command
+    or on ``compare --scale``), so ``nanoauv config --dump`` writes them as comments to uncomment.
+    """
+    from .config import _toml_value, comment_lines, key_comment
+
+    lines = ["# ---- CLI-level tables (nanoauv commands only; nanoauv.Config does not read them) ----", ""]
+    for name, schema, meaning in (
+            ("scenario", _SCENARIO_SCHEMA, "which runs make up an evaluation and a Monte Carlo study"),
+            ("tuning", _TUNING_SCHEMA, "optimiser settings of tune and compare")):
+        lines += comment_lines(f"[{name}] {meaning}; every key is optional (uncomment to set)")
+        lines.append(f"# [{name}]")
+        for k, key in schema.items():
+            note = f" (default: {key.default_note})" if key.default_note else ""
+            lines += key_comment(key.unit, key.meaning + note, key.allowed)
+            lines.append(f"# {k} = {_toml_value(key.default())}")
+        lines.append("")
+    return "\n".join(lines)
 
 
 class Settings:
@@ -232,9 +295,8 @@ def cmd_config(args: argparse.Namespace, settings: Settings) -> int:
 
     cfg = settings.config if settings.config is not None else Config()
     if args.dump:
-        sys.stdout.write(cfg.to_toml())
-        if not cfg.to_toml().endswith("\n"):
-            sys.stdout.write("\n")
+        text = cfg.to_toml(comments=True).rstrip("\n") + "\n\n" + cli_tables_toml()
+        sys.stdout.write(text.rstrip("\n") + "\n")
     else:
         where = settings.path or "defaults"
         print(f"configuration OK ({where}); sections: {', '.join(cfg)}")

@@ -37,7 +37,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["Config", "ConfigLike", "default_config", "profile_names", "profile_switches", "DEFAULT_PROFILE"]
+__all__ = ["Config", "ConfigLike", "default_config", "profile_names", "profile_switches", "key_docs", "config_schema",
+           "DEFAULT_PROFILE"]
 
 #: The default profile (the paper's system).
 DEFAULT_PROFILE = "paper"
@@ -154,9 +155,28 @@ class Config(Mapping):
     def to_json(self) -> str:
         return json.dumps(self._data)
 
-    def to_toml(self) -> str:
-        """Every value as TOML."""
-        return _dump_toml(self._data)
+    def to_toml(self, *, comments: bool = False) -> str:
+        """Every value as TOML.
+
+        Parameters
+        ----------
+        comments : bool, default False
+            Write ``# unit — meaning; valid values`` above every key and a comment above every
+            table, taken from the core's parameter structs (:func:`key_docs`). The result reads
+            back unchanged: ``Config.from_toml(path_of(cfg.to_toml(comments=True))) == cfg``.
+
+        Returns
+        -------
+        str
+            The TOML document, one ``[section]`` per parameter struct.
+        """
+        if not comments:
+            return _dump_toml(self._data)
+        head = (f"# nanoauv configuration: every parameter of the {self._profile!r} profile"
+                f"{' with overrides' if self != Config.profile(self._profile) else ''}.\n"
+                "# Above each key: unit — meaning; valid values. SI units, angles in rad unless the key\n"
+                "# says otherwise; 1 = dimensionless, - = no unit (switches, names).\n\n")
+        return head + _dump_toml(self._data, docs=key_docs())
 
     def replace(self, overrides: Mapping[str, Any]) -> Config:
         """A new config with further overrides (same base profile)."""
@@ -223,16 +243,68 @@ def _toml_value(v: Any) -> str:
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 
-def _dump_toml(data: Mapping[str, Any], prefix: str = "") -> str:
+def key_docs() -> dict[str, dict[str, Any]]:
+    """Unit, meaning and valid values of every configuration key, from the core.
+
+    Returns
+    -------
+    dict
+        Dotted key (``"sim.dt"``; a table: ``"vehicle.thrusters"``) → dict with ``unit`` (SI;
+        ``1`` = dimensionless, ``-`` = none), ``meaning`` (the parameter's doc comment),
+        ``allowed`` (the valid values in words, e.g. ``"a number in [1e-4, 0.1]"``) and
+        ``table`` (True for a section).
+
+    Examples
+    --------
+    >>> key_docs()["sim.dt"]["unit"]
+    's'
+    """
+    return {d["key"]: dict(d) for d in _core.config_key_docs()}
+
+
+def config_schema() -> dict[str, Any]:
+    """The JSON Schema (draft 2020-12) of a configuration document, from the core.
+
+    Every key has its ``description``, ``default``, unit (``x-unit``) and range (``minimum``,
+    ``maximum``, ``exclusiveMinimum``, ``x-constraint``); editors that validate TOML against a
+    JSON Schema can use it.
+    """
+    return json.loads(_core.config_schema_json())
+
+
+def comment_lines(text: str, width: int = 100) -> list[str]:
+    """``text`` as ``#`` comment lines of at most ``width`` characters."""
+    import textwrap
+
+    return textwrap.wrap(text, width=width, initial_indent="# ", subsequent_indent="#   ",
+                         break_on_hyphens=False) or ["#"]
+
+
+def key_comment(unit: str, meaning: str, allowed: str) -> list[str]:
+    """The comment of one key: ``# unit — meaning; valid values`` (a range is not split)."""
+    import re
+
+    keep = re.sub(r"[\[(][^\])]*[\])]", lambda m: m.group(0).replace(" ", "\0"), allowed)
+    return [line.replace("\0", " ") for line in comment_lines(f"{unit} — {meaning.rstrip('.')}; {keep}")]
+
+
+def _dump_toml(data: Mapping[str, Any], prefix: str = "", docs: Mapping[str, Any] | None = None) -> str:
     lines: list[str] = []
     scalars = {k: v for k, v in data.items() if not isinstance(v, Mapping)}
     tables = {k: v for k, v in data.items() if isinstance(v, Mapping)}
+    doc = (docs or {}).get(prefix)
+    if doc is not None:
+        lines += comment_lines(f"[{prefix}] {doc['meaning']}")
     if prefix and scalars:
         lines.append(f"[{prefix}]")
     for k, v in scalars.items():
+        key = f"{prefix}.{k}" if prefix else k
+        if docs is not None:
+            d = docs[key]
+            lines += key_comment(d["unit"], d["meaning"], d["allowed"])
         lines.append(f"{k} = {_toml_value(v)}")
-    if scalars:
+    if scalars or doc is not None:
         lines.append("")
     for k, v in tables.items():
-        lines.append(_dump_toml(v, f"{prefix}.{k}" if prefix else k))
+        lines.append(_dump_toml(v, f"{prefix}.{k}" if prefix else k, docs))
     return "\n".join(lines)

@@ -105,8 +105,11 @@ fn text<'a>(node: &'a Value, key: &str) -> Option<&'a str> {
     node.get(key).and_then(Value::as_str)
 }
 
+/// A doc comment on one line, rustdoc links (`` [`X`] ``) as plain code (`` `X` ``).
 fn one_line(s: Option<&str>) -> String {
     s.unwrap_or_default()
+        .replace("[`", "`")
+        .replace("`]", "`")
         .split_whitespace()
         .collect::<Vec<_>>()
         .join(" ")
