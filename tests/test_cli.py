@@ -90,12 +90,12 @@ def test_simulate_with_config_and_params(tmp_path):
         ("[sim\ndt = 0.01\n", ["malformed TOML"]),
         ("[vehicle]\nno_such_key = 1\n", ["vehicle.no_such_key", "unknown"]),
         ("[sim]\ndt = -0.01\n", ["sim.dt"]),
-        ("[sim]\ndt = \"fast\"\n", ["sim.dt"]),
+        ("[sim]\ndt = \"fast\"\n", ["sim.dt", "expected a number in [1e-4, 0.1], got the text \"fast\""]),
         ("[warp_drive]\nfactor = 9\n", ["warp_drive"]),
         ("[scenario]\nn_seeds = 0\n", ["scenario.n_seeds", ">= 1"]),
         ("[scenario]\ntrajectories = [\"circle\"]\n", ["scenario.trajectories[0]", "circle"]),
         ("[tuning]\noptimiser = \"bo\"\n", ["tuning.optimiser", "unknown"]),
-        ("[tuning]\nbudget = \"many\"\n", ["tuning.budget", "integer"]),
+        ("[tuning]\nbudget = \"many\"\n", ["tuning.budget", "a whole number"]),
     ],
 )
 def test_bad_config_file_exits_2_with_one_line(tmp_path, content, needles):

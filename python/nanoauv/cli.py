@@ -31,9 +31,9 @@ import argparse
 import json
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Callable, NamedTuple
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -42,199 +42,7 @@ from . import _core
 
 __all__ = ["main", "build_parser", "load_settings", "Settings", "CliError"]
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
-
-_TRAJECTORIES = tuple(_core.trajectory_names())
-_OPTIMIZERS = ("bo", "pso", "random")
-
-class CliError(ValueError):
-    """A usage error reported as one line with exit code 2."""
-
-
-# --------------------------------------------------------------------------------------------
-# settings file
-
-
-def _err(path: str, msg: str) -> CliError:
-    return CliError(f"invalid config at `{path}`: {msg}")
-
-
-def _int(path: str, v: Any, lo: int) -> int:
-    if isinstance(v, bool) or not isinstance(v, int):
-        raise _err(path, f"expected an integer, got {type(v).__name__} {v!r}")
-    if v < lo:
-        raise _err(path, f"must be >= {lo}, got {v}")
-    return v
-
-
-def _outage_list(path: str, v: Any) -> list[tuple[float, float]]:
-    if not isinstance(v, list):
-        raise _err(path, f"expected an array of [start_s, duration_s] pairs, got {type(v).__name__}")
-    out = []
-    for i, o in enumerate(v):
-        where = f"{path}[{i}]"
-        if (not isinstance(o, list) or len(o) != 2
-                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in o)):
-            raise _err(where, f"expected a [start_s, duration_s] pair of numbers, got {o!r}")
-        out.append((float(o[0]), float(o[1])))
-    _core.check_outages(out, path)  # the core's rules; the error names `path[i]`
-    return out
-
-
-def _trajectory_list(path: str, v: Any) -> list[str]:
-    if not isinstance(v, list) or not v:
-        raise _err(path, "expected a non-empty array of trajectory names")
-    for i, t in enumerate(v):
-        if t not in _TRAJECTORIES:
-            raise _err(f"{path}[{i}]", f"unknown trajectory {t!r}; allowed: {', '.join(_TRAJECTORIES)}")
-    return list(v)
-
-
-def _choice(path: str, v: Any, allowed: Sequence[str]) -> str:
-    if v not in allowed:
-        raise _err(path, f"expected one of {', '.join(map(repr, allowed))}, got {v!r}")
-    return v
-
-
-class _Key(NamedTuple):
-    """A key of the CLI-level ``[scenario]`` / ``[tuning]`` tables: its check and its documentation."""
-
-    check: Callable[[str, Any], Any]
-    unit: str
-    meaning: str
-    allowed: str
-    default: Callable[[], Any]  # the value written (commented out) by `config --dump`
-    default_note: str = ""
-
-
-def _default_outages() -> list:
-    from ._api import DEFAULT_OUTAGES
-
-    return [list(o) for o in DEFAULT_OUTAGES]
-
-
-def _mc_outages() -> list:
-    from .montecarlo import MC_OUTAGES
-
-    return [list(o) for o in MC_OUTAGES]
-
-
-def _default_budget() -> int:
-    from .tuning.base import DEFAULT_BUDGET
-
-    return DEFAULT_BUDGET
-
-
-_OUTAGE_WORDS = "a list of [start_s, duration_s] pairs, each number >= 0 (an empty list: no outages)"
-_SCENARIO_SCHEMA = {
-    "trajectories": _Key(_trajectory_list, "-", "missions of each evaluation (evaluate, tune, montecarlo, compare, "
-                         "report)", "a non-empty list of " + ", ".join(map(repr, _TRAJECTORIES)),
-                         lambda: list(_TRAJECTORIES)),
-    "outages": _Key(_outage_list, "s", "USBL outage windows of each run of an evaluation (simulate, evaluate, tune, "
-                    "report; compare's optimisation)", _OUTAGE_WORDS, _default_outages),
-    "mc_outages": _Key(_outage_list, "s", "USBL outage windows of the Monte Carlo runs (montecarlo, compare)",
-                       _OUTAGE_WORDS, _mc_outages),
-    "n_seeds": _Key(lambda p, v: _int(p, v, 1), "1", "Monte Carlo seeds per trajectory", "a whole number >= 1",
-                    lambda: 120, "montecarlo 120; compare: the scale's mc_seeds"),
-    "seed_base": _Key(lambda p, v: _int(p, v, 0), "1", "first Monte Carlo seed (seeds seed_base ... seed_base + "
-                      "n_seeds - 1)", "a whole number >= 0", lambda: 1000),
-}
-_TUNING_SCHEMA = {
-    "optimizer": _Key(lambda p, v: _choice(p, v, _OPTIMIZERS), "-", "optimiser of `tune`",
-                      "one of " + ", ".join(map(repr, _OPTIMIZERS)), lambda: "bo"),
-    "budget": _Key(lambda p, v: _int(p, v, 1), "1", "objective evaluations per optimisation run", "a whole number >= 1",
-                   _default_budget, "tune 225; compare: the scale's budgets"),
-    "seed": _Key(lambda p, v: _int(p, v, 0), "1", "optimiser seed (compare: of the first run)", "a whole number >= 0",
-                 lambda: 0),
-    "batch_size": _Key(lambda p, v: _int(p, v, 1), "1", "points proposed and evaluated together",
-                       "a whole number >= 1", lambda: 1),
-    "runs": _Key(lambda p, v: _int(p, v, 1), "1", "optimisation runs per case (compare)", "a whole number >= 1",
-                 lambda: 5, "the scale's main_runs / other_runs"),
-}
-
-
-def _check_table(name: str, table: Any, schema: Mapping[str, _Key]) -> dict[str, Any]:
-    if not isinstance(table, Mapping):
-        raise _err(name, f"expected a table, got {type(table).__name__}")
-    out = {}
-    for k, v in table.items():
-        if k not in schema:
-            raise _err(f"{name}.{k}", f"unknown key; allowed here: {', '.join(sorted(schema))}")
-        out[k] = schema[k].check(f"{name}.{k}", v)
-    return out
-
-
-def cli_tables_toml() -> str:
-    """The ``[scenario]`` and ``[tuning]`` tables, every key documented and commented out.
-
-    They are optional: a key left out takes the command's default (some depend on the command
-    or on ``compare --scale``), so ``nanoauv config --dump`` writes them as comments to uncomment.
-    """
-    from .config import _toml_value, comment_lines, key_comment
-
-    lines = ["# ---- CLI-level tables (nanoauv commands only; nanoauv.Config does not read them) ----", ""]
-    for name, schema, meaning in (
-            ("scenario", _SCENARIO_SCHEMA, "which runs make up an evaluation and a Monte Carlo study"),
-            ("tuning", _TUNING_SCHEMA, "optimiser settings of tune and compare")):
-        lines += comment_lines(f"[{name}] {meaning}; every key is optional (uncomment to set)")
-        lines.append(f"# [{name}]")
-        for k, key in schema.items():
-            note = f" (default: {key.default_note})" if key.default_note else ""
-            lines += key_comment(key.unit, key.meaning + note, key.allowed)
-            lines.append(f"# {k} = {_toml_value(key.default())}")
-        lines.append("")
-    return "\n".join(lines)
-
-
-class Settings:
-    """The simulation :class:`nanoauv.Config` plus the CLI-level ``[scenario]`` and ``[tuning]`` tables."""
-
-    def __init__(self, config: Any = None, scenario: dict[str, Any] | None = None,
-                 tuning: dict[str, Any] | None = None, path: str | None = None) -> None:
-        self.config = config
-        self.scenario = scenario or {}
-        self.tuning = tuning or {}
-        self.path = path
-
-    def pick(self, table: str, key: str, cli_value: Any, default: Any) -> Any:
-        """CLI flag, else the file's value, else the default."""
-        if cli_value is not None:
-            return cli_value
-        return getattr(self, table).get(key, default)
-
-
-def load_settings(path: str | None, profile: str | None = None) -> Settings:
-    """Read and validate a settings file (None = every default) over a profile's defaults.
-
-    The profile is ``profile`` (the ``--profile`` flag) if given, else the file's top-level
-    ``profile = "..."`` key, else ``"paper"``.
-    """
-    from .config import Config
-
-    if path is None:
-        return Settings(Config.profile(profile)) if profile is not None else Settings()
-    p = Path(path)
-    if not p.exists():
-        raise FileNotFoundError(f"config file not found: {path}")
-    if p.is_dir():
-        raise CliError(f"config file {path} is a directory")
-    try:
-        with open(p, "rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as e:
-        raise CliError(f"malformed TOML in {path}: {e}") from None
-    except UnicodeDecodeError as e:
-        raise CliError(f"malformed TOML in {path}: not UTF-8 ({e})") from None
-    scenario = _check_table("scenario", data.pop("scenario", {}), _SCENARIO_SCHEMA)
-    tuning = _check_table("tuning", data.pop("tuning", {}), _TUNING_SCHEMA)
-    file_profile = data.pop("profile", None)
-    if file_profile is not None and not isinstance(file_profile, str):
-        raise _err("profile", f"expected a profile name, got {file_profile!r}")
-    return Settings(Config(data, profile=profile or file_profile or "paper"), scenario, tuning, str(path))
-
+from .settings import _OPTIMIZERS, _TRAJECTORIES, CliError, Settings, cli_tables_toml, load_settings
 
 # --------------------------------------------------------------------------------------------
 # helpers
@@ -564,130 +372,170 @@ def _param(s: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number, got {s!r}") from None
 
 
-def build_parser() -> argparse.ArgumentParser:
+class _HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Appends ``(default: X)`` to an option's help unless the default is None/False or the help
+    already names it (then the default comes from a file, a scale or the library, as the help says)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        d = action.default
+        if "default" in text or d is None or d is False or d is argparse.SUPPRESS or action.required:
+            return text
+        shown = " ".join(map(str, d)) if isinstance(d, (list, tuple)) else str(d)
+        return f"{text} (default: {shown.replace('%', '%%')})"
+
+
+def _common_parser() -> argparse.ArgumentParser:
+    """The options every subcommand takes."""
     common = argparse.ArgumentParser(add_help=False)
     g = common.add_argument_group("common options")
-    g.add_argument("--config", metavar="FILE.toml", help="parameter overrides (see `nanoauv config --dump`)")
+    g.add_argument("--config", metavar="FILE.toml",
+                   help="parameter overrides and [scenario]/[tuning] tables, see `nanoauv config --dump` "
+                        "(default: none, every value from the profile)")
     g.add_argument("--profile", choices=tuple(_core.profile_names()), default=None,
-                   help="defaults the overrides apply to: the paper's system (default) or ours")
+                   help="defaults the overrides apply to: the paper's system or ours "
+                        "(default: the file's top-level `profile` key, else paper)")
     g.add_argument("--workers", type=_positive_int, metavar="N",
-                   help="threads (in-process) or local Dask workers")
-    g.add_argument("--executor", choices=("inprocess", "dask"), default="inprocess")
-    g.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (default: a local cluster)")
-    g.add_argument("--no-progress", action="store_true", help="no progress bars")
+                   help="threads (in-process) or local Dask workers (default: all cores; 2 Dask workers)")
+    g.add_argument("--executor", choices=("inprocess", "dask"), default="inprocess",
+                   help="where the simulations run")
+    g.add_argument("--scheduler", metavar="ADDRESS",
+                   help="Dask scheduler address, with --executor dask (default: a local cluster)")
+    g.add_argument("--no-progress", action="store_true", help="no progress bars (default: shown)")
+    return common
 
-    def scenario_opts(p, outage_help="USBL outage window (repeatable)"):
-        p.add_argument("--trajectories", nargs="+", choices=_TRAJECTORIES, metavar="NAME",
-                       help="spiral, zigzag and/or lawnmower")
-        p.add_argument("--outage", nargs=2, type=float, action="append", metavar=("START_S", "DURATION_S"),
-                       help=outage_help)
-        p.add_argument("--no-outages", action="store_true", help="no USBL outages")
 
+def _scenario_opts(p: argparse.ArgumentParser, outages: str = "120 s + 30 s") -> None:
+    p.add_argument("--trajectories", nargs="+", choices=_TRAJECTORIES, metavar="NAME",
+                   help="missions: spiral, zigzag and/or lawnmower (default: [scenario] trajectories, else all three)")
+    p.add_argument("--outage", nargs=2, type=float, action="append", metavar=("START_S", "DURATION_S"),
+                   help=f"USBL outage window, s (repeatable; default: [scenario] outages, else {outages})")
+    p.add_argument("--no-outages", action="store_true", help="no USBL outages")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    common = _common_parser()
     formats: dict[str, Any] = dict(nargs="+", choices=("png", "pdf", "svg"), default=["png", "pdf"],
                                    help="figure formats")
-
     parser = argparse.ArgumentParser(prog="nanoauv", description=__doc__.split("\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+                                     formatter_class=_HelpFormatter)
     try:
         from . import __version__
 
-        parser.add_argument("--version", action="version", version=f"nanoauv {__version__}")
+        parser.add_argument("--version", action="version", version=f"nanoauv {__version__}",
+                            help="print the version and exit")
     except ImportError:  # pragma: no cover
         pass
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
-    p = sub.add_parser("simulate", parents=[common], help="simulate one mission, print the summary as JSON")
-    p.add_argument("trajectory", nargs="?", default="lawnmower", choices=_TRAJECTORIES + ("static",))
-    p.add_argument("--navigation", choices=("truth", "sins", "hmm"), default="truth")
-    p.add_argument("--loop", choices=("closed", "open"), default="closed")
-    p.add_argument("--seed", type=_nonneg_int, default=0)
-    p.add_argument("--params", nargs=5, type=_param, metavar="A", help="tuning vector a1..a5 (default nominal)")
-    p.add_argument("--duration", type=float, metavar="S", help="simulated time (required for static)")
-    p.add_argument("--outage", nargs=2, type=float, action="append", metavar=("START_S", "DURATION_S"))
-    p.add_argument("--no-outages", action="store_true")
-    p.add_argument("--no-noise", action="store_true")
-    p.add_argument("--no-current", action="store_true")
-    p.add_argument("--no-mismatch", action="store_true")
+    def add(name: str, text: str) -> argparse.ArgumentParser:
+        return sub.add_parser(name, parents=[common], help=text, description=text, formatter_class=_HelpFormatter)
+
+    p = add("simulate", "simulate one mission, print the summary as JSON")
+    p.add_argument("trajectory", nargs="?", default="lawnmower", choices=_TRAJECTORIES + ("static",),
+                   help="built-in mission, or static (hold position; needs --duration)")
+    p.add_argument("--navigation", choices=("truth", "sins", "hmm"), default="truth",
+                   help="navigation: the true state, the SINS UKF or the HMM UKF")
+    p.add_argument("--loop", choices=("closed", "open"), default="closed",
+                   help="closed: GNC steers on the estimate; open: on the truth, the filter only watches")
+    p.add_argument("--seed", type=_nonneg_int, default=0, help="run seed (noise, current, mismatch)")
+    p.add_argument("--params", nargs=5, type=_param, metavar="A",
+                   help="tuning vector a1..a5, log10 covariance multipliers, |a| <= 10 (default: nominal, 0 0 0 0 0)")
+    p.add_argument("--duration", type=float, metavar="S",
+                   help="simulated time, s (default: until the goal is reached or the timeout; required for static)")
+    p.add_argument("--outage", nargs=2, type=float, action="append", metavar=("START_S", "DURATION_S"),
+                   help="USBL outage window, s (repeatable; default: [scenario] outages, else 120 s + 30 s)")
+    p.add_argument("--no-outages", action="store_true", help="no USBL outages")
+    p.add_argument("--no-noise", action="store_true", help="ideal sensors: no noise, bias or quantisation")
+    p.add_argument("--no-current", action="store_true", help="no water current")
+    p.add_argument("--no-mismatch", action="store_true", help="truth model = the filter's nominal model")
     p.add_argument("--out", metavar="DIR", help="write every table (CSV or parquet) and summary.json here")
-    p.add_argument("--format", choices=("csv", "parquet"), default="csv")
+    p.add_argument("--format", choices=("csv", "parquet"), default="csv", help="table file format for --out")
     p.add_argument("--plot", action="store_true", help="also write trajectory / estimation-error PNGs to --out")
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("evaluate", parents=[common], help="evaluate tuning vectors (objective J, g, per-run metrics)")
-    p.add_argument("--filter", choices=("sins", "hmm"), required=True)
-    p.add_argument("--loop", choices=("open", "closed"), required=True)
+    p = add("evaluate", "evaluate tuning vectors (objective J, g, per-run metrics)")
+    p.add_argument("--filter", choices=("sins", "hmm"), required=True, help="filter to evaluate (required)")
+    p.add_argument("--loop", choices=("open", "closed"), required=True,
+                   help="objective: open = estimation error, closed = tracking error (required)")
     p.add_argument("--params", nargs=5, type=_param, action="append", metavar="A",
-                   help="tuning vector a1..a5 (repeatable; default nominal)")
-    p.add_argument("--seeds", nargs="+", type=_nonneg_int, metavar="S", help="run seeds (default 0)")
-    p.add_argument("--out", metavar="CSV", help="write the per-run table")
-    scenario_opts(p)
+                   help="tuning vector a1..a5, |a| <= 10 (repeatable; default: nominal, 0 0 0 0 0)")
+    p.add_argument("--seeds", nargs="+", type=_nonneg_int, metavar="S", help="run seeds (default: 0)")
+    p.add_argument("--out", metavar="CSV", help="write the per-run table (default: print only)")
+    _scenario_opts(p)
     p.set_defaults(func=cmd_evaluate)
 
-    p = sub.add_parser("tune", parents=[common], help="tune a filter's noise parameters (writes a study database)")
-    p.add_argument("--filter", choices=("sins", "hmm"), required=True)
-    p.add_argument("--loop", choices=("open", "closed"), required=True)
-    p.add_argument("--optimizer", choices=_OPTIMIZERS)
-    p.add_argument("--budget", type=_positive_int, help="evaluations (default 225)")
-    p.add_argument("--seed", type=_nonneg_int, help="optimiser seed (default 0)")
-    p.add_argument("--batch-size", type=_positive_int)
+    p = add("tune", "tune a filter's noise parameters (writes a study database)")
+    p.add_argument("--filter", choices=("sins", "hmm"), required=True, help="filter to tune (required)")
+    p.add_argument("--loop", choices=("open", "closed"), required=True,
+                   help="objective: open = estimation error, closed = tracking error (required)")
+    p.add_argument("--optimizer", choices=_OPTIMIZERS, help="optimiser (default: [tuning] optimizer, else bo)")
+    p.add_argument("--budget", type=_positive_int, help="evaluations (default: [tuning] budget, else 225)")
+    p.add_argument("--seed", type=_nonneg_int, help="optimiser seed (default: [tuning] seed, else 0)")
+    p.add_argument("--batch-size", type=_positive_int,
+                   help="points proposed and evaluated together (default: [tuning] batch_size, else 1)")
     p.add_argument("--db", default="study.db", metavar="FILE", help="SQLite study database")
-    p.add_argument("--study-name")
-    scenario_opts(p)
+    p.add_argument("--study-name", help="study name (default: derived from optimiser, filter, loop and seed)")
+    _scenario_opts(p)
     p.set_defaults(func=cmd_tune)
 
     from .pipeline import SCALES
 
-    p = sub.add_parser("compare", parents=[common], help="the paper's study: BO/PSO tuning, Monte Carlo, report")
-    p.add_argument("--out", default="compare", metavar="DIR")
+    p = add("compare", "the paper's study: BO/PSO tuning, Monte Carlo, report")
+    p.add_argument("--out", default="compare", metavar="DIR", help="output directory")
     p.add_argument("--scale", choices=tuple(SCALES), default="default",
                    help="study size (nanoauv.pipeline.SCALES, as examples/compare_bo_pso.py)")
-    p.add_argument("--runs", type=_positive_int, help="optimisation runs per case (overrides the scale's)")
-    p.add_argument("--budget", type=_positive_int, help="evaluations per optimisation run (overrides the scale's)")
-    p.add_argument("--n-seeds", type=_positive_int, help="Monte Carlo seeds per trajectory")
+    p.add_argument("--runs", type=_positive_int, help="optimisation runs per case (default: the scale's)")
+    p.add_argument("--budget", type=_positive_int, help="evaluations per optimisation run (default: the scale's)")
+    p.add_argument("--n-seeds", type=_positive_int, help="Monte Carlo seeds per trajectory (default: the scale's)")
     p.add_argument("--no-montecarlo", action="store_true", help="skip the Monte Carlo validation")
-    p.add_argument("--seed", type=_nonneg_int)
+    p.add_argument("--seed", type=_nonneg_int, help="seed of the first run (default: [tuning] seed, else 0)")
     p.add_argument("--outage", nargs=2, type=float, action="append", metavar=("START_S", "DURATION_S"),
-                   help="optimisation USBL outage (repeatable)")
-    p.add_argument("--no-outages", action="store_true")
+                   help="optimisation USBL outage, s (repeatable; default: [scenario] outages, else 120 s + 30 s)")
+    p.add_argument("--no-outages", action="store_true", help="no USBL outages in the optimisation")
     p.add_argument("--no-simulate", action="store_true", help="skip the figures needing extra simulations")
     p.add_argument("--formats", **formats)
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("montecarlo", parents=[common], help="closed-loop Monte Carlo of filter configurations")
+    p = add("montecarlo", "closed-loop Monte Carlo of filter configurations")
     p.add_argument("--db", metavar="FILE", help="take nominal, OL- and CL-tuned configurations from a study database")
     p.add_argument("--set", nargs=7, action="append", metavar=("NAME", "FILTER", "A1", "A2", "A3", "A4", "A5"),
-                   help="an extra configuration (repeatable)")
-    p.add_argument("--nominal", action="store_true", help="include both nominal filters")
+                   help="an extra configuration: name, sins|hmm and a1..a5 (repeatable)")
+    p.add_argument("--nominal", action="store_true", help="include both nominal filters (default: only without "
+                                                          "--db and --set)")
     p.add_argument("--allow-missing", action="store_true",
                    help="run a tuned configuration the database lacks with the nominal vector, labelled "
                         "'... nominal (no study)' (default: exit 2 naming the missing study)")
-    p.add_argument("--n-seeds", type=_positive_int, help="seeds per trajectory (default 120)")
-    p.add_argument("--seed-base", type=_nonneg_int, help="first seed (default 1000)")
-    p.add_argument("--out", default="montecarlo.csv", metavar="CSV")
-    p.add_argument("--figure", metavar="PATH", help="write the box plot")
+    p.add_argument("--n-seeds", type=_positive_int, help="seeds per trajectory (default: [scenario] n_seeds, else 120)")
+    p.add_argument("--seed-base", type=_nonneg_int, help="first seed (default: [scenario] seed_base, else 1000)")
+    p.add_argument("--out", default="montecarlo.csv", metavar="CSV", help="per-run table (and CSV_summary.csv)")
+    p.add_argument("--figure", metavar="PATH", help="write the box plot to PATH.<format> (default: no figure)")
     p.add_argument("--formats", **formats)
-    scenario_opts(p, "USBL outage window (repeatable; default 60 s + 10 s and 180 s + 30 s)")
+    _scenario_opts(p, "60 s + 10 s and 180 s + 30 s")
     p.set_defaults(func=cmd_montecarlo)
 
-    p = sub.add_parser("ablation", parents=[common],
-                       help="the paper profile with each departure switched on alone, nominal filters")
-    p.add_argument("--seeds", type=_positive_int, default=10, help="seeds 0..N-1 (default 10)")
+    p = add("ablation", "the paper profile with each departure switched on alone, nominal filters")
+    p.add_argument("--seeds", type=_positive_int, default=10, metavar="N", help="seeds 0..N-1 per trajectory")
     p.add_argument("--out", default="ablation", metavar="DIR", help="writes DIR/ablation.csv and DIR/ablation.md")
     p.set_defaults(func=cmd_ablation)
 
-    p = sub.add_parser("report", parents=[common], help="tables and figures from a study database / Monte Carlo CSV")
-    p.add_argument("--db", metavar="FILE")
-    p.add_argument("--montecarlo", metavar="CSV")
-    p.add_argument("--out", default="report", metavar="DIR")
+    p = add("report", "tables and figures from a study database / Monte Carlo CSV")
+    p.add_argument("--db", metavar="FILE", help="study database (default: none, no tuning tables)")
+    p.add_argument("--montecarlo", metavar="CSV", help="Monte Carlo per-run table (default: none, no box plot)")
+    p.add_argument("--out", default="report", metavar="DIR", help="output directory")
     p.add_argument("--formats", **formats)
     p.add_argument("--no-simulate", action="store_true", help="no figures or nominal J needing extra simulations")
-    p.add_argument("--allan-duration", type=float, default=600.0, metavar="S", help="static run length")
-    p.add_argument("--outage", nargs=2, type=float, action="append", metavar=("START_S", "DURATION_S"))
-    p.add_argument("--no-outages", action="store_true")
+    p.add_argument("--allan-duration", type=float, default=600.0, metavar="S",
+                   help="length of the static run for the Allan deviation, s")
+    p.add_argument("--outage", nargs=2, type=float, action="append", metavar=("START_S", "DURATION_S"),
+                   help="USBL outage of the nominal-J runs, s (repeatable; default: [scenario] outages, else "
+                        "120 s + 30 s)")
+    p.add_argument("--no-outages", action="store_true", help="no USBL outages")
     p.set_defaults(func=cmd_report)
 
-    p = sub.add_parser("config", parents=[common], help="check a config file or print every default as TOML")
-    p.add_argument("--dump", action="store_true", help="print the complete configuration as TOML")
+    p = add("config", "check a config file or print every default as TOML")
+    p.add_argument("--dump", action="store_true",
+                   help="print the complete configuration as TOML, every key with unit, meaning and valid values")
     p.set_defaults(func=cmd_config)
     return parser
 
