@@ -107,7 +107,11 @@ def test_study_tables():
     assert mw["p_value"] == pytest.approx(mannwhitneyu([0.8, 0.7], [0.65]).pvalue)
     tt = tuning_table(ev, {("sins", "open"): 1.4}).set_index(["filter", "loop"])
     assert tt.loc[("sins", "open"), "best"] == 0.65 and tt.loc[("sins", "open"), "worst"] == 0.8  # all runs
-    assert tt.loc[("sins", "open"), "runs"] == 3 and tt.loc[("sins", "open"), "nominal"] == 1.4
+    assert tt.loc[("sins", "open"), "nominal"] == 1.4
+    # runs are counted per optimiser, not pooled
+    assert (tt.loc[("sins", "open"), "runs_bo"], tt.loc[("sins", "open"), "runs_pso"]) == (2, 1)
+    assert tt.loc[("sins", "open"), "best_optimizer"] == "pso" and "runs" not in tt.columns
+    assert tt.attrs["units"]["best"] == "m" and set(tt.attrs["units"]) == set(tt.columns) | {"filter", "loop"}
     assert tt.loc[("sins", "open"), "paper_best"] == PAPER_TABLE4[("sins", "open")][1]
     hist = convergence_histories(ev.iloc[::-1], "sins", "open")  # evaluation order restored
     assert list(hist) == ["BO", "PSO"] and len(hist["BO"]) == 2

@@ -8,7 +8,8 @@ Tables of a study database (:mod:`nanoauv.storage`, read with
   (``tuned_params.csv`` of the compare pipeline);
 - :func:`table4`: per case, the nominal J and the best and worst of the BO runs' best J beside the
   paper's Table 4 (``tab:opt_results``, :data:`PAPER_TABLE4`);
-- :func:`tuning_table`: per case, best and worst over all runs, runs, evaluations, the best vector
+- :func:`tuning_table`: per case, best and worst over all runs, the runs of each optimiser,
+  evaluations, the best vector
   (``tuning_results.csv`` of :func:`build_report`);
 - :func:`convergence_histories`: J in evaluation order of every run, for the convergence figures;
 - :func:`bo_pso_mann_whitney`: final best J of the BO against the PSO runs, SINS open loop
@@ -248,27 +249,55 @@ def bo_pso_mann_whitney(best: pd.DataFrame) -> dict[str, Any]:
 
 
 def tuning_table(ev: pd.DataFrame, nominal: Mapping[tuple[str, str], float] | None = None) -> pd.DataFrame:
-    """Per (filter, loop): best and worst over the optimisation runs of the best feasible J, the
-    nominal J, the number of runs and evaluations, the best vector, and the paper's values."""
+    """One row per (filter, loop) case: the tuned J beside the nominal J, runs counted per optimiser.
+
+    Parameters
+    ----------
+    ev : pandas.DataFrame
+        Every evaluation of a study database (:func:`nanoauv.storage.read_evaluations`): columns
+        ``study_name``, ``filter``, ``loop``, ``optimizer``, ``J`` (m), ``feasible``, ``a1`` … ``a5``.
+    nominal : mapping, optional
+        ``{(filter, loop): J of the nominal vector a = 0}``, m (missing: NaN).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns (units in ``df.attrs["units"]``): ``filter``, ``loop``; ``nominal`` (m), the
+        nominal J; ``best`` and ``worst`` (m), the best and the worst over the optimisation runs
+        (of every optimiser) of each run's best feasible J; ``best_optimizer``, the optimiser of
+        the run that found ``best``; ``runs_<optimizer>`` (e.g. ``runs_bo``, ``runs_pso``), the
+        number of optimisation runs of each optimiser in the database; ``evaluations`` and
+        ``feasible``, the evaluations of all runs and the feasible ones; ``best_params``, the best
+        vector a1..a5 (log10 multipliers); ``paper_nominal``, ``paper_best``, ``paper_worst`` (m),
+        the paper's table 4 (NaN for a case it lacks).
+    """
     nominal = dict(nominal or {})
+    order = ["bo", "pso", "random"]
+    optimizers = sorted(ev["optimizer"].unique(), key=lambda o: (order.index(o) if o in order else len(order), o))
     rows = []
     for (flt, lp), g in ev.groupby(["filter", "loop"], sort=True):
         feas = g[g["feasible"]]
         per_run = feas.groupby("study_name")["J"].min()
         best_row = feas.loc[feas["J"].idxmin()] if len(feas) else None
         pn, pb, pw = PAPER_TABLE4.get((flt, lp), (math.nan,) * 3)
+        runs = g.groupby("optimizer")["study_name"].nunique()
         rows.append({
             "filter": flt, "loop": lp,
             "nominal": float(nominal.get((flt, lp), math.nan)),
             "best": float(per_run.min()) if len(per_run) else math.nan,
             "worst": float(per_run.max()) if len(per_run) else math.nan,
-            "runs": int(g["study_name"].nunique()),
+            "best_optimizer": "" if best_row is None else str(best_row["optimizer"]),
+            **{f"runs_{o}": int(runs.get(o, 0)) for o in optimizers},
             "evaluations": len(g),
             "feasible": int(g["feasible"].sum()),
             "best_params": [] if best_row is None else [round(float(best_row[f"a{k}"]), 4) for k in range(1, 6)],
             "paper_nominal": pn, "paper_best": pb, "paper_worst": pw,
         })
-    return pd.DataFrame(rows)
+    out = pd.DataFrame(rows)
+    out.attrs["units"] = {"filter": "-", "loop": "-", "nominal": "m", "best": "m", "worst": "m", "best_optimizer": "-",
+                          **{f"runs_{o}": "1" for o in optimizers}, "evaluations": "1", "feasible": "1",
+                          "best_params": "1", "paper_nominal": "m", "paper_best": "m", "paper_worst": "m"}
+    return out
 
 
 def convergence_histories(ev: pd.DataFrame, filter: str, loop: str) -> dict[str, list[np.ndarray]]:
@@ -346,6 +375,7 @@ def _report_study(out: Path, db: str | os.PathLike[str], formats: Sequence[str],
     # J of the nominal vector even when one of its runs missed the goal (then `nominal` is NaN).
     table.insert(3, "nominal_uncensored", [uncensored.get((f, lp), math.nan)
                                            for f, lp in zip(table["filter"], table["loop"])])
+    table.attrs["units"]["nominal_uncensored"] = "m"
     table.to_csv(out / "tuning_results.csv", index=False)
     (out / "tuning_results.md").write_text(markdown_table(table))
     written = [str(out / "tuning_results.csv"), str(out / "tuning_results.md")]
