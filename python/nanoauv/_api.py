@@ -15,6 +15,8 @@ from .config import ConfigLike, as_config, as_config_json
 
 __all__ = [
     "Run",
+    "summary_units",
+    "with_units",
     "simulate",
     "evaluate",
     "objective",
@@ -72,6 +74,45 @@ def _params_matrix(params: Any, name: str = "params") -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
+#: Units of the columns of the tables this module returns (beside the core's summary columns).
+_UNITS = {"param_index": "1", "trajectory": "-", "seed": "1", **{f"a{k}": "1" for k in range(1, 6)},
+          "J": "m", "g": "deg", "J_uncensored": "m", "g_uncensored": "deg", "goals_reached": "1", "runs": "1"}
+
+
+def summary_units() -> dict[str, str]:
+    """Unit of every per-run summary column (``RunSummary::COLUMNS`` of the core), in table order.
+
+    Returns
+    -------
+    dict
+        Column name → unit (SI; ``deg`` for angles in degrees, ``1`` for counts, ``-`` for flags
+        and names).
+    """
+    return dict(_core.summary_units())
+
+
+def unit_of(column: str) -> str:
+    """The unit of a column of the tables of :func:`evaluate`, :func:`aggregate_objective`,
+    :func:`nanoauv.monte_carlo` and a study history, from its name."""
+    if column in _UNITS:
+        return _UNITS[column]
+    summary = summary_units()
+    for name, unit in summary.items():
+        if column == name or column.endswith("_" + name):  # per-mission detail columns
+            return unit
+    for suffix, unit in (("_m", "m"), ("_s", "s"), ("_deg", "deg")):
+        if column.endswith(suffix):
+            return unit
+    return "-"
+
+
+def with_units(df: pd.DataFrame, units: dict[str, str] | None = None) -> pd.DataFrame:
+    """``df`` with ``df.attrs["units"]`` = the unit of every column (``units`` first, else :func:`unit_of`)."""
+    units = units or {}
+    df.attrs["units"] = {c: units.get(c, unit_of(c)) for c in df.columns}
+    return df
+
+
 def _frame(table: tuple[np.ndarray, list[str]]) -> pd.DataFrame:
     arr, cols = table
     return pd.DataFrame(np.asarray(arr), columns=list(cols))
@@ -79,7 +120,50 @@ def _frame(table: tuple[np.ndarray, list[str]]) -> pd.DataFrame:
 
 @dataclass(frozen=True)
 class Run:
-    """The result of :func:`simulate`: time series as DataFrames and a summary dict."""
+    """The result of :func:`simulate`: the recorded time series as DataFrames and a summary.
+
+    Every table has the time ``t`` (s) first and one row per recorded sample (every
+    ``sim.log_every``-th step, or per measurement for the sensor tables). NED frame (north, east,
+    down), body frame x forward, y starboard, z down; SI units, angles in rad.
+
+    Attributes
+    ----------
+    truth : pandas.DataFrame
+        The true state: ``n``, ``e``, ``d`` position (m); ``phi``, ``theta``, ``psi`` roll,
+        pitch, yaw (rad); ``u``, ``v``, ``w`` body velocity (m/s); ``p``, ``q``, ``r`` body rate
+        (rad/s); ``current_n``, ``current_e``, ``current_d`` water current (m/s).
+    estimate : pandas.DataFrame
+        The navigation solution, the first ten columns of ``truth`` (the truth itself for
+        ``navigation="truth"``).
+    covariance : pandas.DataFrame
+        The filter's standard deviation of each estimated state: ``std_n``, ``std_e``, ``std_d``
+        (m), ``std_phi``, ``std_theta``, ``std_psi`` (rad), ``std_u``, ``std_v``, ``std_w`` (m/s),
+        ``std_p``, ``std_q``, ``std_r`` (rad/s; NaN where the filter does not estimate a state).
+    reference : pandas.DataFrame
+        The closest point of the planned path to the true position: ``n``, ``e``, ``d`` (m) and the
+        path heading ``psi`` (rad).
+    imu : pandas.DataFrame
+        IMU samples: specific force ``fx``, ``fy``, ``fz`` (m/s^2), angular rate ``wx``, ``wy``,
+        ``wz`` (rad/s), body frame.
+    mag : pandas.DataFrame
+        Magnetometer samples ``mx``, ``my``, ``mz`` (T), body frame.
+    depth : pandas.DataFrame
+        Pressure-sensor samples ``pressure`` (Pa, absolute).
+    usbl : pandas.DataFrame
+        The USBL position fixes that arrived: ``n``, ``e``, ``d`` (m).
+    control : pandas.DataFrame
+        Actuator commands ``thrust_port``, ``thrust_starboard``, ``thrust_vertical`` (N),
+        ``buoyancy`` (N), ``mass_x`` (m), and the guidance references ``u_d`` (m/s), ``theta_d``,
+        ``psi_d`` (rad), ``cross_track``, ``vertical_error`` (m).
+    summary : dict
+        The run's metrics (:func:`summary_units` gives each unit): ``rms_position_error_m``,
+        ``rms_euler_error_deg``, ``max_rms_euler_angle_error_deg``, ``max_tracking_error_m``,
+        ``rms_tracking_error_m``, ``final_distance_m``, ``goal_reached``, ``crashed``,
+        ``crash_reason`` (None or e.g. ``"estimate_diverged"``), ``sim_time_s``,
+        ``nominal_duration_s``.
+    settings : dict
+        What was run: ``trajectory``, ``navigation``, ``loop``, ``seed``, ``params``, ``outages``.
+    """
 
     truth: pd.DataFrame
     reference: pd.DataFrame
@@ -120,19 +204,59 @@ def simulate(
 
     Parameters
     ----------
-    trajectory:
-        A built-in name (``"spiral"``, ``"zigzag"``, ``"lawnmower"``), a ``(k, 3)`` array of NED
-        waypoints (m), or ``"static"`` (vehicle held still at [0, 0, 10] m; needs ``duration_s``).
-    navigation:
-        ``"truth"``, ``"sins"`` or ``"hmm"``.
-    loop:
-        ``"closed"`` (controller on the estimate) or ``"open"`` (controller on the truth).
-    seed:
-        Run seed (noise, current, model mismatch); the same seed gives bit-identical results.
-    outages:
-        ``(start_s, duration_s)`` windows without USBL fixes.
-    params:
-        Tuning vector a (5 log10 covariance multipliers; None = nominal).
+    trajectory : str or array_like, default "lawnmower"
+        A built-in mission (``"spiral"``, ``"zigzag"``, ``"lawnmower"``, see :data:`TRAJECTORIES`),
+        a ``(k, 3)`` array of NED waypoints (m) flown from the start point [0, 0, 10] m, or
+        ``"static"`` (the vehicle held still at the start point; needs ``duration_s``).
+    navigation : {"truth", "sins", "hmm"}, default "truth"
+        What the guidance and the metrics use: the true state, the SINS-based UKF or the
+        HMM-based UKF (with its Mahony AHRS).
+    loop : {"closed", "open"}, default "closed"
+        ``"closed"``: the controller steers on the estimate; ``"open"``: on the truth, while the
+        filter runs alongside (the paper's open-loop tuning).
+    seed : int, default 0
+        Run seed in [0, 2**64): sensor noise, water current and model mismatch. The same seed
+        gives bit-identical results.
+    outages : sequence of (start_s, duration_s), default DEFAULT_OUTAGES
+        Windows without USBL fixes, s (each number finite and >= 0); ``None`` or ``[]`` = none.
+        The default is one 30 s outage at t = 120 s.
+    noise : bool, default True
+        False: ideal sensors (no noise, bias or quantisation; no random draws).
+    current : bool, default True
+        False: no water current.
+    mismatch : bool, default True
+        False: the truth model equals the filter's nominal model (no added-mass and damping
+        mismatch, ``vehicle.mismatch_range``).
+    duration_s : float, optional
+        Simulated time, s (> 0). Default: until the goal is reached or the run times out
+        (``sim.timeout_factor`` times the nominal duration). Required for ``"static"``.
+    config : Config or dict, optional
+        Parameter overrides (a :class:`nanoauv.Config` or a nested dict of the sections of
+        ``nanoauv config --dump``); None = the paper profile.
+    params : array_like of shape (5,), optional
+        Tuning vector a1..a5 of the filter: log10 multipliers of its nominal noise covariances
+        (``cov * 10**a_i``, each finite with ``|a_i| <= 10``). None = nominal (all 0).
+
+    Returns
+    -------
+    Run
+        The tables ``truth``, ``estimate``, ``covariance``, ``reference``, ``imu``, ``mag``,
+        ``depth``, ``usbl``, ``control`` (DataFrames, time ``t`` in s first; see :class:`Run`
+        for every column and unit), the ``summary`` dict and the ``settings``.
+
+    Raises
+    ------
+    ValueError
+        A name, seed, outage, duration or parameter outside its allowed values (the message
+        names it); :class:`nanoauv.ConfigError` for a bad ``config`` key or value.
+
+    Examples
+    --------
+    >>> run = simulate("zigzag", navigation="sins", seed=1, duration_s=20.0)
+    >>> list(run.truth.columns[:4])
+    ['t', 'n', 'e', 'd']
+    >>> run.summary["crashed"]
+    False
     """
     nav = _choice("navigation", navigation, NAVIGATIONS)
     lp = _choice("loop", loop, LOOPS)
@@ -226,12 +350,66 @@ def evaluate(
     progress: bool = False,
     executor: Any = None,
 ) -> pd.DataFrame:
-    """Evaluate tuning vectors on trajectories and seeds; one row per (param_index, trajectory, seed).
+    """Run every tuning vector on every trajectory and seed; one row per run.
 
     Every (trajectory, seed) pair has its own independent random streams (noise, current,
     model mismatch), so the default ``seeds=None`` (seed 0) already gives each trajectory its own
-    realisation: the paper's optimisation setup. Runs go in parallel over ``threads`` (default:
-    all cores); the result does not depend on the thread count.
+    realisation: the paper's optimisation setup. Runs go in parallel over ``threads``; the result
+    does not depend on the thread count, the order or the executor.
+
+    Parameters
+    ----------
+    params : array_like of shape (5,) or (m, 5)
+        Tuning vectors a1..a5 (log10 covariance multipliers, each finite with ``|a_i| <= 10``).
+    filter : {"sins", "hmm"}
+        The filter the vectors tune.
+    loop : {"open", "closed"}
+        ``"open"``: the controller steers on the truth (J = estimation error); ``"closed"``: on
+        the estimate (J = tracking error).
+    trajectories : sequence of str, default all of TRAJECTORIES
+        The missions of each vector.
+    seeds : int or sequence of int, optional
+        Run seeds (>= 0); default: seed 0.
+    outages : sequence of (start_s, duration_s), default DEFAULT_OUTAGES
+        USBL outage windows of every run, s; ``None`` or ``[]`` = none.
+    threads : int, optional
+        Threads of the in-process pool (>= 1); default: all cores.
+    config : Config or dict, optional
+        Parameter overrides; None = the paper profile.
+    noise, current, mismatch : bool, default True
+        As in :func:`simulate`.
+    progress : bool, default False
+        Show a progress bar of the finished runs.
+    executor : optional
+        An object with ``run_jobs`` (:mod:`nanoauv.executors`, e.g. a Dask cluster); default:
+        this process.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (vector, trajectory, seed), units in ``df.attrs["units"]``: ``param_index``
+        (row of ``params``), ``trajectory``, ``seed``, ``a1`` … ``a5`` (log10 multipliers), then
+        the core's per-run summary columns (:func:`summary_units`): ``rms_position_error_m`` (m),
+        ``rms_euler_error_deg`` (deg), ``max_tracking_error_m``, ``rms_tracking_error_m``,
+        ``final_distance_m`` (m), ``goal_reached``, ``crashed``, ``crash_reason``,
+        ``sim_time_s``, ``nominal_duration_s`` (s), and for pooling RMS errors over runs
+        ``samples`` (count), ``sum_sq_position_error`` (m^2), ``sum_sq_euler_error``,
+        ``sum_sq_roll_error``, ``sum_sq_pitch_error``, ``sum_sq_yaw_error`` (deg^2), and
+        ``max_rms_euler_angle_error_deg`` (deg).
+
+    Raises
+    ------
+    ValueError
+        A name, shape, seed, outage or parameter outside its allowed values (named in the
+        message); :class:`nanoauv.ConfigError` for a bad ``config``.
+
+    Examples
+    --------
+    >>> runs = evaluate([0, 0, 0, 0, 0], filter="sins", loop="open", trajectories=["zigzag"])
+    >>> runs[["trajectory", "goal_reached"]].values.tolist()
+    [['zigzag', True]]
+    >>> runs.attrs["units"]["rms_position_error_m"]
+    'm'
     """
     a = _params_matrix(params)
     flt = _choice("filter", filter, FILTERS)
@@ -255,7 +433,7 @@ def evaluate(
         df[f"a{k + 1}"] = a[job_p, k]
     for col in _core.summary_columns():
         df[col] = out[col]
-    return df
+    return with_units(df)
 
 
 def _run_jobs(a, job_p, job_t, job_s, *, progress: bool, executor: Any = None, **kw) -> dict[str, Any]:
@@ -282,6 +460,28 @@ def aggregate_objective(runs: pd.DataFrame, *, loop: str, config: ConfigLike = N
     """Aggregate per-run metrics into J, g and crashed per parameter vector (``eq:generalOptProb``;
     ``docs/models.md``, "The tuning problem"), as the config's ``objective`` section says.
 
+    Parameters
+    ----------
+    runs : pandas.DataFrame
+        The per-run table of :func:`evaluate`.
+    loop : {"open", "closed"}
+        Which J: estimation error (open) or tracking error (closed).
+    config : Config or dict, optional
+        The configuration whose ``objective`` section defines the aggregation (None = paper).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per ``param_index``, units in ``df.attrs["units"]``: ``param_index``, ``a1`` …
+        ``a5`` (log10 multipliers), ``J`` (m), ``g`` (deg), ``crashed``, ``crash_reason``
+        (``"trajectory:reason"`` of the first failing run, else None), ``goals_reached`` and
+        ``runs`` (counts), ``J_uncensored`` (m) and ``g_uncensored`` (deg) (the values even when
+        a run failed), and per mission (``{trajectory}`` or ``{trajectory}_s{seed}``) its
+        ``_rms_position_error_m`` (m), ``_max_tracking_error_m`` (m), ``_rms_euler_error_deg``
+        (deg) and ``_goal_reached``.
+
+    Notes
+    -----
     * open loop: J = RMS of the position error over all samples of all runs of the vector
       (sqrt of the summed squared errors over the summed sample counts);
     * g, in degrees, pooled the same way: with ``objective.euler_metric = "max_angle"`` (the
@@ -331,7 +531,7 @@ def aggregate_objective(runs: pd.DataFrame, *, loop: str, config: ConfigLike = N
             row[f"{key}_rms_euler_error_deg"] = r["rms_euler_error_deg"]
             row[f"{key}_goal_reached"] = bool(r["goal_reached"])
         rows.append(row)
-    return pd.DataFrame(rows)
+    return with_units(pd.DataFrame(rows))
 
 
 def objective(
@@ -349,8 +549,37 @@ def objective(
 ) -> pd.DataFrame:
     """The tuning objective (``eq:generalOptProb``): one row per parameter vector with J, g and crashed.
 
-    See :func:`aggregate_objective` for how the runs over the trajectories are combined (per the
-    config's ``objective`` section).
+    :func:`evaluate` followed by :func:`aggregate_objective`, which says how the runs over the
+    trajectories are combined (per the config's ``objective`` section).
+
+    Parameters
+    ----------
+    params : array_like of shape (5,) or (m, 5)
+        Tuning vectors a1..a5 (log10 covariance multipliers, ``|a_i| <= 10``).
+    filter : {"sins", "hmm"}
+        The filter the vectors tune.
+    loop : {"open", "closed"}
+        ``"open"``: J = RMS position-estimation error (m), constrained by g <= ``objective.g_max_deg``;
+        ``"closed"``: J = tracking error (m).
+    trajectories, seeds, outages, threads, config, progress, executor
+        As in :func:`evaluate`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The table of :func:`aggregate_objective`: ``J`` (m), ``g`` (deg), ``crashed``,
+        ``crash_reason`` … per vector, units in ``df.attrs["units"]``.
+
+    Raises
+    ------
+    ValueError
+        As :func:`evaluate`.
+
+    Examples
+    --------
+    >>> obj = objective([0, 0, 0, 0, 0], filter="sins", loop="open", trajectories=["zigzag"])
+    >>> bool(obj["J"].iloc[0] > 0), obj.attrs["units"]["J"]
+    (True, 'm')
     """
     runs = evaluate(params, filter=filter, loop=loop, trajectories=trajectories, seeds=seeds, outages=outages,
                     threads=threads, config=config, progress=progress, executor=executor)
@@ -358,7 +587,32 @@ def objective(
 
 
 def dubins_path(start: Sequence[float], goal: Sequence[float], radius: float) -> _core.DubinsPath:
-    """Shortest Dubins path between poses ``(n, e, psi)`` (m, m, rad) with turning ``radius`` (m)."""
+    """Shortest Dubins path between two horizontal poses.
+
+    Parameters
+    ----------
+    start, goal : sequence of 3 float
+        Poses ``(n, e, psi)``: north and east (m) and heading (rad), finite.
+    radius : float
+        Turning radius, m (> 0).
+
+    Returns
+    -------
+    DubinsPath
+        ``length`` (m), ``word`` (e.g. ``"LSR"``) and ``sample(step)``: a ``(k, 3)`` array of
+        ``(n, e, psi)`` every ``step`` m.
+
+    Raises
+    ------
+    ValueError
+        A pose that is not three finite numbers, or a radius that is not > 0.
+
+    Examples
+    --------
+    >>> p = dubins_path((0, 0, 0), (20, 0, 0), 5.0)
+    >>> p.word, round(p.length, 6)
+    ('LSL', 20.0)
+    """
     def pose(name: str, p: Any) -> tuple[float, float, float]:
         try:
             v = tuple(float(x) for x in p)
@@ -375,5 +629,17 @@ def dubins_path(start: Sequence[float], goal: Sequence[float], radius: float) ->
 
 
 def trajectories() -> dict[str, np.ndarray]:
-    """The built-in trajectories' NED waypoints (m), each a (k, 3) array; all start at [0, 0, 10]."""
+    """The built-in trajectories' waypoints.
+
+    Returns
+    -------
+    dict
+        Name (``"spiral"``, ``"zigzag"``, ``"lawnmower"``) → ``(k, 3)`` array of NED waypoints
+        ``(n, e, d)``, m. Every mission starts at [0, 0, 10] m.
+
+    Examples
+    --------
+    >>> sorted(trajectories())
+    ['lawnmower', 'spiral', 'zigzag']
+    """
     return dict(_core.trajectories())

@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from . import _core
-from ._api import FILTERS, LOOPS, TRAJECTORIES, evaluate
+from ._api import FILTERS, LOOPS, TRAJECTORIES, evaluate, with_units
 from .storage import read_evaluations
 
 __all__ = [
@@ -46,7 +46,25 @@ _CASE_LABEL = {None: "nominal", "nominal": "nominal", "open": "OL-tuned", "close
 
 
 def config_name(filter: str, tuned_for: str | None) -> str:
-    """The configuration's display name, e.g. ``config_name("sins", "open") == "SINS OL-tuned"``."""
+    """The configuration's display name.
+
+    Parameters
+    ----------
+    filter : {"sins", "hmm"}
+        The filter.
+    tuned_for : {None, "nominal", "open", "closed"}
+        Nominal vector, or the loop the vector was tuned for.
+
+    Returns
+    -------
+    str
+        E.g. ``"SINS OL-tuned"``.
+
+    Examples
+    --------
+    >>> config_name("sins", "open")
+    'SINS OL-tuned'
+    """
     return f"{filter.upper()} {_CASE_LABEL[tuned_for]}"
 
 
@@ -62,7 +80,24 @@ def _params5(name: str, p: Any) -> list[float]:
 
 
 def normalize_configs(configs: Any) -> list[dict[str, Any]]:
-    """``{name: {"filter", "params"}}`` or ``[{"name", "filter", "params"}, ...]`` -> a validated list."""
+    """Validate Monte Carlo configurations.
+
+    Parameters
+    ----------
+    configs : dict or list of dict
+        ``{name: {"filter", "params"}}`` or ``[{"name", "filter", "params"}, ...]``; ``params``:
+        the 5 log10 multipliers (None = nominal, ``|a_i| <= 10``).
+
+    Returns
+    -------
+    list of dict
+        ``{"name", "filter", "params"}`` each, ``params`` a list of 5 floats.
+
+    Raises
+    ------
+    ValueError
+        An empty or malformed list, a duplicate name, an unknown key, filter or bad vector.
+    """
     if isinstance(configs, Mapping):
         items = []
         for name, c in configs.items():
@@ -109,20 +144,41 @@ def monte_carlo(
 
     Parameters
     ----------
-    configs:
+    configs : dict or list of dict
         ``{name: {"filter": "sins"|"hmm", "params": a}}`` or a list of such dicts with ``"name"``
-        (``params`` = the 5 log10 multipliers; None = nominal).
-    trajectories, n_seeds, seed_base:
-        Every configuration runs every trajectory with seeds ``seed_base .. seed_base + n_seeds - 1``.
-    outages:
-        USBL outages ``(start_s, duration_s)`` (default: the paper's 10 s and 30 s).
-    executor, threads, progress, config:
+        (``params`` = the 5 log10 multipliers, ``|a_i| <= 10``; None = nominal), e.g. from
+        :func:`paper_configs`.
+    trajectories : sequence of str, default all of TRAJECTORIES
+        The missions of every configuration.
+    n_seeds : int, default 120
+        Seeds per trajectory (>= 1): seeds ``seed_base … seed_base + n_seeds - 1``.
+    outages : sequence of (start_s, duration_s), default MC_OUTAGES
+        USBL outage windows, s (default: the paper's 10 s at 60 s and 30 s at 180 s).
+    seed_base : int, default 1000
+        First seed (>= 0).
+    executor, threads, progress, config
         As for :func:`nanoauv.evaluate`; all configurations of a filter go in one batch.
 
     Returns
     -------
-    DataFrame with columns ``config, filter, a1..a5, trajectory, seed`` and every run metric of
-    :func:`nanoauv.evaluate` (``goal_reached``, ``max_tracking_error_m``, ``crashed``, ...).
+    pandas.DataFrame
+        One row per (configuration, trajectory, seed), units in ``df.attrs["units"]``:
+        ``config`` (name), ``filter``, ``a1`` … ``a5`` (log10 multipliers), ``trajectory``,
+        ``seed``, and every per-run column of :func:`nanoauv.evaluate` (``goal_reached``,
+        ``max_tracking_error_m`` (m), ``rms_position_error_m`` (m), ``rms_euler_error_deg``
+        (deg), ``crashed``, ``crash_reason``, ``sim_time_s`` (s), …).
+
+    Raises
+    ------
+    ValueError
+        Bad configurations (:func:`normalize_configs`), ``n_seeds`` or ``seed_base``.
+
+    Examples
+    --------
+    >>> df = monte_carlo({"SINS nominal": {"filter": "sins", "params": None}}, trajectories=["zigzag"],
+    ...                  n_seeds=1, progress=False)
+    >>> len(df), df.attrs["units"]["max_tracking_error_m"]
+    (1, 'm')
     """
     cfgs = normalize_configs(configs)
     if isinstance(n_seeds, bool) or not isinstance(n_seeds, (int, np.integer)) or n_seeds < 1:
@@ -146,12 +202,33 @@ def monte_carlo(
     df["_order"] = df["config"].map(order)
     df = df.sort_values(["_order", "trajectory", "seed"], kind="stable").drop(columns=["_order", "param_index"])
     cols = ["config", "filter", "a1", "a2", "a3", "a4", "a5", "trajectory", "seed"] + [m for m in _core.summary_columns() if m in df]
-    return df[cols].reset_index(drop=True)
+    return with_units(df[cols].reset_index(drop=True))
 
 
 def summarize_monte_carlo(df: pd.DataFrame) -> pd.DataFrame:
-    """Per configuration: runs, goals reached (``"x/n"``), the paper's count where known, crashes and
-    the 25/50/75 % quantiles (and mean, max) of the maximum tracking error of the goal-reaching runs."""
+    """Per configuration: goals reached and the tracking error of the goal-reaching runs.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The per-run table of :func:`monte_carlo` (at least ``config``, ``goal_reached``,
+        ``max_tracking_error_m``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per configuration, units in ``df.attrs["units"]``: ``config``, ``filter``,
+        ``runs``, ``goals_reached`` (counts), ``goals`` (``"x/n"``), ``goal_rate`` (fraction),
+        ``paper_goals`` and ``paper_goal_rate`` (the paper's count of 360 where it states one),
+        ``crashed`` (count), ``tracking_q25_m``, ``tracking_median_m``, ``tracking_q75_m``,
+        ``tracking_mean_m``, ``tracking_max_m`` (m): quartiles, mean and maximum of the maximum
+        tracking error of the goal-reaching runs (NaN if none).
+
+    Raises
+    ------
+    ValueError
+        A required column is missing.
+    """
     missing = {"config", "goal_reached", "max_tracking_error_m"} - set(df.columns)
     if missing:
         raise ValueError(f"summarize_monte_carlo: missing columns {sorted(missing)}")
@@ -178,7 +255,9 @@ def summarize_monte_carlo(df: pd.DataFrame) -> pd.DataFrame:
             "tracking_mean_m": float(te.mean()) if len(te) else math.nan,
             "tracking_max_m": float(te.max()) if len(te) else math.nan,
         })
-    return pd.DataFrame(rows)
+    return with_units(pd.DataFrame(rows), {"config": "-", "filter": "-", "runs": "1", "goals_reached": "1",
+                                           "goals": "-", "goal_rate": "1", "paper_goals": "-",
+                                           "paper_goal_rate": "1", "crashed": "1"})
 
 
 class MissingStudyError(ValueError):
@@ -197,6 +276,26 @@ def paper_configs(db_path: str | os.PathLike[str], *, warn: bool = True, allow_m
     ``"<FILTER> OL-tuned: nominal (no study)"`` (with a warning when ``warn``). Each value is a
     dict with ``filter``, ``params``, ``tuned_for`` (None / "open" / "closed") and ``J`` (the
     tuned objective).
+
+    Parameters
+    ----------
+    db_path : str or path
+        A study database (:mod:`nanoauv.storage`).
+    warn : bool, default True
+        Warn when a missing case runs nominal (with ``allow_missing``).
+    allow_missing : bool, default False
+        Run a case the database lacks with the nominal vector instead of raising.
+
+    Returns
+    -------
+    dict
+        Name → ``{"filter", "params" (5 log10 multipliers), "tuned_for", "J" (m, NaN for nominal)}``,
+        ready for :func:`monte_carlo`.
+
+    Raises
+    ------
+    MissingStudyError
+        The database has no study of any filter, or (without ``allow_missing``) lacks a tuned case.
     """
     ev = read_evaluations(db_path)
     out: dict[str, dict[str, Any]] = {}
