@@ -65,7 +65,23 @@ SCALES: dict[str, Scale] = {
 
 
 def plan(scale: Scale) -> list[tuple[str, str, str, int, int]]:
-    """(filter, loop, optimizer, run index, budget) of every study, in the order they run."""
+    """Every study of a compare run, in the order they run.
+
+    Parameters
+    ----------
+    scale : Scale
+        The study sizes (a :data:`SCALES` entry).
+
+    Returns
+    -------
+    list of tuple
+        ``(filter, loop, optimizer, run index, budget)`` per study; budget in evaluations.
+
+    Examples
+    --------
+    >>> plan(SCALES["smoke"])[:2]
+    [('sins', 'open', 'bo', 0, 15), ('sins', 'open', 'pso', 0, 15)]
+    """
     out = []
     flt, lp = MAIN_CASE
     for i in range(scale.main_runs):
@@ -120,8 +136,28 @@ class CompareResult:
 
 def resolve_scale(scale: str | Scale, *, runs: int | None = None, budget: int | None = None,
                   n_seeds: int | None = None) -> Scale:
-    """A :data:`SCALES` entry (or a :class:`Scale`) with ``runs`` (main and other runs),
-    ``budget`` (main and other budget) and ``n_seeds`` (Monte Carlo seeds) overriding it."""
+    """A :data:`SCALES` entry (or a :class:`Scale`) with overrides.
+
+    Parameters
+    ----------
+    scale : str or Scale
+        ``"default"``, ``"paper"``, ``"smoke"`` or a :class:`Scale`.
+    runs : int, optional
+        Optimisation runs of the main and the other cases (>= 1).
+    budget : int, optional
+        Evaluations per run of the main and the other cases (>= 1).
+    n_seeds : int, optional
+        Monte Carlo seeds per trajectory (>= 1).
+
+    Returns
+    -------
+    Scale
+
+    Raises
+    ------
+    ValueError
+        An unknown scale name or an override < 1.
+    """
     if isinstance(scale, Scale):
         sc = scale
     elif scale in SCALES:
@@ -153,15 +189,45 @@ def run_compare(out_dir: str | os.PathLike[str], scale: str | Scale = "default",
                 formats: Sequence[str] = ("png", "pdf")) -> CompareResult:
     """The paper's study end to end, written to ``out_dir`` (see the module docstring).
 
-    ``scale``: a :data:`SCALES` name or a :class:`Scale`; ``runs``/``budget``/``n_seeds``
-    override it (:func:`resolve_scale`). ``config``: the simulation configuration (a
-    :class:`nanoauv.Config`, e.g. ``Config.profile("extended")``; None = the paper profile).
-    ``trajectories``/``outages``: the missions and USBL outages of the objective (None: its
-    defaults, all three trajectories and one 30 s outage); ``mc_outages``, ``seed_base``: the Monte
-    Carlo outages (None: the paper's 10 s and 30 s) and first seed. ``montecarlo=False`` skips the
-    validation (and the findings that need it). ``executor``/``threads``/``progress`` as for
-    :func:`nanoauv.evaluate`; ``formats`` of the report's figures; ``simulate_figures`` as for
-    :func:`nanoauv.report.build_report`.
+    Parameters
+    ----------
+    out_dir : str or path
+        Output directory (created): the study database, tables, figures, ``compare.json``.
+    scale : str or Scale, default "default"
+        A :data:`SCALES` name or a :class:`Scale`.
+    runs, budget, n_seeds : int, optional
+        Override the scale's runs per case, evaluations per run and Monte Carlo seeds per
+        trajectory (:func:`resolve_scale`).
+    seed : int, default 0
+        Optimiser seed of the first run of each case (run ``i`` uses ``seed + i``).
+    config : Config or dict, optional
+        The simulation configuration (e.g. ``Config.profile("extended")``; None = the paper
+        profile).
+    trajectories : sequence of str, optional
+        Missions of the objective (default: all three).
+    outages : sequence of (start_s, duration_s), optional
+        USBL outages of the objective, s (default: one 30 s outage at 120 s).
+    mc_outages : sequence of (start_s, duration_s), optional
+        USBL outages of the Monte Carlo runs, s (default: the paper's 10 s and 30 s).
+    seed_base : int, default 1000
+        First Monte Carlo seed.
+    batch_size : int, default 1
+        Points proposed and evaluated together.
+    montecarlo : bool, default True
+        False skips the validation (and the findings that need it).
+    executor, threads, progress
+        As for :func:`nanoauv.evaluate`.
+    simulate_figures : bool, default True
+        As for :func:`nanoauv.report.build_report`.
+    formats : sequence of str, default ("png", "pdf")
+        Formats of the report's figures.
+
+    Returns
+    -------
+    CompareResult
+        ``tuned`` (:func:`nanoauv.report.best_per_study`), ``table4``, ``mann_whitney``,
+        ``findings``, ``configs``, ``montecarlo`` (per-run table) and what was written, with
+        timings in s; ``summary()`` is ``compare.json``.
     """
     from ._api import TRAJECTORIES
     from .config import as_config

@@ -113,11 +113,24 @@ def _tracking(mc: pd.DataFrame, name: str) -> np.ndarray:
 
 
 def paper_findings(best: pd.DataFrame | None, mc: pd.DataFrame | None) -> pd.DataFrame:
-    """One row per test: ``finding, test, comparison, statistic, p_value, detail, paper``.
+    """The paper's four findings as statistical tests, one row per test.
 
-    ``best``: one row per optimisation run with ``filter, loop, optimizer, J_best``; ``mc``: the
-    Monte Carlo runs with ``config, goal_reached, max_tracking_error_m`` and the configuration
-    names of :func:`nanoauv.montecarlo.paper_configs`. Either may be None (its tests are skipped).
+    Parameters
+    ----------
+    best : pandas.DataFrame or None
+        One row per optimisation run with ``filter``, ``loop``, ``optimizer``, ``J_best`` (m)
+        (:func:`best_per_study`); None skips its tests.
+    mc : pandas.DataFrame or None
+        The Monte Carlo runs (:func:`nanoauv.monte_carlo`) with ``config``, ``goal_reached``,
+        ``max_tracking_error_m`` (m) and the configuration names of
+        :func:`nanoauv.montecarlo.paper_configs`; None skips its tests.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns (units in ``df.attrs["units"]``): ``finding``, ``test``, ``comparison``,
+        ``statistic`` (the odds ratio of Fisher's test or Mann-Whitney's U), ``p_value``
+        (two-sided), ``detail`` (counts and medians in words, m), ``paper`` (what the paper states).
     """
     rows: list[dict[str, Any]] = []
 
@@ -162,7 +175,9 @@ def paper_findings(best: pd.DataFrame | None, mc: pd.DataFrame | None) -> pd.Dat
             u, p = _mw(bo, pso)
             add("BO ~ PSO", "Mann-Whitney U (final best J)", "SINS OL: BO vs PSO", u, p,
                 f"BO median {np.median(bo):.3f} m (n={len(bo)}), PSO median {np.median(pso):.3f} m (n={len(pso)})")
-    return pd.DataFrame(rows, columns=["finding", "test", "comparison", "statistic", "p_value", "detail", "paper"])
+    out = pd.DataFrame(rows, columns=["finding", "test", "comparison", "statistic", "p_value", "detail", "paper"])
+    out.attrs["units"] = {c: ("1" if c in ("statistic", "p_value") else "-") for c in out.columns}
+    return out
 
 
 def findings_markdown(tables: dict[str, pd.DataFrame]) -> str:
@@ -196,9 +211,27 @@ def findings_markdown(tables: dict[str, pd.DataFrame]) -> str:
 
 
 def markdown_table(df: pd.DataFrame) -> str:
-    """A markdown table of ``df`` (floats with three decimals)."""
+    """A markdown table of ``df`` (floats with three decimals).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The table; a column with a unit in ``df.attrs["units"]`` (other than ``-`` and ``1``)
+        gets it in its header, e.g. ``best (m)``.
+
+    Returns
+    -------
+    str
+        The markdown text, one line per row after the header.
+    """
     cols = list(df.columns)
-    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    units = df.attrs.get("units", {})
+
+    def head(c: str) -> str:
+        u = units.get(c, "-")
+        return c if u in ("-", "1") or c.endswith("_" + u) else f"{c} ({u})"
+
+    lines = ["| " + " | ".join(map(head, cols)) + " |", "|" + "---|" * len(cols)]
     for _, r in df.iterrows():
         cells = []
         for c in cols:
@@ -209,8 +242,20 @@ def markdown_table(df: pd.DataFrame) -> str:
 
 
 def best_per_study(ev: pd.DataFrame) -> pd.DataFrame:
-    """One row per study (by name): ``study, filter, loop, optimizer, evaluations, J_best, a1..a5``
-    of its best feasible evaluation (NaN if it has none)."""
+    """The best feasible evaluation of every optimisation run.
+
+    Parameters
+    ----------
+    ev : pandas.DataFrame
+        Every evaluation of a study database (:func:`nanoauv.storage.read_evaluations`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per study (by name), units in ``df.attrs["units"]``: ``study``, ``filter``,
+        ``loop``, ``optimizer``, ``evaluations`` (count), ``J_best`` (m) and ``a1`` … ``a5`` (log10
+        multipliers) of its best feasible evaluation (NaN if it has none).
+    """
     feas = ev[ev["feasible"]]
     rows = []
     for name, g in ev.groupby("study_name", sort=True):
@@ -220,24 +265,54 @@ def best_per_study(ev: pd.DataFrame) -> pd.DataFrame:
         rows.append({"study": name, "filter": first["filter"], "loop": first["loop"], "optimizer": first["optimizer"],
                      "evaluations": len(g), "J_best": math.nan if best is None else float(best["J"]),
                      **{f"a{k}": (math.nan if best is None else float(best[f"a{k}"])) for k in range(1, 6)}})
-    return pd.DataFrame(rows)
+    out = pd.DataFrame(rows)
+    out.attrs["units"] = {"study": "-", "filter": "-", "loop": "-", "optimizer": "-", "evaluations": "1", "J_best": "m",
+                          **{f"a{k}": "1" for k in range(1, 6)}}
+    return out
 
 
 def table4(best: pd.DataFrame, nominal: Mapping[tuple[str, str], float]) -> pd.DataFrame:
-    """The paper's Table 4 beside ours: per case the nominal J (``nominal[(filter, loop)]``) and the
-    best and worst of the BO runs' ``J_best`` (:func:`best_per_study`)."""
+    """The paper's Table 4 beside ours.
+
+    Parameters
+    ----------
+    best : pandas.DataFrame
+        :func:`best_per_study`.
+    nominal : mapping
+        ``{(filter, loop): J of the nominal vector}``, m, for every case of :data:`PAPER_TABLE4`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per case, units in ``df.attrs["units"]``: ``filter``, ``loop``, ``nominal_J_m``,
+        ``bo_best_J_m``, ``bo_worst_J_m`` (m; the best and worst of the BO runs' ``J_best``),
+        ``bo_runs`` (count), ``paper_nominal_m``, ``paper_best_m``, ``paper_worst_m`` (m).
+    """
     rows = []
     for (flt, lp), (pn, pb, pw) in PAPER_TABLE4.items():
         bo = best[(best["filter"] == flt) & (best["loop"] == lp) & (best["optimizer"] == "bo")]["J_best"]
         rows.append({"filter": flt.upper(), "loop": lp, "nominal_J_m": nominal[(flt, lp)],
                      "bo_best_J_m": bo.min() if len(bo) else math.nan, "bo_worst_J_m": bo.max() if len(bo) else math.nan,
                      "bo_runs": len(bo), "paper_nominal_m": pn, "paper_best_m": pb, "paper_worst_m": pw})
-    return pd.DataFrame(rows)
+    out = pd.DataFrame(rows)
+    out.attrs["units"] = {c: ("m" if c.endswith("_m") else "1" if c == "bo_runs" else "-") for c in out.columns}
+    return out
 
 
 def bo_pso_mann_whitney(best: pd.DataFrame) -> dict[str, Any]:
-    """Final best J of the BO runs against the PSO runs, SINS open loop (paper fig. 5): both samples,
-    the Mann-Whitney U statistic, the two-sided p-value and a one-line conclusion."""
+    """Final best J of the BO runs against the PSO runs, SINS open loop (paper fig. 5).
+
+    Parameters
+    ----------
+    best : pandas.DataFrame
+        :func:`best_per_study`.
+
+    Returns
+    -------
+    dict
+        ``case``, ``bo_final_J_m`` and ``pso_final_J_m`` (both samples, m), ``U`` (Mann-Whitney
+        statistic), ``p_value`` (two-sided; NaN if a sample is empty) and ``conclusion``.
+    """
     case = best[(best["filter"] == "sins") & (best["loop"] == "open")]
     bo = case[case["optimizer"] == "bo"]["J_best"].to_numpy(float)
     pso = case[case["optimizer"] == "pso"]["J_best"].to_numpy(float)
@@ -301,8 +376,21 @@ def tuning_table(ev: pd.DataFrame, nominal: Mapping[tuple[str, str], float] | No
 
 
 def convergence_histories(ev: pd.DataFrame, filter: str, loop: str) -> dict[str, list[np.ndarray]]:
-    """``{OPTIMIZER: [J values of each run in evaluation order (NaN if infeasible)]}`` for one case,
-    runs in study-name order."""
+    """J of every run of one case in evaluation order, for the convergence figures.
+
+    Parameters
+    ----------
+    ev : pandas.DataFrame
+        Every evaluation of a study database (:func:`nanoauv.storage.read_evaluations`).
+    filter : {"sins", "hmm"}
+    loop : {"open", "closed"}
+
+    Returns
+    -------
+    dict
+        ``{"BO": [array of J per evaluation, m (NaN if infeasible)] per run, "PSO": ...}``,
+        runs in study-name order.
+    """
     g = ev[(ev["filter"] == filter) & (ev["loop"] == loop)]
     out: dict[str, list[np.ndarray]] = {}
     for (opt, _name), h in g.groupby(["optimizer", "study_name"], sort=True):
@@ -327,6 +415,35 @@ def build_report(out_dir: str | os.PathLike[str], *, db: str | os.PathLike[str] 
     figure, SINS CL-tuned or nominal), a SINS open-loop lawnmower (estimation-error figure) and a
     static run (Allan-deviation figure). ``outages`` None: ``DEFAULT_OUTAGES``; ``trajectories``
     None: all three.
+
+    Parameters
+    ----------
+    out_dir : str or path
+        Output directory (created).
+    db : str or path, optional
+        Study database: ``tuning_results.csv/.md`` (:func:`tuning_table`), the tuning figure and
+        one convergence figure per case.
+    montecarlo_csv : str or path, optional
+        Per-run table of :func:`nanoauv.monte_carlo`: ``montecarlo_summary.csv/.md`` and the box plot.
+    simulate_figures : bool, default True
+        Also run the simulations above (nominal J, trajectory, estimation-error and Allan figures).
+    formats : sequence of str, default ("png", "pdf")
+        Figure formats.
+    config : Config or dict, optional
+        Simulation configuration of those runs (None = paper profile).
+    outages : sequence of (start_s, duration_s), optional
+        USBL outages of the nominal-J runs, s.
+    trajectories : sequence of str, optional
+        Missions of the nominal-J runs and the trajectory figure.
+    threads, executor, progress
+        As for :func:`nanoauv.evaluate`.
+    allan_duration_s : float, default 600.0
+        Length of the static run of the Allan-deviation figure, s.
+
+    Returns
+    -------
+    list of str
+        The files written.
     """
     from ._api import DEFAULT_OUTAGES, TRAJECTORIES
 

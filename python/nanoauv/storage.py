@@ -385,6 +385,26 @@ class StudyStore:
 
 
 def read_evaluations(db: str | os.PathLike[str], study_name: str | None = None) -> pd.DataFrame:
-    """:meth:`StudyStore.read_evaluations` of the database at ``db``."""
+    """Every evaluation of a study database (or of one study), one row each.
+
+    Parameters
+    ----------
+    db : str or path
+        The study database.
+    study_name : str, optional
+        Only this study (default: all, in the order they were written).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Units in ``df.attrs["units"]``: ``study_name``, ``index`` (evaluation number), ``a1`` …
+        ``a5`` (log10 covariance multipliers), ``J`` (m), ``g`` (deg), ``crashed``,
+        ``crash_reason``, ``feasible``, the study's ``filter``, ``loop``, ``g_max`` (deg, NaN =
+        unconstrained), ``optimizer``, ``seed``, ``metrics`` (dict of the objective's further
+        columns), ``started``, ``finished`` (UTC ISO 8601).
+    """
     with StudyStore.open(db) as store:
-        return store.read_evaluations(study_name)
+        df = store.read_evaluations(study_name)
+    units = {"index": "1", "J": "m", "g": "deg", "g_max": "deg", "seed": "1"}
+    df.attrs["units"] = {c: units.get(c, "1" if c[:1] == "a" and c[1:].isdigit() else "-") for c in df.columns}
+    return df

@@ -58,7 +58,22 @@ def normalise_loop(loop: str) -> str:
 # ---------------------------------------------------------------------- Study
 @dataclass
 class Study:
-    """A tuning study stored in a SQLite database (:mod:`nanoauv.storage`)."""
+    """A tuning study stored in a SQLite database (:mod:`nanoauv.storage`).
+
+    Returned by :func:`run_study`, or opened with :meth:`Study.load`.
+
+    Attributes
+    ----------
+    name : str
+        The study's name in the database.
+    db : str
+        Path of the database file.
+    settings : dict
+        What the study optimised (filter, loop, optimiser and its settings, budget, seeds,
+        outages, the configuration's digest, ...), as stored.
+    optimizer : Optimizer or None
+        The optimiser after the run (None for a loaded study).
+    """
 
     name: str
     db: str
@@ -67,7 +82,24 @@ class Study:
 
     @classmethod
     def load(cls, db: str | os.PathLike[str], study_name: str) -> Study:
-        """Open a stored study (read-only use: history, best)."""
+        """Open a stored study (read-only use: history, best).
+
+        Parameters
+        ----------
+        db : str or path
+            The study database.
+        study_name : str
+            The study's name (see ``nanoauv studies list``).
+
+        Returns
+        -------
+        Study
+
+        Raises
+        ------
+        ValueError
+            No study of that name in ``db``.
+        """
         with StudyStore.open(db) as store:
             settings = store.read_settings(study_name)
         if settings is None:
@@ -76,15 +108,27 @@ class Study:
 
     @property
     def dim(self) -> int:
+        """Dimension of the tuning vector (5)."""
         return int(self.settings["dim"])
 
     @property
     def g_max(self) -> float | None:
+        """The constraint bound g_max of the study, deg (None: unconstrained)."""
         return self.settings.get("g_max")
 
     @property
     def history(self) -> pd.DataFrame:
-        """index, a1..a5, J, g, crashed, crash_reason, feasible, best_so_far, metrics (dict), started, finished."""
+        """Every evaluation in order, one row each.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Units in ``df.attrs["units"]``: ``index`` (evaluation number, from 0), ``a1`` … ``a5``
+            (log10 covariance multipliers), ``J`` (m), ``g`` (deg), ``crashed``, ``crash_reason``,
+            ``feasible`` (not crashed and g <= g_max), ``best_so_far`` (m, the best feasible J up to
+            this evaluation), ``metrics`` (dict of the objective's further columns), ``started``
+            and ``finished`` (UTC ISO 8601 times).
+        """
         with StudyStore.open(self.db) as store:
             ev = store.read_evaluations(self.name)
         names = param_names(self.dim)
@@ -94,11 +138,15 @@ class Study:
         df["best_so_far"] = np.where(np.isfinite(bsf), bsf, np.nan)
         for c in ("metrics", "started", "finished"):
             df[c] = ev[c]
-        return df
+        from ._api import with_units
+
+        return with_units(df, {"index": "1", "best_so_far": "m", "feasible": "-", "metrics": "-", "started": "-",
+                               "finished": "-"})
 
     @property
     def best(self) -> Best | None:
-        """The best feasible, non-crashed evaluation (None if there is none)."""
+        """The best feasible, non-crashed evaluation: ``x`` (a1..a5), ``J`` (m), ``g`` (deg),
+        ``index`` (None if there is none)."""
         h = self.history
         h = h[h["feasible"]]
         if h.empty:
@@ -109,6 +157,7 @@ class Study:
 
     @property
     def n_evaluations(self) -> int:
+        """Number of stored evaluations."""
         with StudyStore.open(self.db) as store:
             return store.count_evaluations(self.name)
 
@@ -210,15 +259,42 @@ def run_study(
 ) -> Study:
     """Run (or resume) a tuning study; every evaluation is stored in ``db``.
 
-    optimizer
-        ``"bo"``, ``"pso"``, ``"random"`` or a fresh :class:`~nanoauv.tuning.Optimizer`
-        (no tells yet; its budget and seed must equal ``budget`` and ``seed``).
-    filter, loop
-        Passed to the objective; ``loop`` is ``"open"`` or ``"closed"``.
-    g_max
-        ``"auto"``: the config's ``objective.g_max_deg`` (3 deg, the paper's) for the open loop,
-        None (unconstrained) for the closed loop.
-    config
+    Each evaluation is committed the moment it completes; running the same call again after a
+    kill continues where it stopped, proposing exactly the points of an uninterrupted run.
+
+    Parameters
+    ----------
+    optimizer : {"bo", "pso", "random"} or Optimizer, default "bo"
+        Bayesian optimisation, particle swarm, random search, or a fresh
+        :class:`~nanoauv.tuning.Optimizer` (no tells yet; its budget and seed must equal
+        ``budget`` and ``seed``).
+    filter : {"sins", "hmm"}
+        The filter to tune.
+    loop : {"open", "closed"}
+        ``"open"``: J = RMS position-estimation error (m), g <= g_max; ``"closed"``: J = tracking
+        error (m).
+    budget : int, default 225
+        Objective evaluations (>= 1).
+    seed : int, default 0
+        Optimiser seed (>= 0).
+    trajectories : sequence of str, optional
+        Missions of each evaluation (default: all three).
+    outages : sequence of (start_s, duration_s), optional
+        USBL outage windows of every run, s (default: one 30 s outage at 120 s).
+    db : str or path
+        The SQLite study database (created if missing).
+    batch_size : int, default 1
+        Points proposed and evaluated together (>= 1).
+    progress : bool, default True
+        Show a progress bar.
+    study_name : str, optional
+        Name in the database (default: derived from optimiser, filter, loop and seed).
+    threads : int, optional
+        Threads of the default evaluator (default: all cores).
+    g_max : float, None or "auto", default "auto"
+        The constraint bound on g, deg. ``"auto"``: the config's ``objective.g_max_deg`` (3 deg,
+        the paper's) for the open loop, None (unconstrained) for the closed loop.
+    config : Config or dict, optional
         The simulation configuration (a :class:`nanoauv.Config`, a dict of overrides of the
         paper profile, or None = the paper profile). It is part of the study's identity (its
         SHA-256 is stored): resuming under another configuration is refused. Its ``tuner``
@@ -226,21 +302,41 @@ def run_study(
         the constraint bound and the seed reading: with ``objective.seeds = "fresh"`` every
         evaluation ``k`` simulates with its own seed ``fresh_seed(seed, k)`` (a noisy objective;
         still reproducible and resumable).
-    executor
+    executor : optional
         Run the default evaluator's simulations on this executor (:mod:`nanoauv.executors`);
         results do not depend on it.
-    seeds
+    seeds : sequence of int, optional
         Simulation seeds passed to the objective, applied to every trajectory (each
         (trajectory, seed) pair has independent random streams). Default None: the objective's
         default (seed 0), so every study, whatever its optimiser seed, tunes the same objective
         function, as in the paper (common random numbers across evaluations and runs).
-    evaluator
+    evaluator : callable, optional
         ``evaluator(x: (n, d) ndarray) -> DataFrame`` with at least the columns
         J, g, crashed, crash_reason (one row per point, same order); every
         further column is stored in the ``metrics`` JSON column. Default:
         ``nanoauv.objective(x, filter=, loop=, trajectories=, seeds=, outages=, threads=)``.
-    optimizer_options
+    optimizer_options : dict, optional
         Extra constructor arguments for a string ``optimizer`` (e.g. ``{"n_particles": 10}``).
+
+    Returns
+    -------
+    Study
+        The study: ``history`` (one row per evaluation, units in ``attrs["units"]``) and ``best``.
+
+    Raises
+    ------
+    ValueError
+        A bad option, or resuming a stored study under different settings (the message names
+        what differs).
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> db = os.path.join(tempfile.mkdtemp(), "s.db")
+    >>> s = run_study(optimizer="random", filter="sins", loop="open", budget=2, db=db,
+    ...               trajectories=["zigzag"], progress=False)
+    >>> len(s.history), s.history.attrs["units"]["J"]
+    (2, 'm')
     """
     from .config import as_config
     from .tuning.base import validate_seed
