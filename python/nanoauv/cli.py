@@ -449,7 +449,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-noise", action="store_true", help="ideal sensors: no noise, bias or quantisation")
     p.add_argument("--no-current", action="store_true", help="no water current")
     p.add_argument("--no-mismatch", action="store_true", help="truth model = the filter's nominal model")
-    p.add_argument("--out", metavar="DIR", help="write every table (CSV or parquet) and summary.json here")
+    p.add_argument("--out", metavar="DIR", help="write every table (CSV or parquet) and summary.json here (default: print the summary only)")
     p.add_argument("--format", choices=("csv", "parquet"), default="csv", help="table file format for --out")
     p.add_argument("--plot", action="store_true", help="also write trajectory / estimation-error PNGs to --out")
     p.set_defaults(func=cmd_simulate)
@@ -498,9 +498,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_compare)
 
     p = add("montecarlo", "closed-loop Monte Carlo of filter configurations")
-    p.add_argument("--db", metavar="FILE", help="take nominal, OL- and CL-tuned configurations from a study database")
+    p.add_argument("--db", metavar="FILE", help="take nominal, OL- and CL-tuned configurations from a study database (default: none)")
     p.add_argument("--set", nargs=7, action="append", metavar=("NAME", "FILTER", "A1", "A2", "A3", "A4", "A5"),
-                   help="an extra configuration: name, sins|hmm and a1..a5 (repeatable)")
+                   help="an extra configuration: name, sins|hmm and a1..a5 (repeatable; default: none)")
     p.add_argument("--nominal", action="store_true", help="include both nominal filters (default: only without "
                                                           "--db and --set)")
     p.add_argument("--allow-missing", action="store_true",

@@ -45,12 +45,35 @@ DEFAULT_PROFILE = "paper"
 
 
 def profile_names() -> list[str]:
-    """The profile names known to the core, the default first."""
+    """The profile names known to the core, the default first.
+
+    Returns
+    -------
+    list of str
+        ``["paper", "extended"]``.
+    """
     return list(_core.profile_names())
 
 
 def default_config(profile: str = DEFAULT_PROFILE) -> dict[str, Any]:
-    """Every parameter of a profile as a nested dict (SI units, radians)."""
+    """Every parameter of a profile as a nested dict.
+
+    Parameters
+    ----------
+    profile : {"paper", "extended"}, default "paper"
+        Which profile.
+
+    Returns
+    -------
+    dict
+        Section → key → value, SI units, angles in rad (see :func:`key_docs` for each key's unit
+        and meaning).
+
+    Raises
+    ------
+    ValueError
+        An unknown profile.
+    """
     if not isinstance(profile, str):
         raise ValueError(f"profile must be one of {', '.join(map(repr, profile_names()))}; got {profile!r}")
     if profile == DEFAULT_PROFILE:
@@ -61,8 +84,11 @@ def default_config(profile: str = DEFAULT_PROFILE) -> dict[str, Any]:
 def profile_switches() -> list[dict[str, Any]]:
     """Every departure from the paper profile, one config key each (owned by the core).
 
-    Each entry: ``key`` (dotted config key), ``kind`` (``simulation``, ``objective`` or ``tuner``),
-    ``description``, ``in_extended`` and the values ``paper``, ``alternative`` and ``extended``.
+    Returns
+    -------
+    list of dict
+        ``key`` (dotted config key), ``kind`` (``simulation``, ``objective`` or ``tuner``),
+        ``description``, ``in_extended`` and the values ``paper``, ``alternative`` and ``extended``.
     """
     out = []
     for s in _core.profile_switches():
@@ -108,6 +134,25 @@ class Config(Mapping):
     ``Config.from_toml(path)`` reads a TOML file; ``cfg.to_toml()`` writes every value.
     ``base_profile`` names the profile the overrides were applied to. Two configs are equal when
     every value is, whatever profile they started from.
+
+    Parameters
+    ----------
+    overrides : dict or Config, optional
+        Nested ``{section: {key: value}}`` overrides (the sections of ``nanoauv config --dump``;
+        each key's unit, meaning and valid values: :func:`key_docs`).
+    profile : {"paper", "extended"}, default "paper"
+        The profile whose defaults the overrides are merged over.
+
+    Raises
+    ------
+    ConfigError
+        An unknown key or a bad value; the message names the dotted key and what it expects,
+        e.g. ``invalid config at `sim.dt`: expected a number in [1e-4, 0.1], got the text "x"``.
+
+    Examples
+    --------
+    >>> Config({"sim": {"dt": 0.005}})["sim"]["dt"]
+    0.005
     """
 
     __slots__ = ("_data", "_profile")
@@ -138,7 +183,26 @@ class Config(Mapping):
 
     @classmethod
     def from_toml(cls, path: str | os.PathLike[str], *, profile: str = DEFAULT_PROFILE) -> Config:
-        """Read overrides from a TOML file (sections as in ``nanoauv config --dump``)."""
+        """Read overrides from a TOML file (sections as in ``nanoauv config --dump``).
+
+        Parameters
+        ----------
+        path : str or path
+            The TOML file.
+        profile : {"paper", "extended"}, default "paper"
+            The profile the overrides apply to.
+
+        Returns
+        -------
+        Config
+
+        Raises
+        ------
+        FileNotFoundError
+            No such file.
+        ConfigError
+            Malformed TOML (with its line and column), an unknown key or a bad value.
+        """
         try:
             with open(path, "rb") as fh:
                 data = tomllib.load(fh)

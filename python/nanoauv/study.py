@@ -257,10 +257,8 @@ def run_study(
     config: Any = None,
     executor: Any = None,
 ) -> Study:
-    """Run (or resume) a tuning study; every evaluation is stored in ``db``.
-
-    Each evaluation is committed the moment it completes; running the same call again after a
-    kill continues where it stopped, proposing exactly the points of an uninterrupted run.
+    """Run (or resume) a tuning study; every evaluation is stored in ``db`` as it completes (rerun
+    after a kill, it continues where it stopped, proposing the points of an uninterrupted run).
 
     Parameters
     ----------
@@ -273,20 +271,16 @@ def run_study(
     loop : {"open", "closed"}
         ``"open"``: J = RMS position-estimation error (m), g <= g_max; ``"closed"``: J = tracking
         error (m).
-    budget : int, default 225
-        Objective evaluations (>= 1).
-    seed : int, default 0
-        Optimiser seed (>= 0).
+    budget, seed : int, default 225 and 0
+        Objective evaluations (>= 1) and optimiser seed (>= 0).
     trajectories : sequence of str, optional
         Missions of each evaluation (default: all three).
     outages : sequence of (start_s, duration_s), optional
         USBL outage windows of every run, s (default: one 30 s outage at 120 s).
     db : str or path
         The SQLite study database (created if missing).
-    batch_size : int, default 1
-        Points proposed and evaluated together (>= 1).
-    progress : bool, default True
-        Show a progress bar.
+    batch_size, progress : int and bool, default 1 and True
+        Points proposed and evaluated together (>= 1); show a progress bar.
     study_name : str, optional
         Name in the database (default: derived from optimiser, filter, loop and seed).
     threads : int, optional
@@ -326,8 +320,7 @@ def run_study(
     Raises
     ------
     ValueError
-        A bad option, or resuming a stored study under different settings (the message names
-        what differs).
+        A bad option, or resuming a stored study under other settings (named in the message).
 
     Examples
     --------

@@ -36,10 +36,10 @@ pub struct LqrParams {
     /// `[400, 0, 0, 0, 25, 25, 0, 100, 100]`: 0.05 m/s surge, 0.2 rad/s pitch/yaw rate,
     /// 0.1 rad pitch/yaw; sway, heave and roll are left free: they are not controllable
     /// independently with three thrusters).
-    #[schemars(extend("x-unit" = "1/(state unit)^2"), transform = crate::error::schema_nonnegative)]
+    #[schemars(extend("x-unit" = "1/(unit_of_state)^2"), transform = crate::error::schema_nonnegative)]
     pub q_diag: [f64; 9],
     /// Integral-state weights for `[u, theta, psi]` errors (default `[100, 20, 20]`).
-    #[schemars(extend("x-unit" = "1/(integrated error unit)^2"), transform = crate::error::schema_positive)]
+    #[schemars(extend("x-unit" = "1/(unit_of_integral)^2"), transform = crate::error::schema_positive)]
     pub q_int: [f64; 3],
     /// Input weights for `[port, starboard, vertical]` (default `[4, 4, 4]`, i.e. 0.5 N).
     #[schemars(extend("x-unit" = "1/N^2"), transform = crate::error::schema_positive)]

@@ -79,13 +79,13 @@ pub const BIAS_INSTABILITY_FACTOR: f64 = 0.4365;
 #[serde(default, deny_unknown_fields)]
 pub struct StochasticErrorParams {
     /// White-noise density N per axis (u * s^0.5) (discrete std N / sqrt(dt)).
-    #[schemars(extend("x-unit" = "{u} s^0.5"), transform = crate::error::schema_nonnegative)]
+    #[schemars(extend("x-unit" = "{u}·s^0.5"), transform = crate::error::schema_nonnegative)]
     pub n: [f64; 3],
     /// Bias-instability floor B per axis (u).
     #[schemars(extend("x-unit" = "{u}"), transform = crate::error::schema_nonnegative)]
     pub b: [f64; 3],
     /// Rate-random-walk density K per axis (u / s^0.5) (PSD K^2 of the bias derivative).
-    #[schemars(extend("x-unit" = "{u} / s^0.5"), transform = crate::error::schema_nonnegative)]
+    #[schemars(extend("x-unit" = "{u}/s^0.5"), transform = crate::error::schema_nonnegative)]
     pub k: [f64; 3],
     /// Correlation time T_c of the bias-instability Gauss-Markov process per axis (s).
     #[schemars(extend("x-unit" = "s"), transform = crate::error::schema_positive)]

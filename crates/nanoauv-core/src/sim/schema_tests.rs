@@ -48,7 +48,7 @@ fn every_key_has_a_unit_a_meaning_and_a_range() {
     assert!(docs.iter().any(|d| d.table && d.key == "vehicle.thrusters"));
     assert_eq!(doc("sim.dt").unit, "s");
     assert_eq!(doc("sim.dt").allowed, "a number in [1e-4, 0.1]");
-    assert_eq!(doc("imu.gyro.n").unit, "rad/s s^0.5");
+    assert_eq!(doc("imu.gyro.n").unit, "rad/s·s^0.5");
     assert_eq!(doc("imu.gyro.resolution").unit, "rad");
     assert_eq!(doc("magnetometer.error.b").unit, "T");
     assert_eq!(
