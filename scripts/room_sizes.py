@@ -5,7 +5,7 @@
 
 Rust: a file's size excludes its ``#[cfg(test)]`` module; a function runs from its ``fn`` line to
 its closing brace (strings and comments are skipped when matching braces). Python: ``ast`` line
-spans. Test files (``tests/``, ``crates/*/tests``, ``benches``, a module's ``tests.rs``) are not counted.
+spans without the docstring (a Rust function's ``///`` docs are outside its span too). Test files (``tests/``, ``crates/*/tests``, ``benches``, a module's ``tests.rs``) are not counted.
 """
 
 from __future__ import annotations
@@ -89,8 +89,14 @@ def rust_rooms(path: Path) -> tuple[int, list[tuple[str, int]]]:
 def python_rooms(path: Path) -> tuple[int, list[tuple[str, int]]]:
     text = path.read_text()
     tree = ast.parse(text)
-    fns = [(n.name, (n.end_lineno or n.lineno) - n.lineno + 1) for n in ast.walk(tree)
-           if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))]
+    fns = []
+    for n in ast.walk(tree):
+        if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            lines = (n.end_lineno or n.lineno) - n.lineno + 1
+            doc = n.body[0] if n.body else None
+            if isinstance(doc, ast.Expr) and isinstance(doc.value, ast.Constant) and isinstance(doc.value.value, str):
+                lines -= (doc.end_lineno or doc.lineno) - doc.lineno + 1  # like Rust's `///` docs
+            fns.append((n.name, lines))
     return len(text.splitlines()), fns
 
 

@@ -37,19 +37,43 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["Config", "ConfigLike", "default_config", "profile_names", "profile_switches", "DEFAULT_PROFILE"]
+__all__ = ["Config", "ConfigLike", "default_config", "profile_names", "profile_switches", "key_docs", "config_schema",
+           "DEFAULT_PROFILE"]
 
 #: The default profile (the paper's system).
 DEFAULT_PROFILE = "paper"
 
 
 def profile_names() -> list[str]:
-    """The profile names known to the core, the default first."""
+    """The profile names known to the core, the default first.
+
+    Returns
+    -------
+    list of str
+        ``["paper", "extended"]``.
+    """
     return list(_core.profile_names())
 
 
 def default_config(profile: str = DEFAULT_PROFILE) -> dict[str, Any]:
-    """Every parameter of a profile as a nested dict (SI units, radians)."""
+    """Every parameter of a profile as a nested dict.
+
+    Parameters
+    ----------
+    profile : {"paper", "extended"}, default "paper"
+        Which profile.
+
+    Returns
+    -------
+    dict
+        Section → key → value, SI units, angles in rad (see :func:`key_docs` for each key's unit
+        and meaning).
+
+    Raises
+    ------
+    ValueError
+        An unknown profile.
+    """
     if not isinstance(profile, str):
         raise ValueError(f"profile must be one of {', '.join(map(repr, profile_names()))}; got {profile!r}")
     if profile == DEFAULT_PROFILE:
@@ -60,8 +84,11 @@ def default_config(profile: str = DEFAULT_PROFILE) -> dict[str, Any]:
 def profile_switches() -> list[dict[str, Any]]:
     """Every departure from the paper profile, one config key each (owned by the core).
 
-    Each entry: ``key`` (dotted config key), ``kind`` (``simulation``, ``objective`` or ``tuner``),
-    ``description``, ``in_extended`` and the values ``paper``, ``alternative`` and ``extended``.
+    Returns
+    -------
+    list of dict
+        ``key`` (dotted config key), ``kind`` (``simulation``, ``objective`` or ``tuner``),
+        ``description``, ``in_extended`` and the values ``paper``, ``alternative`` and ``extended``.
     """
     out = []
     for s in _core.profile_switches():
@@ -92,7 +119,7 @@ def _merge(base: dict[str, Any], over: Mapping[str, Any], path: str = "") -> dic
         # An unknown key is copied as it is: the core rejects it, naming the key path.
         if isinstance(base.get(key), dict):
             if not isinstance(value, Mapping):
-                raise _core.ConfigError(f"invalid config at `{where}`: expected a table, got {type(value).__name__}")
+                raise _core.ConfigError(f"invalid config at `{where}`: expected a table, got {value!r}")
             out[key] = _merge(base[key], value, where)
         else:
             out[key] = copy.deepcopy(value)
@@ -107,6 +134,25 @@ class Config(Mapping):
     ``Config.from_toml(path)`` reads a TOML file; ``cfg.to_toml()`` writes every value.
     ``base_profile`` names the profile the overrides were applied to. Two configs are equal when
     every value is, whatever profile they started from.
+
+    Parameters
+    ----------
+    overrides : dict or Config, optional
+        Nested ``{section: {key: value}}`` overrides (the sections of ``nanoauv config --dump``;
+        each key's unit, meaning and valid values: :func:`key_docs`).
+    profile : {"paper", "extended"}, default "paper"
+        The profile whose defaults the overrides are merged over.
+
+    Raises
+    ------
+    ConfigError
+        An unknown key or a bad value; the message names the dotted key and what it expects,
+        e.g. ``invalid config at `sim.dt`: expected a number in [1e-4, 0.1], got the text "x"``.
+
+    Examples
+    --------
+    >>> Config({"sim": {"dt": 0.005}})["sim"]["dt"]
+    0.005
     """
 
     __slots__ = ("_data", "_profile")
@@ -137,7 +183,26 @@ class Config(Mapping):
 
     @classmethod
     def from_toml(cls, path: str | os.PathLike[str], *, profile: str = DEFAULT_PROFILE) -> Config:
-        """Read overrides from a TOML file (sections as in ``nanoauv config --dump``)."""
+        """Read overrides from a TOML file (sections as in ``nanoauv config --dump``).
+
+        Parameters
+        ----------
+        path : str or path
+            The TOML file.
+        profile : {"paper", "extended"}, default "paper"
+            The profile the overrides apply to.
+
+        Returns
+        -------
+        Config
+
+        Raises
+        ------
+        FileNotFoundError
+            No such file.
+        ConfigError
+            Malformed TOML (with its line and column), an unknown key or a bad value.
+        """
         try:
             with open(path, "rb") as fh:
                 data = tomllib.load(fh)
@@ -154,9 +219,28 @@ class Config(Mapping):
     def to_json(self) -> str:
         return json.dumps(self._data)
 
-    def to_toml(self) -> str:
-        """Every value as TOML."""
-        return _dump_toml(self._data)
+    def to_toml(self, *, comments: bool = False) -> str:
+        """Every value as TOML.
+
+        Parameters
+        ----------
+        comments : bool, default False
+            Write ``# unit — meaning; valid values`` above every key and a comment above every
+            table, taken from the core's parameter structs (:func:`key_docs`). The result reads
+            back unchanged: ``Config.from_toml(path_of(cfg.to_toml(comments=True))) == cfg``.
+
+        Returns
+        -------
+        str
+            The TOML document, one ``[section]`` per parameter struct.
+        """
+        if not comments:
+            return _dump_toml(self._data)
+        head = (f"# nanoauv configuration: every parameter of the {self._profile!r} profile"
+                f"{' with overrides' if self != Config.profile(self._profile) else ''}.\n"
+                "# Above each key: unit — meaning; valid values. SI units, angles in rad unless the key\n"
+                "# says otherwise; 1 = dimensionless, - = no unit (switches, names).\n\n")
+        return head + _dump_toml(self._data, docs=key_docs())
 
     def replace(self, overrides: Mapping[str, Any]) -> Config:
         """A new config with further overrides (same base profile)."""
@@ -223,16 +307,68 @@ def _toml_value(v: Any) -> str:
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 
-def _dump_toml(data: Mapping[str, Any], prefix: str = "") -> str:
+def key_docs() -> dict[str, dict[str, Any]]:
+    """Unit, meaning and valid values of every configuration key, from the core.
+
+    Returns
+    -------
+    dict
+        Dotted key (``"sim.dt"``; a table: ``"vehicle.thrusters"``) → dict with ``unit`` (SI;
+        ``1`` = dimensionless, ``-`` = none), ``meaning`` (the parameter's doc comment),
+        ``allowed`` (the valid values in words, e.g. ``"a number in [1e-4, 0.1]"``) and
+        ``table`` (True for a section).
+
+    Examples
+    --------
+    >>> key_docs()["sim.dt"]["unit"]
+    's'
+    """
+    return {d["key"]: dict(d) for d in _core.config_key_docs()}
+
+
+def config_schema() -> dict[str, Any]:
+    """The JSON Schema (draft 2020-12) of a configuration document, from the core.
+
+    Every key has its ``description``, ``default``, unit (``x-unit``) and range (``minimum``,
+    ``maximum``, ``exclusiveMinimum``, ``x-constraint``); editors that validate TOML against a
+    JSON Schema can use it.
+    """
+    return json.loads(_core.config_schema_json())
+
+
+def comment_lines(text: str, width: int = 100) -> list[str]:
+    """``text`` as ``#`` comment lines of at most ``width`` characters."""
+    import textwrap
+
+    return textwrap.wrap(text, width=width, initial_indent="# ", subsequent_indent="#   ",
+                         break_on_hyphens=False) or ["#"]
+
+
+def key_comment(unit: str, meaning: str, allowed: str) -> list[str]:
+    """The comment of one key: ``# unit — meaning; valid values`` (a range is not split)."""
+    import re
+
+    keep = re.sub(r"[\[(][^\])]*[\])]", lambda m: m.group(0).replace(" ", "\0"), allowed)
+    return [line.replace("\0", " ") for line in comment_lines(f"{unit} — {meaning.rstrip('.')}; {keep}")]
+
+
+def _dump_toml(data: Mapping[str, Any], prefix: str = "", docs: Mapping[str, Any] | None = None) -> str:
     lines: list[str] = []
     scalars = {k: v for k, v in data.items() if not isinstance(v, Mapping)}
     tables = {k: v for k, v in data.items() if isinstance(v, Mapping)}
+    doc = (docs or {}).get(prefix)
+    if doc is not None:
+        lines += comment_lines(f"[{prefix}] {doc['meaning']}")
     if prefix and scalars:
         lines.append(f"[{prefix}]")
     for k, v in scalars.items():
+        key = f"{prefix}.{k}" if prefix else k
+        if docs is not None:
+            d = docs[key]
+            lines += key_comment(d["unit"], d["meaning"], d["allowed"])
         lines.append(f"{k} = {_toml_value(v)}")
-    if scalars:
+    if scalars or doc is not None:
         lines.append("")
     for k, v in tables.items():
-        lines.append(_dump_toml(v, f"{prefix}.{k}" if prefix else k))
+        lines.append(_dump_toml(v, f"{prefix}.{k}" if prefix else k, docs))
     return "\n".join(lines)
