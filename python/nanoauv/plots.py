@@ -20,17 +20,37 @@ import textwrap
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
-import matplotlib
 import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from . import _core
+from .plot_style import (
+    _AXIS_COLORS,
+    _FS,
+    _SPARE,
+    FILTER_COLORS,
+    FORMATS,
+    OPTIMIZER_COLORS,
+    _case,
+    _check_formats,
+    _filter_color,
+    _finish,
+    _heading,
+    _legend,
+    _no_data,
+    _one_axes,
+    _panels,
+    _run_text,
+    _style,
+    profile_label,
+    save_figure,
+    vector_label,
+)
 
 __all__ = [
     "plot_trajectories",
@@ -49,189 +69,7 @@ __all__ = [
     "OPTIMIZER_COLORS",
 ]
 
-FORMATS = ("png", "pdf", "svg")
-#: One colour per filter in every figure (the estimate's track, its error, its boxes and bars).
-FILTER_COLORS: dict[str, str] = {"sins": "tab:blue", "hmm": "tab:orange"}
-#: One colour per optimiser in the convergence figures.
-OPTIMIZER_COLORS: dict[str, str] = {"BO": "tab:purple", "PSO": "tab:green", "RANDOM": "tab:brown"}
-_SPARE = ("tab:cyan", "tab:olive", "tab:pink", "tab:gray")
-_AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")  # x, y, z of a sensor
-_FS = {"suptitle": 11.0, "title": 9.5, "label": 9.0, "tick": 8.0, "legend": 8.0, "note": 7.5}
-_DPI = 200
 _MANY = 30  # curves with at most this many points get markers
-
-
-# --------------------------------------------------------------------------------------------
-# figures, axes, files
-
-
-def _check_formats(formats: Sequence[str] | str) -> tuple[str, ...]:
-    fs = (formats,) if isinstance(formats, str) else tuple(formats)
-    if not fs:
-        raise ValueError("formats must name at least one of " + ", ".join(FORMATS))
-    for f in fs:
-        if f not in FORMATS:
-            raise ValueError(f"formats: {f!r} is not one of {', '.join(FORMATS)}")
-    return fs
-
-
-def save_figure(fig: Figure, path: str | Path, formats: Sequence[str] | str = ("png", "pdf")) -> list[str]:
-    """Write ``fig`` once per format next to ``path`` (its suffix replaced, folders created);
-    returns the written paths. PNG at 200 dpi; PDF and SVG keep the text as text."""
-    fs = _check_formats(formats)
-    p = Path(path)
-    if p.suffix.lstrip(".") in FORMATS:
-        p = p.with_suffix("")
-    p.parent.mkdir(parents=True, exist_ok=True)
-    out = []
-    with matplotlib.rc_context({"pdf.fonttype": 42, "ps.fonttype": 42, "svg.fonttype": "none"}):
-        for f in fs:
-            target = p.with_name(p.name + "." + f)
-            fig.savefig(target, format=f, dpi=_DPI)
-            out.append(str(target))
-    return out
-
-
-def _finish(fig: Figure, path: str | Path | None, formats: Sequence[str] | str) -> Figure:
-    if path is not None:
-        save_figure(fig, path, formats)
-    return fig
-
-
-def _root(ax: Axes) -> Figure:
-    f: Any = ax.figure
-    while not isinstance(f, Figure):  # a SubFigure
-        f = f.figure
-    return f
-
-
-def _panels(axes: Any, n: int, what: str, size: tuple[float, float], grid: tuple[int, int] | None = None
-            ) -> tuple[Figure, list[Axes], bool]:
-    """The figure, ``n`` Axes (row-major) and whether the figure is ours. ``axes``: the caller's
-    (one Axes or a sequence/array of ``n``), or None for a new figure of ``size`` inches."""
-    if axes is None:
-        fig = Figure(figsize=size, layout="constrained")
-        FigureCanvasAgg(fig)
-        rows, cols = grid or (1, n)
-        made = fig.subplots(rows, cols, squeeze=False, sharex=grid is not None and cols > 1)
-        return fig, list(np.asarray(made).ravel())[:n], True
-    given = [axes] if isinstance(axes, Axes) else list(np.asarray(axes, dtype=object).ravel())
-    if len(given) != n or not all(isinstance(a, Axes) for a in given):
-        raise ValueError(f"axes must be {n} matplotlib Axes ({what}), got {len(given)} "
-                         f"object{'s' if len(given) != 1 else ''}")
-    return _root(given[0]), given, False
-
-
-def _one_axes(ax: Any, size: tuple[float, float]) -> tuple[Figure, Axes, bool]:
-    if ax is not None and not isinstance(ax, Axes):
-        raise ValueError(f"ax must be a matplotlib Axes, got {type(ax).__name__}")
-    fig, axes, own = _panels(ax, 1, "one panel", size)
-    return fig, axes[0], own
-
-
-def _style(ax: Axes, *, grid: Literal["both", "x", "y"] = "both") -> None:
-    ax.tick_params(labelsize=_FS["tick"])
-    ax.grid(True, axis=grid, which="major", alpha=0.3)
-
-
-def _no_data(ax: Axes, text: str = "no data") -> None:
-    ax.set_xticks([])  # no scale without data
-    ax.set_yticks([])
-    ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=_FS["title"],
-            color="0.35")
-
-
-def _legend(fig: Figure, axes: Sequence[Axes], own: bool, *, ncol: int = 4, order: Sequence[str] = (),
-            **kw: Any) -> None:
-    """One legend of every labelled artist (each label once): below the panels of our own figure,
-    inside the first panel of the caller's."""
-    handles: dict[str, Any] = {}
-    for ax in axes:
-        for h, lab in zip(*ax.get_legend_handles_labels()):
-            handles.setdefault(lab, h)
-    if not handles:
-        return
-    if order:
-        rank = {lab: k for k, lab in enumerate(order)}
-        handles = dict(sorted(handles.items(), key=lambda kv: rank.get(kv[0], len(rank))))
-    if own:  # as many columns as fit the figure's width (about 0.55 em per character)
-        longest = max(len(lab) for lab in handles) * 0.55 * _FS["legend"] / 72 + 0.6
-        ncol = max(1, min(ncol, int(fig.get_figwidth() / longest)))
-        rows = math.ceil(len(handles) / ncol)
-        fig.legend(list(handles.values()), list(handles), loc="outside lower center", fontsize=_FS["legend"],
-                   ncol=math.ceil(len(handles) / rows), frameon=False, **kw)
-    else:
-        axes[0].legend(list(handles.values()), list(handles), fontsize=_FS["legend"], loc="best", **kw)
-
-
-def _heading(fig: Figure, axes: Sequence[Axes], own: bool, text: str) -> None:
-    """The figure's title: above the panels of our own figure, above the first of the caller's."""
-    if own:  # wrapped to the figure's width (about 0.55 em per character)
-        width = max(40, int(fig.get_figwidth() * 72 / (0.55 * _FS["suptitle"])))
-        nb = "\u00a0"  # no line break inside "a = 0"
-        wrapped = textwrap.fill(text.replace(" = ", f"{nb}={nb}"), width, break_on_hyphens=False)
-        fig.suptitle(wrapped.replace(f"{nb}={nb}", " = "), fontsize=_FS["suptitle"])
-    else:
-        first = axes[0].get_title()
-        axes[0].set_title(text + ("\n" + first if first else ""), fontsize=_FS["title"])
-
-
-# --------------------------------------------------------------------------------------------
-# what a figure shows
-
-
-def profile_label(config: Any = None) -> str:
-    """The profile a configuration is: ``"paper"``, ``"extended"`` or ``"paper + overrides"``.
-
-    ``config``: a :class:`nanoauv.Config`, a dict of overrides of the paper profile, a profile
-    name (returned as is) or None (the paper profile).
-    """
-    if isinstance(config, str):
-        return config
-    from .config import Config, as_config
-
-    cfg = as_config(config)
-    base = cfg.base_profile
-    return base if cfg == Config.profile(base) else f"{base} + overrides"
-
-
-def vector_label(params: Any = None, label: str | None = None) -> str:
-    """``label`` if given, else ``"nominal vector (a = 0)"`` for a = 0 or None, else
-    ``"tuned vector a = [...]"``."""
-    if label:
-        return label
-    a = np.zeros(5) if params is None else np.asarray(params, dtype=float).ravel()
-    if not np.any(a):
-        return "nominal vector (a = 0)"
-    return "tuned vector a = [" + ", ".join(f"{x:.2f}" for x in a) + "]"
-
-
-def _case(filter: str | None = None, loop: str | None = None, profile: str | None = None) -> str:
-    """E.g. ``"SINS open loop, profile paper"`` (the parts given)."""
-    flt = ("true state (no filter)" if filter == "truth" else filter.upper()) if filter else ""
-    head = " ".join(p for p in (flt, f"{loop} loop" if loop else "") if p)
-    return ", ".join(p for p in (head, f"profile {profile}" if profile else "") if p)
-
-
-def _run_text(run: Any, profile: str | None, label: str | None) -> str:
-    st = getattr(run, "settings", None) or {}
-    nav = st.get("navigation")
-    bits = [_case(nav, st.get("loop"))]
-    if nav != "truth":
-        bits.append(vector_label(st.get("params"), label))
-    if profile:
-        bits.append(f"profile {profile}")
-    if "seed" in st:
-        bits.append(f"seed {st['seed']}")
-    return ", ".join(b for b in bits if b)
-
-
-def _filter_color(name: str | None, fallback: str = "tab:gray") -> str:
-    key = str(name or "").lower()
-    for f, c in FILTER_COLORS.items():
-        if key == f or key.startswith(f + " "):
-            return c
-    return fallback
 
 
 # --------------------------------------------------------------------------------------------
