@@ -4,6 +4,7 @@ numpydoc docstrings and the units of every returned table."""
 from __future__ import annotations
 
 import argparse
+import doctest
 import inspect
 import pydoc
 import re
@@ -12,7 +13,7 @@ import numpy as np
 import pytest
 
 import nanoauv
-from nanoauv import _core, cli, montecarlo, pipeline, report, storage, study
+from nanoauv import _core, cli, montecarlo, pipeline, plot_style, plots, report, storage, study
 from nanoauv.config import Config, key_docs
 from nanoauv.settings import _SCENARIO_SCHEMA, _TUNING_SCHEMA, load_settings
 
@@ -153,6 +154,8 @@ PUBLIC = [nanoauv.simulate, nanoauv.evaluate, nanoauv.objective, nanoauv.aggrega
           pipeline.run_compare, report.best_per_study, report.table4, report.tuning_table, report.paper_findings,
           report.bo_pso_mann_whitney, report.convergence_histories, report.markdown_table, report.build_report,
           storage.read_evaluations, study.run_study]
+# every public function of the figures (plot_*, save_figure, the labels, allan_deviation, best_so_far)
+PUBLIC += [f for f in (getattr(plots, n) for n in plots.__all__) if inspect.isfunction(f)]
 
 
 @pytest.mark.parametrize("f", PUBLIC, ids=lambda f: f.__qualname__)
@@ -165,6 +168,12 @@ def test_public_functions_have_numpydoc(f):
             assert re.search(rf"\b{p}\b", doc), (f, p)
     if not inspect.isclass(f):
         assert "Returns\n-------" in doc, f
+
+
+def test_the_examples_of_the_figure_functions_run():
+    for module in (plots, plot_style):
+        result = doctest.testmod(module)
+        assert result.attempted >= 5 and result.failed == 0, module.__name__
 
 
 def test_help_of_simulate_documents_every_argument_and_the_tables():

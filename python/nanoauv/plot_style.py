@@ -1,7 +1,8 @@
 """Figure styling and file output shared by the figures of :mod:`nanoauv.plots` (and re-exported
 there): the fixed colours and font sizes, the panels of a new or the caller's figure, the legend and
-the title, :func:`save_figure`, and the labels of what a figure shows (:func:`profile_label`,
-:func:`vector_label`). No pyplot state: a new figure gets its own Agg canvas.
+the title, :func:`save_figure`, the labels of what a figure shows (:func:`profile_label`,
+:func:`vector_label`) and :func:`allan_deviation` (the core's; drawn by
+:func:`nanoauv.plots.plot_allan`). No pyplot state: a new figure gets its own Agg canvas.
 """
 
 from __future__ import annotations
@@ -18,7 +19,10 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-__all__ = ["save_figure", "profile_label", "vector_label", "FORMATS", "FILTER_COLORS", "OPTIMIZER_COLORS"]
+from . import _core
+
+__all__ = ["save_figure", "profile_label", "vector_label", "allan_deviation", "FORMATS", "FILTER_COLORS",
+           "OPTIMIZER_COLORS"]
 
 FORMATS = ("png", "pdf", "svg")
 #: One colour per filter in every figure (the estimate's track, its error, its boxes and bars).
@@ -46,8 +50,39 @@ def _check_formats(formats: Sequence[str] | str) -> tuple[str, ...]:
 
 
 def save_figure(fig: Figure, path: str | Path, formats: Sequence[str] | str = ("png", "pdf")) -> list[str]:
-    """Write ``fig`` once per format next to ``path`` (its suffix replaced, folders created);
-    returns the written paths. PNG at 200 dpi; PDF and SVG keep the text as text."""
+    """Write ``fig`` once per format next to ``path`` (its suffix replaced, folders created).
+
+    PNG at 200 dpi; PDF and SVG keep the text as text (fonts embedded as TrueType, SVG text as
+    ``<text>``).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure, e.g. of a ``plot_*`` function of :mod:`nanoauv.plots`.
+    path : str or Path
+        The file name without or with a suffix (``.png``, ``.pdf`` or ``.svg`` is replaced).
+    formats : str or sequence of {"png", "pdf", "svg"}, default ("png", "pdf")
+        One file per entry.
+
+    Returns
+    -------
+    list of str
+        The written paths, in the order of ``formats``.
+
+    Raises
+    ------
+    ValueError
+        ``formats`` empty or naming something other than ``png``, ``pdf``, ``svg``.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> fig = Figure()
+    >>> _ = fig.subplots().plot([0, 1], [0, 1])
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     [os.path.basename(f) for f in save_figure(fig, os.path.join(d, "line.png"), ("png", "svg"))]
+    ['line.png', 'line.svg']
+    """
     fs = _check_formats(formats)
     p = Path(path)
     if p.suffix.lstrip(".") in FORMATS:
@@ -151,10 +186,32 @@ def _heading(fig: Figure, axes: Sequence[Axes], own: bool, text: str) -> None:
 
 
 def profile_label(config: Any = None) -> str:
-    """The profile a configuration is: ``"paper"``, ``"extended"`` or ``"paper + overrides"``.
+    """The profile a configuration is, for a figure's title.
 
-    ``config``: a :class:`nanoauv.Config`, a dict of overrides of the paper profile, a profile
-    name (returned as is) or None (the paper profile).
+    Parameters
+    ----------
+    config : Config, dict, str or None, optional
+        A :class:`nanoauv.Config`, a nested dict of overrides of the paper profile (SI units,
+        angles in rad, as ``nanoauv config --dump``), a profile name (returned as is) or None
+        (the paper profile).
+
+    Returns
+    -------
+    str
+        ``"paper"`` or ``"extended"`` for a configuration equal to that profile, else
+        ``"<base profile> + overrides"``.
+
+    Raises
+    ------
+    nanoauv.ConfigError
+        ``config`` has a key or value the configuration does not allow.
+
+    Examples
+    --------
+    >>> profile_label()
+    'paper'
+    >>> profile_label({"sim": {"dt": 0.005}})
+    'paper + overrides'
     """
     if isinstance(config, str):
         return config
@@ -166,8 +223,29 @@ def profile_label(config: Any = None) -> str:
 
 
 def vector_label(params: Any = None, label: str | None = None) -> str:
-    """``label`` if given, else ``"nominal vector (a = 0)"`` for a = 0 or None, else
-    ``"tuned vector a = [...]"``."""
+    """The name of a filter's parameter vector for a figure: nominal or tuned (and its values).
+
+    Parameters
+    ----------
+    params : array_like of shape (5,), optional
+        Tuning vector a1..a5 (log10 multipliers of the filter's nominal noise covariances,
+        dimensionless); None = nominal (all 0).
+    label : str, optional
+        Returned as is when given (e.g. ``"CL-tuned vector (study sins-closed-bo-0)"``).
+
+    Returns
+    -------
+    str
+        ``label``, else ``"nominal vector (a = 0)"`` for a = 0 or None, else ``"tuned vector
+        a = [a1, ..., a5]"`` (two decimals).
+
+    Examples
+    --------
+    >>> vector_label(None)
+    'nominal vector (a = 0)'
+    >>> vector_label([0.5, 0, 0, -1, 0])
+    'tuned vector a = [0.50, 0.00, 0.00, -1.00, 0.00]'
+    """
     if label:
         return label
     a = np.zeros(5) if params is None else np.asarray(params, dtype=float).ravel()
@@ -202,3 +280,47 @@ def _filter_color(name: str | None, fallback: str = "tab:gray") -> str:
         if key == f or key.startswith(f + " "):
             return c
     return fallback
+
+
+# --------------------------------------------------------------------------------------------
+# the Allan deviation of a sensor's output
+
+
+def allan_deviation(y: np.ndarray, dt: float, taus: np.ndarray | None = None,
+                    points_per_decade: int = 10) -> tuple[np.ndarray, np.ndarray]:
+    """Overlapping Allan deviation of evenly sampled sensor output (computed by the core).
+
+    Parameters
+    ----------
+    y : array_like
+        The samples, in the sensor's unit (e.g. m/s^2, rad/s, T); all finite.
+    dt : float
+        Sample period, s (finite, > 0).
+    taus : array_like, optional
+        Averaging times, s (each rounded to a whole number m of samples; duplicates and those
+        without 2m + 1 samples dropped). Default: ``points_per_decade`` per decade from ``dt``
+        to a third of the record.
+    points_per_decade : int, default 10
+        Density of the default grid (>= 1).
+
+    Returns
+    -------
+    tau, adev : numpy.ndarray
+        Averaging times (s, increasing) and the Allan deviation at each (unit of ``y``).
+
+    Raises
+    ------
+    ValueError
+        ``dt`` or ``points_per_decade`` out of range, ``y`` not finite or too short for any
+        averaging time (the message names the parameter).
+
+    Examples
+    --------
+    >>> y = np.random.default_rng(0).normal(0.0, 0.01, 10_000)  # white noise, sigma = 0.01
+    >>> tau, adev = allan_deviation(y, 0.01, taus=[0.01, 1.0])
+    >>> tau.tolist(), np.round(adev, 4).tolist()  # about sigma * sqrt(dt / tau) = 0.01, 0.001
+    ([0.01, 1.0], [0.01, 0.0012])
+    """
+    y = np.ascontiguousarray(y, dtype=float).ravel()
+    tl = None if taus is None else [float(t) for t in np.asarray(taus, dtype=float).ravel()]
+    return _core.allan_deviation(y, float(dt), taus=tl, points_per_decade=int(points_per_decade))

@@ -28,7 +28,6 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from . import _core
 from .plot_style import (
     _AXIS_COLORS,
     _FS,
@@ -47,6 +46,7 @@ from .plot_style import (
     _panels,
     _run_text,
     _style,
+    allan_deviation,
     profile_label,
     save_figure,
     vector_label,
@@ -87,13 +87,44 @@ def _runs_list(runs: Any) -> list[tuple[str, Any]]:
 def plot_trajectories(runs: Any, path: str | Path | None = None, *, axes: Any = None,
                       formats: Sequence[str] = ("png", "pdf"), waypoints: Mapping[str, np.ndarray] | None = None,
                       profile: str | None = None, label: str | None = None, title: str | None = None) -> Figure:
-    """Top view (north-east) of each run's planned path, true and estimated track (paper fig. 3).
+    """Top view (east, north in m) of each run's planned path, true and estimated track (paper fig. 3).
 
-    ``runs``: a mapping ``trajectory -> Run``, a list of Runs or one Run (none: a "no data"
-    panel). ``axes``: one Axes per run to draw on (default: a new figure, one panel per run).
-    ``waypoints``: the waypoint arrays to mark (default :func:`nanoauv.trajectories` for built-in
-    names). ``profile``, ``label``: the profile and the vector's name for the title (see the
-    module docstring); ``title`` replaces the title. With ``path``: written in ``formats``.
+    A panel per run: reference path (dashed), true track, the filter's estimated track, USBL
+    fixes, waypoints and the USBL home at the origin; titled with the outcome (goal reached or
+    missed, crashed) and the maximum tracking error (m).
+
+    Parameters
+    ----------
+    runs : Run, sequence of Run or mapping of str to Run
+        Runs of :func:`nanoauv.simulate`; a mapping's keys name the panels (else the runs'
+        ``settings["trajectory"]``). None: one "no data" panel.
+    path : str or Path, optional
+        Also write the figure there, once per entry of ``formats`` (see :func:`save_figure`).
+    formats : sequence of {"png", "pdf", "svg"}, default ("png", "pdf")
+    axes : Axes or sequence of Axes, optional
+        One Axes per run to draw on; default a new figure.
+    waypoints : mapping of str to array_like of shape (k, 3), optional
+        NED waypoints (m) to mark per panel name; default :func:`nanoauv.trajectories`.
+    profile, label, title : str, optional
+        The profile and the vector's name for the title (default :func:`vector_label`);
+        ``title`` replaces the title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on (the caller's when ``axes`` is given).
+
+    Raises
+    ------
+    ValueError
+        ``axes`` not one Axes per run, or a format outside ``png``, ``pdf``, ``svg``.
+
+    Examples
+    --------
+    >>> import nanoauv
+    >>> run = nanoauv.simulate("zigzag", navigation="sins", seed=1, duration_s=20.0)
+    >>> len(plot_trajectories({"zigzag": run}, profile="paper").axes)
+    1
     """
     items = _runs_list(runs)
     if path is not None:
@@ -145,15 +176,46 @@ def plot_monte_carlo(df: pd.DataFrame, path: str | Path | None = None, *, ax: Ax
                      formats: Sequence[str] = ("png", "pdf"), order: Sequence[str] | None = None,
                      profile: str | None = None, sources: Mapping[str, str] | None = None,
                      title: str | None = None) -> Figure:
-    """Box plot of the closed-loop maximum tracking error of the goal-reaching runs per
+    """Box plot of the closed-loop maximum tracking error (m) of the goal-reaching runs per
     configuration, every run as a dot, annotated with the goals reached (and the paper's count
     where known; paper fig. 6).
 
-    ``df``: the runs of :func:`nanoauv.monte_carlo` (empty: a "no data" panel). ``order``: the
-    configurations to show, in order (default: as in ``df``). ``sources``: a line under a
-    configuration's name saying where its vector came from (e.g. ``{"SINS CL-tuned": "study
-    sins-closed-bo-0"}``). ``profile``, ``title``, ``ax``, ``path``, ``formats``: see the module
-    docstring.
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The runs of :func:`nanoauv.monte_carlo` (columns ``config``, ``filter``,
+        ``goal_reached``, ``max_tracking_error_m`` in m, ...); empty: a "no data" panel.
+    path : str or Path, optional
+        Also write the figure there, once per entry of ``formats`` (see :func:`save_figure`).
+    formats : sequence of {"png", "pdf", "svg"}, default ("png", "pdf")
+    ax : Axes, optional
+        The Axes to draw on; default a new figure.
+    order : sequence of str, optional
+        The configurations to show, in order; default as in ``df``.
+    profile : str, optional
+        The profile for the title.
+    sources : mapping of str to str, optional
+        A line under a configuration's name saying where its vector came from, e.g.
+        ``{"SINS CL-tuned": "study sins-closed-bo-0"}``.
+    title : str, optional
+        Replaces the title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on (the caller's when ``ax`` is given).
+
+    Raises
+    ------
+    ValueError
+        ``ax`` not an Axes, ``order`` naming a configuration not in ``df``, or a bad format.
+
+    Examples
+    --------
+    >>> import nanoauv
+    >>> mc = nanoauv.monte_carlo({"SINS nominal": {"filter": "sins", "params": None}},
+    ...                          trajectories=["zigzag"], n_seeds=1, progress=False)
+    >>> fig = plot_monte_carlo(mc, profile="paper")
     """
     if path is not None:
         _check_formats(formats)
@@ -255,13 +317,46 @@ def _tuning_panel(ax: Axes, sub: pd.DataFrame) -> None:
 def plot_tuning_results(table: pd.DataFrame, path: str | Path | None = None, *, axes: Any = None,
                         formats: Sequence[str] = ("png", "pdf"), profile: str | None = None,
                         title: str | None = None) -> Figure:
-    """Tuned vs nominal objective per case (paper fig. 4 / table 4), one panel per loop.
+    """Tuned vs nominal objective J (m) per case (paper fig. 4 / table 4), one panel per loop.
 
-    ``table``: one row per (filter, loop) with columns ``filter``, ``loop``, ``nominal`` (J at a = 0),
-    ``best`` and optionally ``worst`` (best and worst tuned J over the optimisation runs), ``runs``,
-    ``nominal_uncensored`` (J at a = 0 when a mission missed its goal, drawn dotted),
-    ``paper_nominal``, ``paper_best``, ``paper_worst``. Bars: tuned best (error bar to worst);
-    dashed lines: nominal; red markers: the paper's values. ``axes``: two Axes (open, closed loop).
+    Bars: the best tuned J (error bar up to the worst run); dashed lines: the nominal J (a = 0);
+    red markers: the paper's values. Open loop: J = RMS position error; closed loop: J = mean of
+    the missions' maximum tracking error.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        One row per (filter, loop), e.g. :func:`nanoauv.report.tuning_table`: columns ``filter``,
+        ``loop``, ``nominal``, ``best`` and optionally ``worst``, ``runs`` (count),
+        ``nominal_uncensored`` (J at a = 0 with a goal missed, dotted), ``paper_nominal``,
+        ``paper_best``, ``paper_worst``; every J in m.
+    path : str or Path, optional
+        Also write the figure there, once per entry of ``formats`` (see :func:`save_figure`).
+    formats : sequence of {"png", "pdf", "svg"}, default ("png", "pdf")
+    axes : sequence of 2 Axes, optional
+        The open-loop and the closed-loop panel; default a new figure.
+    profile : str, optional
+        The profile for the title.
+    title : str, optional
+        Replaces the figure's title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on (the caller's when ``axes`` is given).
+
+    Raises
+    ------
+    ValueError
+        ``axes`` not two Axes, ``table`` without a column ``filter``, ``loop``, ``nominal`` or
+        ``best``, or a format outside ``png``, ``pdf``, ``svg``.
+
+    Examples
+    --------
+    >>> table = pd.DataFrame({"filter": ["sins", "hmm"], "loop": ["open", "open"],
+    ...                       "nominal": [1.2, 1.5], "best": [0.8, 1.1], "worst": [0.9, 1.3]})
+    >>> len(plot_tuning_results(table).axes)
+    2
     """
     need = {"filter", "loop", "nominal", "best"} - set(table.columns)
     if need:
@@ -284,19 +379,6 @@ def plot_tuning_results(table: pd.DataFrame, path: str | Path | None = None, *, 
     return _finish(fig, path, formats)
 
 
-def allan_deviation(y: np.ndarray, dt: float, taus: np.ndarray | None = None,
-                    points_per_decade: int = 10) -> tuple[np.ndarray, np.ndarray]:
-    """Overlapping Allan deviation of samples ``y`` (rate/specific-force/field) at sample period ``dt``
-    (computed by the core, ``sensors/allan.rs``).
-
-    Returns ``(tau, adev)``; ``taus`` default: ``points_per_decade`` per decade from dt to a third
-    of the record.
-    """
-    y = np.ascontiguousarray(y, dtype=float).ravel()
-    tl = None if taus is None else [float(t) for t in np.asarray(taus, dtype=float).ravel()]
-    return _core.allan_deviation(y, float(dt), taus=tl, points_per_decade=int(points_per_decade))
-
-
 def _noise_params(cfg: Mapping[str, Any]) -> dict[str, dict[str, np.ndarray]]:
     return {
         "accel": {k: np.asarray(cfg["imu"]["accel"][k], dtype=float) for k in ("n", "b", "k")},
@@ -309,12 +391,46 @@ def plot_allan(run: Any, path: str | Path | None = None, *, axes: Any = None,
                formats: Sequence[str] = ("png", "pdf"), config: Mapping[str, Any] | None = None,
                profile: str | None = None, title: str | None = None) -> Figure:
     """Allan deviation of the simulated IMU (accelerometer, gyroscope) and magnetometer output of a
-    static run (``simulate("static", duration_s=...)``) against the model's asymptotes (paper fig. 2):
-    white noise N/sqrt(tau), bias instability 0.664 B (flat) and rate random walk K sqrt(tau/3).
+    static run against the model's asymptotes (paper fig. 2).
 
-    ``config``: the configuration the run used (default :func:`nanoauv.default_config`);
-    ``profile``: its name for the title (default :func:`profile_label` of ``config``). ``axes``:
-    three Axes (accelerometer, gyroscope, magnetometer).
+    One log-log panel per sensor, σ(τ) against τ (s) per axis x, y, z, in m/s², rad/s and nT,
+    with the model's white noise N/√τ (dotted), bias instability 0.664 B (dashed) and rate
+    random walk K√(τ/3) (dash-dotted) from the configuration's ``n``, ``b``, ``k``.
+
+    Parameters
+    ----------
+    run : Run
+        A static run, ``nanoauv.simulate("static", duration_s=...)`` (duration in s), of at
+        least 100 IMU and magnetometer samples; IMU in m/s², rad/s, magnetometer in T.
+    path : str or Path, optional
+        Also write the figure there, once per entry of ``formats`` (see :func:`save_figure`).
+    formats : sequence of {"png", "pdf", "svg"}, default ("png", "pdf")
+    axes : sequence of 3 Axes, optional
+        Accelerometer, gyroscope, magnetometer; default a new figure.
+    config : Config or mapping, optional
+        The configuration the run used, whose ``imu.accel``, ``imu.gyro`` and
+        ``magnetometer.error`` ``n``, ``b``, ``k`` (SI) give the asymptotes; default
+        :func:`nanoauv.default_config`.
+    profile : str, optional
+        Its name for the title (default :func:`profile_label` of ``config``).
+    title : str, optional
+        Replaces the figure's title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on (the caller's when ``axes`` is given).
+
+    Raises
+    ------
+    ValueError
+        ``axes`` not three Axes, ``run`` with fewer than 100 IMU or magnetometer samples, or a
+        format outside ``png``, ``pdf``, ``svg``.
+
+    Examples
+    --------
+    >>> import nanoauv
+    >>> fig = plot_allan(nanoauv.simulate("static", seed=1, duration_s=60.0))
     """
     if config is None:
         from .config import default_config
@@ -378,11 +494,42 @@ def _shade_outages(ax: Axes, outages: Iterable[Any], t_max: float) -> None:
 def plot_estimation_error(run: Any, path: str | Path | None = None, *, axes: Any = None,
                           formats: Sequence[str] = ("png", "pdf"), sigma: float = 3.0, profile: str | None = None,
                           label: str | None = None, title: str | None = None) -> Figure:
-    """Position (north, east, down) and attitude (roll, pitch, yaw) estimation error vs time with the
-    filter's ±3σ bounds (from ``run.covariance``) and the USBL outages shaded.
+    """Position (north, east, down; m) and attitude (roll, pitch, yaw; deg, wrapped to ±180)
+    estimation error (estimate − truth) vs time t (s), with the filter's ±``sigma``·σ band (the
+    standard deviations of ``run.covariance``, m and rad, drawn in deg) and the USBL outages shaded red.
 
-    ``axes``: six Axes in row-major order of a 3 x 2 grid (north, roll, east, pitch, down, yaw).
-    ``profile``, ``label``, ``title``: see the module docstring.
+    Parameters
+    ----------
+    run : Run
+        A run of :func:`nanoauv.simulate` with a filter (``navigation="sins"`` or ``"hmm"``);
+        without an estimate the panels read "no data".
+    path : str or Path, optional
+        Also write the figure there, once per entry of ``formats`` (see :func:`save_figure`).
+    formats : sequence of {"png", "pdf", "svg"}, default ("png", "pdf")
+    axes : sequence of 6 Axes, optional
+        Row-major 3 x 2 grid: north, roll, east, pitch, down, yaw; default a new figure.
+    sigma : float, default 3.0
+        Half-width of the band in the filter's standard deviations.
+    profile, label, title : str, optional
+        The profile and the vector's name for the title (default :func:`vector_label`);
+        ``title`` replaces the title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on (the caller's when ``axes`` is given).
+
+    Raises
+    ------
+    ValueError
+        ``axes`` not six Axes, or a format outside ``png``, ``pdf``, ``svg``.
+
+    Examples
+    --------
+    >>> import nanoauv
+    >>> run = nanoauv.simulate("zigzag", navigation="sins", seed=1, duration_s=20.0)
+    >>> len(plot_estimation_error(run).axes)
+    6
     """
     if path is not None:
         _check_formats(formats)
@@ -420,7 +567,24 @@ def plot_estimation_error(run: Any, path: str | Path | None = None, *, axes: Any
 
 
 def best_so_far(values: Any) -> np.ndarray:
-    """Running minimum of objective values; NaN (crashed / infeasible) counts as no improvement."""
+    """Running minimum of objective values in evaluation order.
+
+    Parameters
+    ----------
+    values : array_like or pandas.DataFrame
+        J per evaluation (m), or a history table with column ``J``; NaN (crashed or infeasible)
+        counts as no improvement.
+
+    Returns
+    -------
+    numpy.ndarray
+        The best J so far after each evaluation (m; NaN until the first finite value).
+
+    Examples
+    --------
+    >>> best_so_far([np.nan, 3.0, 4.0, 2.0, np.nan]).tolist()
+    [nan, 3.0, 3.0, 2.0, 2.0]
+    """
     if isinstance(values, pd.DataFrame):
         values = values["J"]
     v = np.asarray(values, dtype=float)
@@ -449,14 +613,41 @@ def plot_convergence(history_by_optimizer: Mapping[str, Any], path: str | Path |
                      ax: Axes | None = None, nominal: float | None = None, formats: Sequence[str] = ("png", "pdf"),
                      filter: str | None = None, loop: str | None = None, profile: str | None = None,
                      title: str | None = None, ylabel: str | None = None) -> Figure:
-    """Best-so-far objective vs evaluation: median and min-max band over the runs of each optimiser,
-    the nominal parametrisation dashed (paper fig. 5, BO vs PSO).
+    """Best-so-far objective J (m) vs evaluation number: median and min-max band over the runs of
+    each optimiser, the nominal vector's J dashed (paper fig. 5, BO vs PSO).
 
-    ``history_by_optimizer``: ``{name: [run1, run2, ...]}`` where each run is a sequence of J values
-    in evaluation order (NaN = crashed or infeasible) or a DataFrame with column ``J``; a single run
-    may be given without the enclosing list. Shorter runs are extended with their last best value.
-    No run: a "no data" panel. ``filter``, ``loop``, ``profile``: the case for the title and the
-    y label (``title``, ``ylabel`` replace them); ``nominal``: J of a = 0 (m).
+    Parameters
+    ----------
+    history_by_optimizer : mapping of str to runs
+        ``{name: [run1, run2, ...]}``, each run J per evaluation in order (m, NaN = crashed or
+        infeasible) or a DataFrame with column ``J``; one run may be given without the list.
+        Shorter runs are extended with their last best value; no run: a "no data" panel.
+    path : str or Path, optional
+        Also write the figure there, once per entry of ``formats`` (see :func:`save_figure`).
+    ax : Axes, optional
+        The Axes to draw on; default a new figure.
+    nominal : float, optional
+        J of the nominal vector a = 0, m.
+    formats : sequence of {"png", "pdf", "svg"}, default ("png", "pdf")
+    filter, loop, profile : str, optional
+        The case for the title and the y label (e.g. ``"sins"``, ``"closed"``, ``"paper"``).
+    title, ylabel : str, optional
+        Replace the title and the y label.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on (the caller's when ``ax`` is given).
+
+    Raises
+    ------
+    ValueError
+        ``ax`` not an Axes, or a format outside ``png``, ``pdf``, ``svg``.
+
+    Examples
+    --------
+    >>> fig = plot_convergence({"BO": [[3.0, 2.0, 2.5], [2.8, np.nan, 1.9]], "PSO": [[3.1, 2.9, 2.2]]},
+    ...                        nominal=2.6, filter="sins", loop="closed", profile="paper")
     """
     if path is not None:
         _check_formats(formats)
