@@ -28,7 +28,8 @@ def add_studies_parser(sub: Any) -> None:
                    no_progress=True)
     db = argparse.ArgumentParser(add_help=False)
     db.add_argument("--db", default="study.db", metavar="FILE", help="the study database (default: %(default)s)")
-    acts = p.add_subparsers(dest="action", metavar="ACTION", required=True)
+    acts = p.add_subparsers(dest="action", metavar="ACTION", required=True,
+                            help="what to do: list, show, delete or export")
     acts.add_parser("list", parents=[db], help="one line per study: case, optimiser, budget, evaluations, best J")
     a = acts.add_parser("show", parents=[db], help="a study's settings, config overrides and best evaluation (JSON)")
     a.add_argument("name", help="the study's name (see `studies list`)")
