@@ -21,3 +21,6 @@ pub mod tuning;
 pub mod vehicle;
 
 pub use error::{NanoauvError, Result};
+
+/// The version of this crate (`nanoauv-core`), as in its `Cargo.toml`.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -70,6 +70,38 @@ fn profile_switches(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
         .collect()
 }
 
+/// The version of the core crate (`nanoauv-core`).
+#[pyfunction]
+fn core_version() -> &'static str {
+    nanoauv_core::VERSION
+}
+
+/// Each profile's version (raised whenever its configuration changes), by name, in the order of
+/// `profile_names()`.
+#[pyfunction]
+fn profile_versions(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    for p in Profile::all() {
+        d.set_item(p.name(), p.version())?;
+    }
+    Ok(d)
+}
+
+/// The unit of every column of `simulate`'s tables: `{table: {column: unit}}`, in table and
+/// column order (SI; angles in rad).
+#[pyfunction]
+fn table_units(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let out = PyDict::new(py);
+    for (name, t) in RunLog::default().tables() {
+        let d = PyDict::new(py);
+        for (c, u) in t.columns.iter().zip(t.units) {
+            d.set_item(*c, *u)?;
+        }
+        out.set_item(name, d)?;
+    }
+    Ok(out)
+}
+
 /// Parse, merge over the defaults and validate a JSON configuration; returns the full document.
 #[pyfunction]
 fn validate_config_json(config_json: &str) -> PyRes<String> {
@@ -291,6 +323,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(profile_config_json, m)?)?;
     m.add_function(wrap_pyfunction!(profile_names, m)?)?;
     m.add_function(wrap_pyfunction!(profile_switches, m)?)?;
+    m.add_function(wrap_pyfunction!(profile_versions, m)?)?;
+    m.add_function(wrap_pyfunction!(core_version, m)?)?;
+    m.add_function(wrap_pyfunction!(table_units, m)?)?;
     m.add_function(wrap_pyfunction!(default_outages, m)?)?;
     m.add_function(wrap_pyfunction!(start_position, m)?)?;
     m.add_function(wrap_pyfunction!(trajectory_names, m)?)?;

@@ -8,20 +8,24 @@ use crate::math::{euler_from_quat, Vec3};
 use crate::nav::NavEstimate;
 use crate::vehicle::RigidBodyState;
 
-/// A table of `f64` rows with named columns, stored row-major.
+/// A table of `f64` rows with named columns (each with its unit), stored row-major.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Table {
     /// Column names.
     pub columns: &'static [&'static str],
+    /// The unit of each column, in column order.
+    pub units: &'static [&'static str],
     /// Row-major data, `rows() * columns.len()` values.
     pub data: Vec<f64>,
 }
 
 impl Table {
-    /// An empty table with the given columns.
-    pub fn new(columns: &'static [&'static str]) -> Self {
+    /// An empty table with the given columns and their units.
+    pub fn new(columns: &'static [&'static str], units: &'static [&'static str]) -> Self {
+        assert_eq!(columns.len(), units.len(), "one unit per column");
         Table {
             columns,
+            units,
             data: Vec::new(),
         }
     }
@@ -43,67 +47,156 @@ impl Table {
     }
 }
 
+/// One column of a recorded table: its name and its unit (SI; angles in rad, `1` for a
+/// dimensionless column). The tables' column lists below are the one owner of both: the binding
+/// exports them (`_core.table_units()`), and the Python tables carry them as `df.attrs["units"]`.
+pub type Column = (&'static str, &'static str);
+
+/// The names of a column list, in order.
+const fn names<const N: usize>(cols: &[Column; N]) -> [&'static str; N] {
+    let mut out = [""; N];
+    let mut i = 0;
+    while i < N {
+        out[i] = cols[i].0;
+        i += 1;
+    }
+    out
+}
+
+/// The units of a column list, in order.
+const fn units<const N: usize>(cols: &[Column; N]) -> [&'static str; N] {
+    let mut out = [""; N];
+    let mut i = 0;
+    while i < N {
+        out[i] = cols[i].1;
+        i += 1;
+    }
+    out
+}
+
+/// The truth table: time, NED position, ZYX Euler angles, body linear and angular velocity and
+/// the water current's NED velocity.
+pub const TRUTH_TABLE: [Column; 16] = [
+    ("t", "s"),
+    ("n", "m"),
+    ("e", "m"),
+    ("d", "m"),
+    ("phi", "rad"),
+    ("theta", "rad"),
+    ("psi", "rad"),
+    ("u", "m/s"),
+    ("v", "m/s"),
+    ("w", "m/s"),
+    ("p", "rad/s"),
+    ("q", "rad/s"),
+    ("r", "rad/s"),
+    ("current_n", "m/s"),
+    ("current_e", "m/s"),
+    ("current_d", "m/s"),
+];
 /// Column names of the truth table.
-pub const TRUTH_COLUMNS: &[&str] = &[
-    "t",
-    "n",
-    "e",
-    "d",
-    "phi",
-    "theta",
-    "psi",
-    "u",
-    "v",
-    "w",
-    "p",
-    "q",
-    "r",
-    "current_n",
-    "current_e",
-    "current_d",
+pub const TRUTH_COLUMNS: &[&str] = &names(&TRUTH_TABLE);
+/// Units of the truth table's columns.
+pub const TRUTH_UNITS: &[&str] = &units(&TRUTH_TABLE);
+/// The estimate table (the truth table's first ten columns).
+pub const ESTIMATE_TABLE: [Column; 10] = [
+    ("t", "s"),
+    ("n", "m"),
+    ("e", "m"),
+    ("d", "m"),
+    ("phi", "rad"),
+    ("theta", "rad"),
+    ("psi", "rad"),
+    ("u", "m/s"),
+    ("v", "m/s"),
+    ("w", "m/s"),
 ];
-/// Column names of the estimate table (the truth table's first ten).
-pub const ESTIMATE_COLUMNS: &[&str] = &["t", "n", "e", "d", "phi", "theta", "psi", "u", "v", "w"];
-/// Column names of the reference table: closest point of the planned path to the true position.
-pub const REFERENCE_COLUMNS: &[&str] = &["t", "n", "e", "d", "psi"];
+/// Column names of the estimate table.
+pub const ESTIMATE_COLUMNS: &[&str] = &names(&ESTIMATE_TABLE);
+/// Units of the estimate table's columns.
+pub const ESTIMATE_UNITS: &[&str] = &units(&ESTIMATE_TABLE);
+/// The reference table: closest point of the planned path to the true position, and its heading.
+pub const REFERENCE_TABLE: [Column; 5] = [
+    ("t", "s"),
+    ("n", "m"),
+    ("e", "m"),
+    ("d", "m"),
+    ("psi", "rad"),
+];
+/// Column names of the reference table.
+pub const REFERENCE_COLUMNS: &[&str] = &names(&REFERENCE_TABLE);
+/// Units of the reference table's columns.
+pub const REFERENCE_UNITS: &[&str] = &units(&REFERENCE_TABLE);
+/// The IMU table: specific force and angular rate, body frame.
+pub const IMU_TABLE: [Column; 7] = [
+    ("t", "s"),
+    ("fx", "m/s^2"),
+    ("fy", "m/s^2"),
+    ("fz", "m/s^2"),
+    ("wx", "rad/s"),
+    ("wy", "rad/s"),
+    ("wz", "rad/s"),
+];
 /// Column names of the IMU table.
-pub const IMU_COLUMNS: &[&str] = &["t", "fx", "fy", "fz", "wx", "wy", "wz"];
-/// Column names of the magnetometer table (tesla).
-pub const MAG_COLUMNS: &[&str] = &["t", "mx", "my", "mz"];
-/// Column names of the pressure table (Pa).
-pub const DEPTH_COLUMNS: &[&str] = &["t", "pressure"];
-/// Column names of the USBL table (fixes that arrived, NED m).
-pub const USBL_COLUMNS: &[&str] = &["t", "n", "e", "d"];
-/// Column names of the control table: actuator commands and the guidance references.
-pub const CONTROL_COLUMNS: &[&str] = &[
-    "t",
-    "thrust_port",
-    "thrust_starboard",
-    "thrust_vertical",
-    "buoyancy",
-    "mass_x",
-    "u_d",
-    "theta_d",
-    "psi_d",
-    "cross_track",
-    "vertical_error",
+pub const IMU_COLUMNS: &[&str] = &names(&IMU_TABLE);
+/// Units of the imu table's columns.
+pub const IMU_UNITS: &[&str] = &units(&IMU_TABLE);
+/// The magnetometer table: magnetic flux density, body frame.
+pub const MAG_TABLE: [Column; 4] = [("t", "s"), ("mx", "T"), ("my", "T"), ("mz", "T")];
+/// Column names of the magnetometer table.
+pub const MAG_COLUMNS: &[&str] = &names(&MAG_TABLE);
+/// Units of the mag table's columns.
+pub const MAG_UNITS: &[&str] = &units(&MAG_TABLE);
+/// The pressure table.
+pub const DEPTH_TABLE: [Column; 2] = [("t", "s"), ("pressure", "Pa")];
+/// Column names of the pressure table.
+pub const DEPTH_COLUMNS: &[&str] = &names(&DEPTH_TABLE);
+/// Units of the depth table's columns.
+pub const DEPTH_UNITS: &[&str] = &units(&DEPTH_TABLE);
+/// The USBL table: the fixes that arrived, NED position.
+pub const USBL_TABLE: [Column; 4] = [("t", "s"), ("n", "m"), ("e", "m"), ("d", "m")];
+/// Column names of the USBL table.
+pub const USBL_COLUMNS: &[&str] = &names(&USBL_TABLE);
+/// Units of the usbl table's columns.
+pub const USBL_UNITS: &[&str] = &units(&USBL_TABLE);
+/// The control table: actuator commands and the guidance references ([`ControlRecord`]).
+pub const CONTROL_TABLE: [Column; 11] = [
+    ("t", "s"),
+    ("thrust_port", "N"),
+    ("thrust_starboard", "N"),
+    ("thrust_vertical", "N"),
+    ("buoyancy", "N"),
+    ("mass_x", "m"),
+    ("u_d", "m/s"),
+    ("theta_d", "rad"),
+    ("psi_d", "rad"),
+    ("cross_track", "m"),
+    ("vertical_error", "m"),
 ];
-/// Column names of the covariance table: standard deviation of every estimated state.
-pub const COVARIANCE_COLUMNS: &[&str] = &[
-    "t",
-    "std_n",
-    "std_e",
-    "std_d",
-    "std_phi",
-    "std_theta",
-    "std_psi",
-    "std_u",
-    "std_v",
-    "std_w",
-    "std_p",
-    "std_q",
-    "std_r",
+/// Column names of the control table.
+pub const CONTROL_COLUMNS: &[&str] = &names(&CONTROL_TABLE);
+/// Units of the control table's columns.
+pub const CONTROL_UNITS: &[&str] = &units(&CONTROL_TABLE);
+/// The covariance table: the standard deviation of every estimated state.
+pub const COVARIANCE_TABLE: [Column; 13] = [
+    ("t", "s"),
+    ("std_n", "m"),
+    ("std_e", "m"),
+    ("std_d", "m"),
+    ("std_phi", "rad"),
+    ("std_theta", "rad"),
+    ("std_psi", "rad"),
+    ("std_u", "m/s"),
+    ("std_v", "m/s"),
+    ("std_w", "m/s"),
+    ("std_p", "rad/s"),
+    ("std_q", "rad/s"),
+    ("std_r", "rad/s"),
 ];
+/// Column names of the covariance table.
+pub const COVARIANCE_COLUMNS: &[&str] = &names(&COVARIANCE_TABLE);
+/// Units of the covariance table's columns.
+pub const COVARIANCE_UNITS: &[&str] = &units(&COVARIANCE_TABLE);
 
 /// One row of the control table ([`CONTROL_COLUMNS`]): the actuator commands and the guidance
 /// references of the step at `t`.
@@ -155,15 +248,15 @@ pub struct RunLog {
 impl Default for RunLog {
     fn default() -> Self {
         RunLog {
-            truth: Table::new(TRUTH_COLUMNS),
-            reference: Table::new(REFERENCE_COLUMNS),
-            imu: Table::new(IMU_COLUMNS),
-            mag: Table::new(MAG_COLUMNS),
-            depth: Table::new(DEPTH_COLUMNS),
-            usbl: Table::new(USBL_COLUMNS),
-            control: Table::new(CONTROL_COLUMNS),
-            estimate: Table::new(ESTIMATE_COLUMNS),
-            covariance: Table::new(COVARIANCE_COLUMNS),
+            truth: Table::new(TRUTH_COLUMNS, TRUTH_UNITS),
+            reference: Table::new(REFERENCE_COLUMNS, REFERENCE_UNITS),
+            imu: Table::new(IMU_COLUMNS, IMU_UNITS),
+            mag: Table::new(MAG_COLUMNS, MAG_UNITS),
+            depth: Table::new(DEPTH_COLUMNS, DEPTH_UNITS),
+            usbl: Table::new(USBL_COLUMNS, USBL_UNITS),
+            control: Table::new(CONTROL_COLUMNS, CONTROL_UNITS),
+            estimate: Table::new(ESTIMATE_COLUMNS, ESTIMATE_UNITS),
+            covariance: Table::new(COVARIANCE_COLUMNS, COVARIANCE_UNITS),
         }
     }
 }
@@ -294,5 +387,24 @@ impl RunLog {
     pub(crate) fn record_usbl(&mut self, t: f64, fix: &Vec3) {
         let row: [f64; USBL_COLUMNS.len()] = [t, fix.x, fix.y, fix.z];
         self.usbl.push(&row);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_column_has_a_unit() {
+        let log = RunLog::default();
+        for (name, t) in log.tables() {
+            assert_eq!(t.columns.len(), t.units.len(), "{name}");
+            assert_eq!(t.columns[0], "t", "{name}");
+            assert_eq!(t.units[0], "s", "{name}");
+            assert!(t.units.iter().all(|u| !u.is_empty()), "{name}");
+        }
+        // The estimate table is the truth table's first ten columns, units included.
+        assert_eq!(&TRUTH_TABLE[..ESTIMATE_TABLE.len()], &ESTIMATE_TABLE[..]);
+        assert_eq!(TRUTH_UNITS[TRUTH_COLUMNS.len() - 1], "m/s");
     }
 }

@@ -53,6 +53,21 @@ impl Profile {
         }
     }
 
+    /// The profile's version: raised by one whenever the profile's complete configuration
+    /// ([`Profile::config`]) changes, so a version names one simulated system. A test pins a
+    /// checksum of each version's configuration and fails until the version is raised.
+    pub fn version(self) -> u32 {
+        match self {
+            Profile::Paper => 1,
+            Profile::Extended => 1,
+        }
+    }
+
+    /// Every profile, in the order of [`PROFILE_NAMES`].
+    pub fn all() -> [Profile; 2] {
+        [Profile::Paper, Profile::Extended]
+    }
+
     /// The complete configuration of the profile.
     pub fn config(self) -> SimConfig {
         let mut c = SimConfig::default();
@@ -211,6 +226,35 @@ static SWITCHES: [Switch; 11] = [
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// FNV-1a, 64 bit: a checksum that does not depend on the Rust version.
+    fn fnv1a(bytes: &[u8]) -> u64 {
+        bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+        })
+    }
+
+    #[test]
+    fn a_profile_version_names_one_configuration() {
+        // If this fails, a profile's configuration changed: raise its `Profile::version()` and
+        // pin the new checksum here (with the new version).
+        let pinned = [
+            (Profile::Paper, 1, 0x778b_cec2_4d4b_44c3),
+            (Profile::Extended, 1, 0x355d_c253_9be4_67d0),
+        ];
+        for (p, version, sum) in pinned {
+            assert_eq!(p.version(), version, "{}", p.name());
+            assert_eq!(
+                fnv1a(p.config().to_json().as_bytes()),
+                sum,
+                "{} v{}: configuration changed; raise Profile::version()",
+                p.name(),
+                version
+            );
+        }
+        let names: Vec<&str> = Profile::all().iter().map(|p| p.name()).collect();
+        assert_eq!(names, PROFILE_NAMES);
+    }
 
     #[test]
     fn paper_is_the_default_and_extended_differs_only_by_its_switches() {
