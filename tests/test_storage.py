@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 from nanoauv.montecarlo import paper_configs
-from nanoauv.storage import SCHEMA_VERSION, SchemaVersionError, StudyStore, read_evaluations
+from nanoauv.storage import SCHEMA_VERSION, SchemaVersionError, StorageError, StudyStore, read_evaluations
 from nanoauv.study import Study
 
 DATA = Path(__file__).resolve().parent / "data"
@@ -94,7 +94,7 @@ def test_all_crashed_study_reads_as_floats(tmp_path):
 def test_duplicate_evaluation_is_refused_and_rolled_back(tmp_path):
     db = tmp_path / "d.db"
     _write_example(db)
-    with StudyStore.open(db) as store, pytest.raises(sqlite3.IntegrityError):
+    with StudyStore.open(db) as store, pytest.raises(StorageError, match="exists already"):
         store.write_evaluation("s", 0, [0.0] * 5, J=1.0, g=1.0, crashed=False, crash_reason=None, metrics={},
                                started="", finished="", optimizer="bo", seed=0)
     assert read_evaluations(db)["J"].iloc[0] == 1.25

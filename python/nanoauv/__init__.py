@@ -22,6 +22,7 @@ from ._api import (
 from ._core import ConfigError, DubinsPath, NanoauvValueError, __version__
 from .config import Config, default_config, profile_names, profile_switches
 from .montecarlo import monte_carlo, paper_configs, summarize_monte_carlo
+from .storage import StorageError
 from .study import Study, run_study
 
 __all__ = [
@@ -33,6 +34,7 @@ __all__ = [
     "LOOPS",
     "NanoauvValueError",
     "Run",
+    "StorageError",
     "TRAJECTORIES",
     "__version__",
     "aggregate_objective",

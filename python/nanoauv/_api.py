@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -72,9 +74,16 @@ def _params_matrix(params: Any, name: str = "params") -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
-def _frame(table: tuple[np.ndarray, list[str]]) -> pd.DataFrame:
+def _frame(table: tuple[np.ndarray, list[str]], name: str) -> pd.DataFrame:
+    """One of simulate's tables as a DataFrame with ``attrs["units"]`` (the core's units)."""
+    from .tables import TABLE_UNITS, with_units
+
     arr, cols = table
-    return pd.DataFrame(np.asarray(arr), columns=list(cols))
+    return with_units(pd.DataFrame(np.asarray(arr), columns=list(cols)), TABLE_UNITS[name])
+
+
+#: The tables of a :class:`Run`, in the core's order.
+RUN_TABLES = ("truth", "reference", "imu", "mag", "depth", "usbl", "control", "estimate", "covariance")
 
 
 @dataclass(frozen=True)
@@ -92,6 +101,31 @@ class Run:
     covariance: pd.DataFrame
     summary: dict[str, Any]
     settings: dict[str, Any] = field(default_factory=dict)
+
+    def save(self, directory: str | os.PathLike[str], *, format: str = "csv", every: int = 1) -> list[str]:
+        """Write every table and ``summary.json`` (summary and settings) into ``directory``
+        (created if missing); returns the paths written.
+
+        Each table is one file, ``truth.csv`` etc. (or ``.parquet``), with the unit in each column
+        header (``n [m]``) and floats to nine significant digits; ``every`` keeps every N-th row of
+        each table (rows 0, N, 2N, ...). See :mod:`nanoauv.tables`, whose
+        :func:`~nanoauv.tables.read_table` reads a file back.
+        """
+        import json
+
+        from .storage import jsonable
+        from .tables import check_every, check_format, write_table
+
+        format = check_format(format)
+        every = check_every(every)
+        out = Path(directory)
+        out.mkdir(parents=True, exist_ok=True)
+        written = [str(write_table(getattr(self, name), out / f"{name}.{format}", format=format, every=every))
+                   for name in RUN_TABLES]
+        summary = out / "summary.json"
+        summary.write_text(json.dumps(jsonable({"summary": self.summary, "settings": self.settings,
+                                                "log_every": every}), indent=2))
+        return [*written, str(summary)]
 
     def __repr__(self) -> str:
         s = self.summary
@@ -177,7 +211,7 @@ def simulate(
             raise ValueError("trajectory waypoints must be finite (no NaN or infinity)")
         out = _core.simulate(waypoints=np.ascontiguousarray(w), **kwargs)
         tname = "custom"
-    tables = {k: _frame(out[k]) for k in ("truth", "reference", "imu", "mag", "depth", "usbl", "control", "estimate", "covariance")}
+    tables = {k: _frame(out[k], k) for k in RUN_TABLES}
     return Run(
         **tables,
         summary=dict(out["summary"]),

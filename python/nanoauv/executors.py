@@ -27,11 +27,95 @@ import numpy.typing as npt
 if TYPE_CHECKING:
     from distributed import Client, LocalCluster
 
-__all__ = ["Executor", "InProcessExecutor", "DaskExecutor", "get_executor", "merge_results", "EXECUTORS"]
+__all__ = ["Executor", "InProcessExecutor", "DaskExecutor", "SchedulerError", "get_executor", "merge_results",
+           "EXECUTORS", "CONNECT_TIMEOUT_S"]
 
 EXECUTORS = ("inprocess", "dask")
+#: Seconds :class:`DaskExecutor` waits for a running scheduler to answer (distributed's own
+#: default is 30 s). An address where nothing listens fails at once (connection refused).
+CONNECT_TIMEOUT_S = 10.0
+_DEFAULT_PORT = 8786  # distributed's scheduler port
 
-_E = TypeVar("_E", bound="_Base")
+
+class SchedulerError(ConnectionError):
+    """No Dask scheduler at the given address (not an address, unknown host, connection refused,
+    or no answer within the connect timeout). The message names the address."""
+
+
+def _probe(address: str, timeout_s: float) -> None:
+    """Ask the server at ``address`` who it is (distributed's ``identity`` message), all within
+    ``timeout_s``; :class:`SchedulerError` unless a Dask scheduler answers.
+
+    ``distributed.Client`` would retry a refused connection until its timeout, and wait without
+    limit for the handshake of a server that does not speak Dask (an HTTP server, say), so the
+    address is checked first, on a private event loop in a helper thread.
+    """
+    import asyncio
+    import threading
+
+    from distributed.comm import connect
+
+    async def identity() -> Any:
+        comm = await connect(address, timeout=timeout_s)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    outcome: dict[str, Any] = {}
+
+    def run() -> None:
+        try:
+            outcome["reply"] = asyncio.run(asyncio.wait_for(identity(), timeout_s))
+        except BaseException as e:  # reported below, in the caller's thread
+            outcome["error"] = e
+
+    thread = threading.Thread(target=run, name="nanoauv-dask-probe", daemon=True)
+    thread.start()
+    thread.join(timeout_s + 5.0)
+    err = outcome.get("error")
+    reply = outcome.get("reply")
+    if thread.is_alive() or isinstance(err, (TimeoutError, asyncio.TimeoutError)):
+        raise SchedulerError(f"{address!r}: no Dask scheduler answered within {timeout_s:g} s")
+    if err is not None:
+        raise SchedulerError(f"{address!r}: no Dask scheduler there ({type(err).__name__}: {err})")
+    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+        raise SchedulerError(f"{address!r}: what answers there is not a Dask scheduler")
+
+
+def _connect_client(address: str, timeout_s: float) -> Client:
+    """A client of the scheduler at ``address``; :class:`SchedulerError` if there is none (not an
+    address, unknown host, connection refused, no answer or not a Dask scheduler within
+    ``timeout_s``)."""
+    import socket
+
+    from distributed import Client
+    from distributed.comm import parse_address, parse_host_port
+    from distributed.comm.registry import get_backend
+
+    try:
+        protocol, loc = parse_address(address)
+        get_backend(protocol)
+        host_port = parse_host_port(loc, _DEFAULT_PORT) if protocol in ("tcp", "tls") else None
+    except (ValueError, TypeError) as e:
+        raise SchedulerError(f"{address!r} is not a Dask scheduler address such as 'tcp://127.0.0.1:8786' "
+                             f"({e})") from None
+    if host_port is not None:  # fail at once where nothing listens
+        try:
+            socket.create_connection(host_port, timeout=timeout_s).close()
+        except socket.gaierror as e:
+            raise SchedulerError(f"{address!r}: unknown host {host_port[0]!r} ({e.strerror or e})") from None
+        except ConnectionRefusedError:
+            raise SchedulerError(f"{address!r}: no Dask scheduler there (connection refused)") from None
+        except OSError as e:  # includes the socket timeout
+            why = f"no answer within {timeout_s:g} s" if isinstance(e, TimeoutError) else (e.strerror or str(e))
+            raise SchedulerError(f"{address!r}: cannot reach the Dask scheduler ({why})") from None
+    _probe(address, timeout_s)
+    try:
+        return Client(address, timeout=timeout_s)
+    except (OSError, TimeoutError) as e:
+        raise SchedulerError(f"{address!r}: no Dask scheduler answered within {timeout_s:g} s ({e})") from None
 
 
 class Executor(Protocol):
@@ -126,6 +210,9 @@ class DaskExecutor(_Base):
     threads_per_task:
         rayon threads inside each task (None = the ``threads`` passed to ``run_jobs``, else 1, since
         the cluster already runs one task per worker thread).
+    connect_timeout_s:
+        With ``scheduler``: seconds to wait for it to answer (:data:`CONNECT_TIMEOUT_S`); an
+        unreachable scheduler raises :class:`SchedulerError`.
     """
 
     name = "dask"
@@ -133,7 +220,8 @@ class DaskExecutor(_Base):
     _cluster: LocalCluster | None
 
     def __init__(self, scheduler: str | None = None, n_workers: int = 2, chunk_size: int | None = None, *,
-                 processes: bool = True, threads_per_task: int | None = None) -> None:
+                 processes: bool = True, threads_per_task: int | None = None,
+                 connect_timeout_s: float = CONNECT_TIMEOUT_S) -> None:
         try:
             from distributed import Client, LocalCluster
         except ImportError as e:  # pragma: no cover - depends on the environment
@@ -157,7 +245,10 @@ class DaskExecutor(_Base):
         else:
             if not isinstance(scheduler, str) or not scheduler:
                 raise ValueError(f"scheduler must be an address such as 'tcp://127.0.0.1:8786', got {scheduler!r}")
-            self.client = Client(scheduler)
+            if isinstance(connect_timeout_s, bool) or not isinstance(connect_timeout_s, (int, float)) \
+                    or not math.isfinite(connect_timeout_s) or connect_timeout_s <= 0:
+                raise ValueError(f"connect_timeout_s must be a finite number > 0 s, got {connect_timeout_s!r}")
+            self.client = _connect_client(scheduler, float(connect_timeout_s))
 
     def _live_client(self) -> Client:
         if self.client is None:

@@ -43,7 +43,17 @@ Schema, version 1 (:data:`SCHEMA_VERSION`)::
 Versions: 0 is a file written before the ``meta`` table existed (nanoauv up to commit 3cda5e8):
 the same two tables without ``meta``. Opening one adds ``meta`` in place (it is read as is when
 the file is read-only). A file whose version is newer than :data:`SCHEMA_VERSION`, or is not a
-number, raises :class:`SchemaVersionError`; a file without the tables raises ``ValueError``.
+number, raises :class:`SchemaVersionError`; a file without the tables raises :class:`StorageError`.
+
+Errors: every problem with the file raises :class:`StorageError` (a ``ValueError``, exported as
+``nanoauv.StorageError``) whose message names the file and what went wrong: a URL or an empty
+name instead of a file path (``sqlite:///s.db`` is refused: give ``s.db``), a directory, a
+directory that cannot be created, a missing file (:class:`StorageNotFoundError`, also a
+``FileNotFoundError``), a corrupt or foreign file, a newer schema (:class:`SchemaVersionError`),
+a read-only or locked file, a duplicate row. Every SQLite call goes through one connection class
+that turns ``sqlite3.Error`` into :class:`StorageError` (the SQLite error is its ``__cause__``),
+so no raw ``sqlite3`` exception leaves this module. :meth:`StudyStore.create` creates the file's
+missing parent directories (as every nanoauv output path does).
 
 Connections use WAL mode (readers do not block the writer) and each evaluation is written in its
 own transaction, so a killed study loses at most the evaluation in flight.
@@ -55,6 +65,7 @@ import datetime as _dt
 import json
 import math
 import os
+import re
 import sqlite3
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -71,7 +82,10 @@ __all__ = [
     "SCHEMA_VERSION",
     "Evaluation",
     "SchemaVersionError",
+    "StorageError",
+    "StorageNotFoundError",
     "StudyStore",
+    "db_path",
     "jsonable",
     "read_evaluations",
     "utc_now",
@@ -85,8 +99,122 @@ _HEAD = ("study_name", "index")
 _TAIL = ("J", "g", "crashed", "crash_reason", "metrics", "started", "finished", "optimizer", "seed")
 
 
-class SchemaVersionError(ValueError):
+class StorageError(ValueError):
+    """A study database that cannot be opened, read or written; the message names the file and
+    what went wrong (the underlying ``sqlite3.Error`` or ``OSError``, if any, is ``__cause__``)."""
+
+
+class StorageNotFoundError(StorageError, FileNotFoundError):
+    """:meth:`StudyStore.open` of a file that does not exist."""
+
+
+class SchemaVersionError(StorageError):
     """The database was written by a newer nanoauv (or its version row is unreadable)."""
+
+
+#: What SQLite's messages mean for the user (matched case-insensitively, first match wins).
+_SQLITE_MEANING = (
+    ("unable to open database file", "cannot open the file (does its directory exist, and may it be written?)"),
+    ("file is not a database", "not an SQLite database (a corrupt file, or a file of another kind)"),
+    ("malformed", "the database file is corrupt"),
+    ("readonly database", "the file is read-only"),
+    ("database is locked", "the file stayed locked by another process"),
+    ("disk i/o error", "disk I/O error"),
+    ("database or disk is full", "the disk is full"),
+    ("unique constraint failed", "the row exists already"),
+)
+
+
+def _sqlite_error(path: str, e: sqlite3.Error) -> StorageError:
+    text = str(e)
+    meaning = next((m for needle, m in _SQLITE_MEANING if needle in text.lower()), None)
+    detail = f"{meaning} [sqlite: {text}]" if meaning else f"sqlite: {text}"
+    return StorageError(f"study database {path}: {detail}")
+
+
+class _Cursor(sqlite3.Cursor):
+    """A cursor of :class:`_Connection`: SQLite errors become :class:`StorageError`."""
+
+    def _fail(self, e: sqlite3.Error) -> StorageError:
+        return _sqlite_error(getattr(self.connection, "db_path", "?"), e)
+
+    def execute(self, sql: str, parameters: Any = (), /) -> _Cursor:
+        try:
+            super().execute(sql, parameters)
+        except sqlite3.Error as e:
+            raise self._fail(e) from e
+        return self
+
+    def fetchone(self) -> Any:
+        try:
+            return super().fetchone()
+        except sqlite3.Error as e:
+            raise self._fail(e) from e
+
+    def fetchall(self) -> list[Any]:
+        try:
+            return super().fetchall()
+        except sqlite3.Error as e:
+            raise self._fail(e) from e
+
+    def fetchmany(self, size: int | None = 1) -> list[Any]:
+        try:
+            return super().fetchmany(size)
+        except sqlite3.Error as e:
+            raise self._fail(e) from e
+
+    def __next__(self) -> Any:
+        try:
+            return super().__next__()
+        except sqlite3.Error as e:
+            raise self._fail(e) from e
+
+
+class _Connection(sqlite3.Connection):
+    """The one kind of connection this module opens: every statement runs on a :class:`_Cursor`,
+    so every SQLite error is a :class:`StorageError` naming the file."""
+
+    db_path = "?"
+
+    def execute(self, sql: str, parameters: Any = (), /) -> _Cursor:
+        return self.cursor(_Cursor).execute(sql, parameters)
+
+    def commit(self) -> None:
+        try:
+            super().commit()
+        except sqlite3.Error as e:
+            raise _sqlite_error(self.db_path, e) from e
+
+
+def _is_read_only(e: StorageError) -> bool:
+    return isinstance(e.__cause__, sqlite3.OperationalError) and "readonly" in str(e.__cause__).lower()
+
+
+_URL = re.compile(r"^([A-Za-z][A-Za-z0-9+.-]+)://(.*)$")
+
+
+def db_path(db: Any) -> str:
+    """The file path of a study database argument (``str`` or ``os.PathLike``).
+
+    Raises :class:`StorageError` for what is not a file path: an empty name, ``":memory:"``, a
+    URL (``sqlite:///s.db``; give ``s.db``) or an existing directory.
+    """
+    if not isinstance(db, (str, os.PathLike)):
+        raise StorageError(f"db must be a file path (str or os.PathLike), got {type(db).__name__} {db!r}")
+    p = os.fspath(db)
+    p = os.fsdecode(p) if isinstance(p, bytes) else p
+    if not p.strip():
+        raise StorageError("db must be a file path, got an empty name")
+    if p == ":memory:":
+        raise StorageError("db must be a file path; ':memory:' would lose the study when the connection closes")
+    m = _URL.match(p)
+    if m:
+        rest = m.group(2)
+        hint = f" (here: {rest[1:]})" if m.group(1).lower().startswith("sqlite") and rest.startswith("/") else ""
+        raise StorageError(f"db {p!r} is a URL; give the database's file path instead{hint}")
+    if Path(p).is_dir():
+        raise StorageError(f"study database {p} is a directory; give a file path (e.g. {os.path.join(p, 'study.db')})")
+    return p
 
 
 def utc_now() -> str:
@@ -147,19 +275,37 @@ class StudyStore:
     # ------------------------------------------------------------------ opening
     @staticmethod
     def _connect(path: str) -> sqlite3.Connection:
-        con = sqlite3.connect(path, timeout=60.0, isolation_level=None)
         try:
-            con.execute("PRAGMA journal_mode=WAL")
-        except sqlite3.OperationalError:  # a read-only file keeps its journal mode
-            pass
-        con.execute("PRAGMA synchronous=NORMAL")
+            con = sqlite3.connect(path, timeout=60.0, isolation_level=None, factory=_Connection)
+        except sqlite3.Error as e:
+            raise _sqlite_error(path, e) from e
+        assert isinstance(con, _Connection)
+        con.db_path = path
+        try:
+            try:
+                con.execute("PRAGMA journal_mode=WAL")
+            except StorageError as e:  # a read-only file keeps its journal mode
+                if not _is_read_only(e):
+                    raise
+            con.execute("PRAGMA synchronous=NORMAL")
+        except BaseException:
+            con.close()
+            raise
         return con
 
     @classmethod
     def create(cls, path: str | os.PathLike[str], dim: int = 5) -> StudyStore:
         """Open ``path`` for writing studies of dimension ``dim``, creating the file, the tables and
         the parameter columns it lacks (a version-0 file is migrated)."""
-        p = os.fspath(path)
+        p = db_path(path)
+        parent = Path(p).parent
+        if parent.exists() and not parent.is_dir():
+            raise StorageError(f"study database {p}: {parent} is not a directory")
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise StorageError(f"study database {p}: cannot create its directory {parent} "
+                               f"({e.strerror or e})") from e
         con = cls._connect(p)
         try:
             cls._stored_version(con, p, allow_empty=True)  # refuses a newer or foreign file
@@ -195,11 +341,11 @@ class StudyStore:
 
     @classmethod
     def open(cls, path: str | os.PathLike[str]) -> StudyStore:
-        """Open an existing study database (``FileNotFoundError`` if there is none); a version-0
-        file is migrated in place, or read as is when it is read-only."""
-        p = os.fspath(path)
+        """Open an existing study database (:class:`StorageNotFoundError`, a ``FileNotFoundError``,
+        if there is none); a version-0 file is migrated in place, or read as is when it is read-only."""
+        p = db_path(path)
         if not Path(p).is_file():
-            raise FileNotFoundError(f"study database not found: {p}")
+            raise StorageNotFoundError(f"study database not found: {p}")
         con = cls._connect(p)
         try:
             version = cls._stored_version(con, p, allow_empty=False)
@@ -234,8 +380,8 @@ class StudyStore:
         required = {"studies", "evaluations"}
         if required <= tables or (allow_empty and (not tables or tables < required)):
             return 0
-        raise ValueError(f"{path}: not a nanoauv study database (tables {sorted(tables)}; expected `studies` and "
-                         "`evaluations`, see nanoauv.storage)")
+        raise StorageError(f"{path}: not a nanoauv study database (tables {sorted(tables)}; expected `studies` and "
+                           "`evaluations`, see nanoauv.storage)")
 
     @staticmethod
     def _check_columns(con: sqlite3.Connection, path: str) -> None:
@@ -243,8 +389,8 @@ class StudyStore:
             have = {r[1] for r in con.execute(f"PRAGMA table_info({table})")}
             missing = [c for c in need if c not in have]
             if missing:
-                raise ValueError(f"{path}: not a nanoauv study database (table `{table}` lacks {missing}; "
-                                 "see nanoauv.storage)")
+                raise StorageError(f"{path}: not a nanoauv study database (table `{table}` lacks {missing}; "
+                                   "see nanoauv.storage)")
 
     @staticmethod
     def _migrate(con: sqlite3.Connection, version: int) -> int:
@@ -252,14 +398,18 @@ class StudyStore:
         assert version == 0
         try:
             con.execute("BEGIN IMMEDIATE")
-        except sqlite3.OperationalError:  # read-only file: version 0 reads like version 1
+        except StorageError as e:  # read-only file: version 0 reads like version 1
+            if not _is_read_only(e):
+                raise
             return version
         try:
             con.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
             con.execute("INSERT OR IGNORE INTO meta (key, value) VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
             con.execute("COMMIT")
-        except sqlite3.OperationalError:
+        except StorageError as e:
             con.execute("ROLLBACK")
+            if not _is_read_only(e):
+                raise
             return version
         return SCHEMA_VERSION
 
@@ -281,10 +431,16 @@ class StudyStore:
     def read_settings(self, study_name: str) -> dict[str, Any] | None:
         """The study's settings (None if the file has no such study)."""
         row = self._con.execute("SELECT settings FROM studies WHERE study_name = ?", (study_name,)).fetchone()
-        return None if row is None else dict(json.loads(row[0]))
+        if row is None:
+            return None
+        try:
+            return dict(json.loads(row[0]))
+        except (TypeError, ValueError) as e:
+            raise StorageError(f"study database {self.path}: the settings of study {study_name!r} are not a "
+                               f"JSON object ({e})") from e
 
     def write_settings(self, study_name: str, settings: Mapping[str, Any], created: str | None = None) -> None:
-        """Register a new study (``sqlite3.IntegrityError`` if the name exists)."""
+        """Register a new study (:class:`StorageError` if the name exists)."""
         self._con.execute(
             "INSERT INTO studies (study_name, settings, created) VALUES (?, ?, ?)",
             (study_name, json.dumps(jsonable(settings), sort_keys=True), created or utc_now()),
