@@ -7,7 +7,7 @@ import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 import numpy as np
 import pandas as pd
@@ -83,7 +83,7 @@ def _frame(table: tuple[np.ndarray, list[str]], name: str) -> pd.DataFrame:
 
 
 #: The tables of a :class:`Run`, in the core's order.
-RUN_TABLES = ("truth", "reference", "imu", "mag", "depth", "usbl", "control", "estimate", "covariance")
+RUN_TABLES: Final = ("truth", "reference", "imu", "mag", "depth", "usbl", "control", "estimate", "covariance")
 
 
 @dataclass(frozen=True)

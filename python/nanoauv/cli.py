@@ -29,6 +29,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -243,37 +245,26 @@ def cmd_config(args: argparse.Namespace, settings: Settings) -> int:
 
 def cmd_simulate(args: argparse.Namespace, settings: Settings) -> int:
     from ._api import DEFAULT_OUTAGES, simulate
+    from .tables import check_format
 
+    if args.out:
+        try:
+            check_format(args.format)  # before the simulation, not after it
+        except ImportError as e:
+            raise CliError(f"--format parquet: {e}") from None
     outages = _outages_arg(args, settings, "outages", DEFAULT_OUTAGES)
     t0 = time.perf_counter()
     run = simulate(args.trajectory, navigation=args.navigation, loop=args.loop, seed=args.seed, outages=outages,
                    noise=not args.no_noise, current=not args.no_current, mismatch=not args.no_mismatch,
                    duration_s=args.duration, config=settings.config, params=args.params)
     wall = time.perf_counter() - t0
-    written = []
+    written: list[str] = []
     if args.out:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        for name in ("truth", "reference", "imu", "mag", "depth", "usbl", "control", "estimate", "covariance"):
-            df = getattr(run, name)
-            if args.format == "parquet":
-                try:
-                    target = out / f"{name}.parquet"
-                    df.to_parquet(target)
-                except ImportError as e:
-                    raise CliError(f"--format parquet needs pyarrow or fastparquet ({e})") from None
-            else:
-                target = out / f"{name}.csv"
-                df.to_csv(target, index=False)
-            written.append(str(target))
-        from .storage import jsonable
-
-        (out / "summary.json").write_text(json.dumps(jsonable({"summary": run.summary, "settings": run.settings}),
-                                                     indent=2))
-        written.append(str(out / "summary.json"))
+        written = run.save(args.out, format=args.format, every=args.log_every)
         if args.plot:
             from .plots import plot_estimation_error, plot_trajectories
 
+            out = Path(args.out)
             if args.trajectory != "static":
                 written += plot_trajectories([run], out / "trajectory", formats=("png",))
                 if args.navigation != "truth":
@@ -526,12 +517,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = argparse.ArgumentParser(prog="nanoauv", description=__doc__.split("\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    try:
-        from . import __version__
-
-        parser.add_argument("--version", action="version", version=f"nanoauv {__version__}")
-    except ImportError:  # pragma: no cover
-        pass
+    parser.add_argument("--version", action=_VersionAction,
+                        help="print the package, core and profile versions and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     p = sub.add_parser("simulate", parents=[common], help="simulate one mission, print the summary as JSON")
@@ -548,6 +535,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-mismatch", action="store_true")
     p.add_argument("--out", metavar="DIR", help="write every table (CSV or parquet) and summary.json here")
     p.add_argument("--format", choices=("csv", "parquet"), default="csv")
+    p.add_argument("--log-every", type=_positive_int, default=1, metavar="N",
+                   help="write every N-th row of each table to --out (default 1: every row)")
     p.add_argument("--plot", action="store_true", help="also write trajectory / estimation-error PNGs to --out")
     p.set_defaults(func=cmd_simulate)
 
@@ -630,27 +619,177 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _VersionAction(argparse.Action):
+    """``--version``: one line naming the package, core and profile versions (:mod:`nanoauv.versions`)."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str = argparse.SUPPRESS,
+                 default: Any = argparse.SUPPRESS, help: str | None = None) -> None:
+        super().__init__(option_strings=option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
+                 option_string: str | None = None) -> None:
+        from .versions import version_text
+
+        print(version_text())
+        parser.exit(0)
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse's usage errors as one line on stderr (exit 2), pointing at ``--help``."""
+
+    def error(self, message: str) -> Any:
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
+
+
+def _parsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    """Every subcommand's parser by name."""
+    out: dict[str, argparse.ArgumentParser] = {}
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            out.update(action.choices)
+    return out
+
+
+def _one_line_errors(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    for p in (parser, *_parsers(parser).values()):
+        p.__class__ = _OneLineParser
+    return parser
+
+
+_EXECUTOR_FREE = {"simulate": "simulate runs one mission in this process",
+                  "config": "config runs no simulation"}
+
+
+def _check_args(args: argparse.Namespace, sub: argparse.ArgumentParser) -> None:
+    """Refuse options that would do nothing, contradict each other or are empty (one line, exit 2).
+
+    ``--no-progress`` is accepted by every command (a command without progress bars has none to hide).
+    """
+    def given(dest: str) -> bool:
+        return getattr(args, dest, None) != sub.get_default(dest)
+
+    cmd = args.command
+    if cmd in _EXECUTOR_FREE:
+        for opt, dest in (("--executor dask", "executor"), ("--scheduler", "scheduler"), ("--workers", "workers")):
+            if given(dest):
+                raise CliError(f"{opt} does nothing here: {_EXECUTOR_FREE[cmd]}")
+    if args.scheduler is not None:
+        if args.executor != "dask":
+            raise CliError("--scheduler needs --executor dask")
+        if not args.scheduler.strip():
+            raise CliError("--scheduler must be an address such as tcp://127.0.0.1:8786, got ''")
+        if args.workers is not None:
+            raise CliError("--workers sets the size of a local Dask cluster; with --scheduler the running "
+                           "cluster's workers are used")
+    if getattr(args, "outage", None) and getattr(args, "no_outages", False):
+        raise CliError("--outage and --no-outages contradict each other; give one")
+    if getattr(args, "study_name", None) is not None and not args.study_name.strip():
+        raise CliError("--study-name must not be empty (omit it for the default name)")
+    for opt, dest in (("--duration", "duration"), ("--allan-duration", "allan_duration")):
+        v = getattr(args, dest, None)
+        if v is not None and not (math.isfinite(v) and v > 0):
+            raise CliError(f"{opt} must be a finite number of seconds > 0, got {v}")
+    if cmd == "simulate" and not args.out:
+        for opt, dest in (("--plot", "plot"), ("--format", "format"), ("--log-every", "log_every")):
+            if given(dest):
+                raise CliError(f"{opt} does nothing without --out DIR")
+    if cmd == "report" and args.no_simulate:
+        for opt, dest in (("--workers", "workers"), ("--executor dask", "executor"), ("--outage", "outage"),
+                          ("--no-outages", "no_outages"), ("--allan-duration", "allan_duration")):
+            if given(dest):
+                raise CliError(f"{opt} does nothing with --no-simulate (it only affects the simulations)")
+    if cmd == "montecarlo":
+        if args.allow_missing and not args.db:
+            raise CliError("--allow-missing does nothing without --db")
+        if given("formats") and not args.figure:
+            raise CliError("--formats does nothing without --figure PATH")
+    if cmd == "compare" and args.no_montecarlo and args.n_seeds is not None:
+        raise CliError("--n-seeds does nothing with --no-montecarlo")
+    from .tables import check_output
+
+    for opt, is_dir in _OUTPUTS.get(cmd, ()):  # every output: checked before the work, parents created
+        value = getattr(args, opt.lstrip("-").replace("-", "_"), None)
+        if value is not None:
+            if opt == "--figure" and Path(value).suffix[1:] not in args.formats:
+                value = f"{value}.{args.formats[0]}"  # a stem: the files are FIGURE.png etc.
+            check_output(value, directory=is_dir, name=opt)
+
+
+#: Each command's output options: (option, is a directory).
+_OUTPUTS = {"simulate": (("--out", True),), "evaluate": (("--out", False),), "tune": (("--db", False),),
+            "montecarlo": (("--out", False), ("--figure", False)), "report": (("--out", True),),
+            "compare": (("--out", True),), "ablation": (("--out", True),)}
+
+
+def _message(e: BaseException) -> str:
+    """The one-line text of a user error."""
+    if isinstance(e, FileExistsError) and e.filename is not None:  # mkdir over a file
+        text = f"{e.filename}: exists and is not a directory"
+    elif isinstance(e, OSError) and e.strerror and e.filename is not None:
+        text = f"{e.filename}: {e.strerror}"
+    else:
+        text = str(e) or type(e).__name__
+    return " ".join(text.split())
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null, so that the interpreter's final flush into a closed pipe is silent."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):  # stdout is not a file descriptor (captured): nothing to flush
+        pass
+
+
+#: The exit code when the reader of stdout went away (``nanoauv simulate | head``): 128 + SIGPIPE,
+#: as a process killed by SIGPIPE reports, without a message.
+EXIT_BROKEN_PIPE = 141
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    """The ``nanoauv`` command: 0 on success, 2 for a user error (one line on stderr, never a
+    traceback), 1 for a missing optional dependency, 130 on Ctrl-C, :data:`EXIT_BROKEN_PIPE` (141)
+    when the reader of stdout closed the pipe (quietly)."""
+    try:
+        code = _main(argv)
+        sys.stdout.flush()  # a closed pipe fails here, not in the interpreter's exit
+        return code
+    except BrokenPipeError:
+        _quiet_stdout()
+        return EXIT_BROKEN_PIPE
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    from .executors import SchedulerError
+
+    parser = _one_line_errors(build_parser())
     try:
         args = parser.parse_args(argv)
-    except SystemExit as e:  # argparse: --help (0) or a usage error (2)
+    except SystemExit as e:  # argparse: --help / --version (0) or a usage error (2)
         return int(e.code) if isinstance(e.code, int) else 2
     try:
-        if args.scheduler is not None and args.executor != "dask":
-            raise CliError("--scheduler needs --executor dask")
+        _check_args(args, _parsers(parser)[args.command])
         settings = load_settings(args.config, args.profile)
         return int(args.func(args, settings) or 0)
-    except (FileNotFoundError, ValueError) as e:  # includes nanoauv.ConfigError
-        msg = " ".join(str(e).split())
-        print(f"nanoauv {args.command}: error: {msg}", file=sys.stderr)
+    except BrokenPipeError:
+        raise
+    except SchedulerError as e:
+        _fail(args.command, f"--scheduler {_message(e)}")
+        return 2
+    except (OSError, ValueError) as e:  # includes nanoauv.ConfigError and nanoauv.StorageError
+        _fail(args.command, _message(e))
         return 2
     except ImportError as e:
-        print(f"nanoauv {args.command}: error: {' '.join(str(e).split())}", file=sys.stderr)
+        _fail(args.command, _message(e))
         return 1
     except KeyboardInterrupt:
         print("nanoauv: interrupted", file=sys.stderr)
         return 130
+
+
+def _fail(command: str, message: str) -> None:
+    print(f"nanoauv {command}: error: {message}", file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -36,6 +36,8 @@ EXECUTORS = ("inprocess", "dask")
 CONNECT_TIMEOUT_S = 10.0
 _DEFAULT_PORT = 8786  # distributed's scheduler port
 
+_E = TypeVar("_E", bound="_Base")
+
 
 class SchedulerError(ConnectionError):
     """No Dask scheduler at the given address (not an address, unknown host, connection refused,

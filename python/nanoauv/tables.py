@@ -38,6 +38,7 @@ __all__ = [
     "split_header",
     "check_every",
     "check_format",
+    "check_output",
     "write_table",
     "read_table",
 ]
@@ -94,6 +95,33 @@ def check_format(format: Any) -> str:
         if not any(importlib.util.find_spec(m) is not None for m in ("pyarrow", "fastparquet")):
             raise ImportError("the parquet format needs pyarrow or fastparquet (pip install pyarrow)")
     return str(format)
+
+
+def check_output(path: str | os.PathLike[str], *, directory: bool = False, name: str = "path") -> Path:
+    """Check before any work that ``path`` can be written: the file (``directory=False``) or
+    directory, and the missing parent directories that every nanoauv output creates.
+
+    Raises ``ValueError`` naming ``name`` if ``path`` is empty, if a file is expected and
+    ``path`` is a directory (or the reverse), if an existing ancestor is not a directory, or if
+    the nearest existing ancestor cannot be written.
+    """
+    s = os.fspath(path)
+    if not str(s).strip():
+        raise ValueError(f"{name} must be a path, got an empty name")
+    p = Path(s)
+    if p.exists():
+        if directory and not p.is_dir():
+            raise ValueError(f"{name} {s}: is a file, not a directory")
+        if not directory and p.is_dir():
+            raise ValueError(f"{name} {s}: is a directory; give a file name")
+    anc = p if directory and p.is_dir() else p.parent
+    while not anc.exists() and anc != anc.parent:
+        anc = anc.parent
+    if anc.exists() and not anc.is_dir():
+        raise ValueError(f"{name} {s}: {anc} is not a directory")
+    if anc.exists() and not os.access(anc, os.W_OK | os.X_OK):
+        raise ValueError(f"{name} {s}: {anc} is not writable")
+    return p
 
 
 def write_table(df: pd.DataFrame, path: str | os.PathLike[str], *, format: str = "csv", every: int = 1) -> Path:
