@@ -8,6 +8,7 @@ Each CLI case runs ``python -m nanoauv.cli`` in a real subprocess and fails befo
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import socket
 import sqlite3
@@ -18,12 +19,17 @@ from pathlib import Path
 import pytest
 
 import nanoauv
-from nanoauv.cli import EXIT_BROKEN_PIPE
-from nanoauv.storage import SchemaVersionError, StorageError, StorageNotFoundError, StudyStore, read_evaluations
-
 from conftest import write_study_db
+from nanoauv.cli import EXIT_BROKEN_PIPE
+from nanoauv.storage import (
+    SchemaVersionError,
+    StorageError,
+    StorageNotFoundError,
+    StudyStore,
+    read_evaluations,
+)
 
-HAVE_PARQUET = any(__import__("importlib").util.find_spec(m) for m in ("pyarrow", "fastparquet"))
+HAVE_PARQUET = any(importlib.util.find_spec(m) for m in ("pyarrow", "fastparquet"))
 TUNE = ("tune", "--filter", "sins", "--loop", "open", "--optimizer", "random", "--budget", "1",
         "--trajectories", "spiral", "--no-progress")
 EVAL = ("evaluate", "--filter", "sins", "--loop", "open", "--trajectories", "spiral", "--seeds", "0", "--no-progress")

@@ -67,7 +67,7 @@ def test_simulate_prints_summary_and_writes_tables(tmp_path):
     assert out["summary"]["max_tracking_error_m"] == pytest.approx(ref["max_tracking_error_m"], rel=1e-12)
     assert out["settings"]["navigation"] == "sins"
     truth = pd.read_csv(tmp_path / "run" / "truth.csv")
-    assert list(truth.columns[:4]) == ["t", "n", "e", "d"] and len(truth) > 1000
+    assert list(truth.columns[:4]) == ["t [s]", "n [m]", "e [m]", "d [m]"] and len(truth) > 1000
     assert json.loads((tmp_path / "run" / "summary.json").read_text())["settings"]["seed"] == 3
 
 
@@ -118,7 +118,9 @@ def test_bad_arguments_exit_2(tmp_path):
     assert r.returncode == 2 and "|a| <= 10" in r.stderr
     r = cli("simulate", "static")  # no --duration: the library's ValueError
     assert r.returncode == 2 and "duration_s" in r.stderr
-    r = cli("simulate", "--scheduler", "tcp://127.0.0.1:1")
+    r = cli("simulate", "--scheduler", "tcp://127.0.0.1:1")  # simulate runs in this process
+    assert r.returncode == 2 and "--scheduler does nothing" in r.stderr
+    r = cli("evaluate", "--filter", "sins", "--loop", "open", "--scheduler", "tcp://127.0.0.1:1")
     assert r.returncode == 2 and "--executor dask" in r.stderr
 
 

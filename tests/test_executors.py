@@ -103,3 +103,12 @@ def test_get_executor_and_bad_arguments():
         InProcessExecutor(threads=0)
     with pytest.raises(ValueError, match="chunk_size"):
         DaskExecutor(n_workers=1, chunk_size=0)
+
+
+def test_dask_executor_joins_a_running_scheduler(dask_ex, reference):
+    """scheduler= connects to a running cluster (after checking that a Dask scheduler answers)."""
+    address = dask_ex.client.scheduler.address
+    with DaskExecutor(scheduler=address, chunk_size=1) as ex:
+        assert ex._cluster is None
+        df = nanoauv.evaluate(PARAMS, executor=ex, **KW)
+    pd.testing.assert_frame_equal(df, reference)

@@ -29,8 +29,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
-import os
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -41,6 +39,17 @@ import numpy as np
 import pandas as pd
 
 from . import _core
+from ._cli_checks import (
+    EXIT_BROKEN_PIPE,
+    CliError,
+    VersionAction,
+    check_args,
+    fail,
+    message,
+    one_line_errors,
+    parsers,
+    quiet_stdout,
+)
 
 __all__ = ["main", "build_parser", "load_settings", "Settings", "CliError"]
 
@@ -52,8 +61,6 @@ else:  # pragma: no cover
 _TRAJECTORIES = tuple(_core.trajectory_names())
 _OPTIMIZERS = ("bo", "pso", "random")
 
-class CliError(ValueError):
-    """A usage error reported as one line with exit code 2."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -517,7 +524,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = argparse.ArgumentParser(prog="nanoauv", description=__doc__.split("\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--version", action=_VersionAction,
+    parser.add_argument("--version", action=VersionAction,
                         help="print the package, core and profile versions and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
@@ -619,134 +626,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-class _VersionAction(argparse.Action):
-    """``--version``: one line naming the package, core and profile versions (:mod:`nanoauv.versions`)."""
-
-    def __init__(self, option_strings: Sequence[str], dest: str = argparse.SUPPRESS,
-                 default: Any = argparse.SUPPRESS, help: str | None = None) -> None:
-        super().__init__(option_strings=option_strings, dest=dest, default=default, nargs=0, help=help)
-
-    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
-                 option_string: str | None = None) -> None:
-        from .versions import version_text
-
-        print(version_text())
-        parser.exit(0)
-
-
-class _OneLineParser(argparse.ArgumentParser):
-    """argparse's usage errors as one line on stderr (exit 2), pointing at ``--help``."""
-
-    def error(self, message: str) -> Any:
-        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
-
-
-def _parsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
-    """Every subcommand's parser by name."""
-    out: dict[str, argparse.ArgumentParser] = {}
-    for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            out.update(action.choices)
-    return out
-
-
-def _one_line_errors(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    for p in (parser, *_parsers(parser).values()):
-        p.__class__ = _OneLineParser
-    return parser
-
-
-_EXECUTOR_FREE = {"simulate": "simulate runs one mission in this process",
-                  "config": "config runs no simulation"}
-
-
-def _check_args(args: argparse.Namespace, sub: argparse.ArgumentParser) -> None:
-    """Refuse options that would do nothing, contradict each other or are empty (one line, exit 2).
-
-    ``--no-progress`` is accepted by every command (a command without progress bars has none to hide).
-    """
-    def given(dest: str) -> bool:
-        return getattr(args, dest, None) != sub.get_default(dest)
-
-    cmd = args.command
-    if cmd in _EXECUTOR_FREE:
-        for opt, dest in (("--executor dask", "executor"), ("--scheduler", "scheduler"), ("--workers", "workers")):
-            if given(dest):
-                raise CliError(f"{opt} does nothing here: {_EXECUTOR_FREE[cmd]}")
-    if args.scheduler is not None:
-        if args.executor != "dask":
-            raise CliError("--scheduler needs --executor dask")
-        if not args.scheduler.strip():
-            raise CliError("--scheduler must be an address such as tcp://127.0.0.1:8786, got ''")
-        if args.workers is not None:
-            raise CliError("--workers sets the size of a local Dask cluster; with --scheduler the running "
-                           "cluster's workers are used")
-    if getattr(args, "outage", None) and getattr(args, "no_outages", False):
-        raise CliError("--outage and --no-outages contradict each other; give one")
-    if getattr(args, "study_name", None) is not None and not args.study_name.strip():
-        raise CliError("--study-name must not be empty (omit it for the default name)")
-    for opt, dest in (("--duration", "duration"), ("--allan-duration", "allan_duration")):
-        v = getattr(args, dest, None)
-        if v is not None and not (math.isfinite(v) and v > 0):
-            raise CliError(f"{opt} must be a finite number of seconds > 0, got {v}")
-    if cmd == "simulate" and not args.out:
-        for opt, dest in (("--plot", "plot"), ("--format", "format"), ("--log-every", "log_every")):
-            if given(dest):
-                raise CliError(f"{opt} does nothing without --out DIR")
-    if cmd == "report" and args.no_simulate:
-        for opt, dest in (("--workers", "workers"), ("--executor dask", "executor"), ("--outage", "outage"),
-                          ("--no-outages", "no_outages"), ("--allan-duration", "allan_duration")):
-            if given(dest):
-                raise CliError(f"{opt} does nothing with --no-simulate (it only affects the simulations)")
-    if cmd == "montecarlo":
-        if args.allow_missing and not args.db:
-            raise CliError("--allow-missing does nothing without --db")
-        if given("formats") and not args.figure:
-            raise CliError("--formats does nothing without --figure PATH")
-    if cmd == "compare" and args.no_montecarlo and args.n_seeds is not None:
-        raise CliError("--n-seeds does nothing with --no-montecarlo")
-    from .tables import check_output
-
-    for opt, is_dir in _OUTPUTS.get(cmd, ()):  # every output: checked before the work, parents created
-        value = getattr(args, opt.lstrip("-").replace("-", "_"), None)
-        if value is not None:
-            if opt == "--figure" and Path(value).suffix[1:] not in args.formats:
-                value = f"{value}.{args.formats[0]}"  # a stem: the files are FIGURE.png etc.
-            check_output(value, directory=is_dir, name=opt)
-
-
-#: Each command's output options: (option, is a directory).
-_OUTPUTS = {"simulate": (("--out", True),), "evaluate": (("--out", False),), "tune": (("--db", False),),
-            "montecarlo": (("--out", False), ("--figure", False)), "report": (("--out", True),),
-            "compare": (("--out", True),), "ablation": (("--out", True),)}
-
-
-def _message(e: BaseException) -> str:
-    """The one-line text of a user error."""
-    if isinstance(e, FileExistsError) and e.filename is not None:  # mkdir over a file
-        text = f"{e.filename}: exists and is not a directory"
-    elif isinstance(e, OSError) and e.strerror and e.filename is not None:
-        text = f"{e.filename}: {e.strerror}"
-    else:
-        text = str(e) or type(e).__name__
-    return " ".join(text.split())
-
-
-def _quiet_stdout() -> None:
-    """Point stdout at /dev/null, so that the interpreter's final flush into a closed pipe is silent."""
-    try:
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        os.close(devnull)
-    except (OSError, ValueError):  # stdout is not a file descriptor (captured): nothing to flush
-        pass
-
-
-#: The exit code when the reader of stdout went away (``nanoauv simulate | head``): 128 + SIGPIPE,
-#: as a process killed by SIGPIPE reports, without a message.
-EXIT_BROKEN_PIPE = 141
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """The ``nanoauv`` command: 0 on success, 2 for a user error (one line on stderr, never a
     traceback), 1 for a missing optional dependency, 130 on Ctrl-C, :data:`EXIT_BROKEN_PIPE` (141)
@@ -756,40 +635,36 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout.flush()  # a closed pipe fails here, not in the interpreter's exit
         return code
     except BrokenPipeError:
-        _quiet_stdout()
+        quiet_stdout()
         return EXIT_BROKEN_PIPE
 
 
 def _main(argv: Sequence[str] | None) -> int:
     from .executors import SchedulerError
 
-    parser = _one_line_errors(build_parser())
+    parser = one_line_errors(build_parser())
     try:
         args = parser.parse_args(argv)
     except SystemExit as e:  # argparse: --help / --version (0) or a usage error (2)
         return int(e.code) if isinstance(e.code, int) else 2
     try:
-        _check_args(args, _parsers(parser)[args.command])
+        check_args(args, parsers(parser)[args.command])
         settings = load_settings(args.config, args.profile)
         return int(args.func(args, settings) or 0)
     except BrokenPipeError:
         raise
     except SchedulerError as e:
-        _fail(args.command, f"--scheduler {_message(e)}")
+        fail(args.command, f"--scheduler {message(e)}")
         return 2
     except (OSError, ValueError) as e:  # includes nanoauv.ConfigError and nanoauv.StorageError
-        _fail(args.command, _message(e))
+        fail(args.command, message(e))
         return 2
     except ImportError as e:
-        _fail(args.command, _message(e))
+        fail(args.command, message(e))
         return 1
     except KeyboardInterrupt:
         print("nanoauv: interrupted", file=sys.stderr)
         return 130
-
-
-def _fail(command: str, message: str) -> None:
-    print(f"nanoauv {command}: error: {message}", file=sys.stderr)
 
 
 if __name__ == "__main__":
