@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from pathlib import Path
+from typing import Any, Final
 
 import numpy as np
 import pandas as pd
 
 from . import _core
 from .config import ConfigLike, as_config, as_config_json
+from .tables import summary_units, with_units
 
 __all__ = [
     "Run",
@@ -74,48 +77,16 @@ def _params_matrix(params: Any, name: str = "params") -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
-#: Units of the columns of the tables this module returns (beside the core's summary columns).
-_UNITS = {"param_index": "1", "trajectory": "-", "seed": "1", **{f"a{k}": "1" for k in range(1, 6)},
-          "J": "m", "g": "deg", "J_uncensored": "m", "g_uncensored": "deg", "goals_reached": "1", "runs": "1"}
+def _frame(table: tuple[np.ndarray, list[str]], name: str) -> pd.DataFrame:
+    """One of simulate's tables as a DataFrame with ``attrs["units"]`` (the core's units)."""
+    from .tables import TABLE_UNITS
 
-
-def summary_units() -> dict[str, str]:
-    """Unit of every per-run summary column (``RunSummary::COLUMNS`` of the core), in table order.
-
-    Returns
-    -------
-    dict
-        Column name → unit (SI; ``deg`` for angles in degrees, ``1`` for counts, ``-`` for flags
-        and names).
-    """
-    return dict(_core.summary_units())
-
-
-def unit_of(column: str) -> str:
-    """The unit of a column of the tables of :func:`evaluate`, :func:`aggregate_objective`,
-    :func:`nanoauv.monte_carlo` and a study history, from its name."""
-    if column in _UNITS:
-        return _UNITS[column]
-    summary = summary_units()
-    for name, unit in summary.items():
-        if column == name or column.endswith("_" + name):  # per-mission detail columns
-            return unit
-    for suffix, unit in (("_m", "m"), ("_s", "s"), ("_deg", "deg")):
-        if column.endswith(suffix):
-            return unit
-    return "-"
-
-
-def with_units(df: pd.DataFrame, units: dict[str, str] | None = None) -> pd.DataFrame:
-    """``df`` with ``df.attrs["units"]`` = the unit of every column (``units`` first, else :func:`unit_of`)."""
-    units = units or {}
-    df.attrs["units"] = {c: units.get(c, unit_of(c)) for c in df.columns}
-    return df
-
-
-def _frame(table: tuple[np.ndarray, list[str]]) -> pd.DataFrame:
     arr, cols = table
-    return pd.DataFrame(np.asarray(arr), columns=list(cols))
+    return with_units(pd.DataFrame(np.asarray(arr), columns=list(cols)), TABLE_UNITS[name])
+
+
+#: The tables of a :class:`Run`, in the core's order.
+RUN_TABLES: Final = ("truth", "reference", "imu", "mag", "depth", "usbl", "control", "estimate", "covariance")
 
 
 @dataclass(frozen=True)
@@ -176,6 +147,31 @@ class Run:
     covariance: pd.DataFrame
     summary: dict[str, Any]
     settings: dict[str, Any] = field(default_factory=dict)
+
+    def save(self, directory: str | os.PathLike[str], *, format: str = "csv", every: int = 1) -> list[str]:
+        """Write every table and ``summary.json`` (summary and settings) into ``directory``
+        (created if missing); returns the paths written.
+
+        Each table is one file, ``truth.csv`` etc. (or ``.parquet``), with the unit in each column
+        header (``n [m]``) and floats to nine significant digits; ``every`` keeps every N-th row of
+        each table (rows 0, N, 2N, ...). See :mod:`nanoauv.tables`, whose
+        :func:`~nanoauv.tables.read_table` reads a file back.
+        """
+        import json
+
+        from .storage import jsonable
+        from .tables import check_every, check_format, write_table
+
+        format = check_format(format)
+        every = check_every(every)
+        out = Path(directory)
+        out.mkdir(parents=True, exist_ok=True)
+        written = [str(write_table(getattr(self, name), out / f"{name}.{format}", format=format, every=every))
+                   for name in RUN_TABLES]
+        summary = out / "summary.json"
+        summary.write_text(json.dumps(jsonable({"summary": self.summary, "settings": self.settings,
+                                                "log_every": every}), indent=2))
+        return [*written, str(summary)]
 
     def __repr__(self) -> str:
         s = self.summary
@@ -301,7 +297,7 @@ def simulate(
             raise ValueError("trajectory waypoints must be finite (no NaN or infinity)")
         out = _core.simulate(waypoints=np.ascontiguousarray(w), **kwargs)
         tname = "custom"
-    tables = {k: _frame(out[k]) for k in ("truth", "reference", "imu", "mag", "depth", "usbl", "control", "estimate", "covariance")}
+    tables = {k: _frame(out[k], k) for k in RUN_TABLES}
     return Run(
         **tables,
         summary=dict(out["summary"]),

@@ -39,10 +39,20 @@ import numpy as np
 import pandas as pd
 
 from . import _core
+from ._cli_checks import (
+    EXIT_BROKEN_PIPE,
+    CliError,
+    VersionAction,
+    check_args,
+    fail,
+    message,
+    one_line_errors,
+    parsers,
+    quiet_stdout,
+)
+from .settings import _OPTIMIZERS, _TRAJECTORIES, Settings, cli_tables_toml, load_settings
 
 __all__ = ["main", "build_parser", "load_settings", "Settings", "CliError"]
-
-from .settings import _OPTIMIZERS, _TRAJECTORIES, CliError, Settings, cli_tables_toml, load_settings
 
 # --------------------------------------------------------------------------------------------
 # helpers
@@ -113,37 +123,26 @@ def cmd_config(args: argparse.Namespace, settings: Settings) -> int:
 
 def cmd_simulate(args: argparse.Namespace, settings: Settings) -> int:
     from ._api import DEFAULT_OUTAGES, simulate
+    from .tables import check_format
 
+    if args.out:
+        try:
+            check_format(args.format)  # before the simulation, not after it
+        except ImportError as e:
+            raise CliError(f"--format parquet: {e}") from None
     outages = _outages_arg(args, settings, "outages", DEFAULT_OUTAGES)
     t0 = time.perf_counter()
     run = simulate(args.trajectory, navigation=args.navigation, loop=args.loop, seed=args.seed, outages=outages,
                    noise=not args.no_noise, current=not args.no_current, mismatch=not args.no_mismatch,
                    duration_s=args.duration, config=settings.config, params=args.params)
     wall = time.perf_counter() - t0
-    written = []
+    written: list[str] = []
     if args.out:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        for name in ("truth", "reference", "imu", "mag", "depth", "usbl", "control", "estimate", "covariance"):
-            df = getattr(run, name)
-            if args.format == "parquet":
-                try:
-                    target = out / f"{name}.parquet"
-                    df.to_parquet(target)
-                except ImportError as e:
-                    raise CliError(f"--format parquet needs pyarrow or fastparquet ({e})") from None
-            else:
-                target = out / f"{name}.csv"
-                df.to_csv(target, index=False)
-            written.append(str(target))
-        from .storage import jsonable
-
-        (out / "summary.json").write_text(json.dumps(jsonable({"summary": run.summary, "settings": run.settings}),
-                                                     indent=2))
-        written.append(str(out / "summary.json"))
+        written = run.save(args.out, format=args.format, every=args.log_every)
         if args.plot:
             from .plots import plot_estimation_error, plot_trajectories, profile_label, save_figure
 
+            out = Path(args.out)
             if args.trajectory != "static":
                 profile = profile_label(settings.config)
                 written += save_figure(plot_trajectories([run], profile=profile), out / "trajectory", "png")
@@ -422,13 +421,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    help="figure formats")
     parser = argparse.ArgumentParser(prog="nanoauv", description=__doc__.split("\n")[0],
                                      formatter_class=_HelpFormatter)
-    try:
-        from . import __version__
-
-        parser.add_argument("--version", action="version", version=f"nanoauv {__version__}",
-                            help="print the version and exit")
-    except ImportError:  # pragma: no cover
-        pass
+    parser.add_argument("--version", action=VersionAction,
+                        help="print the package, core and profile versions and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     def add(name: str, text: str) -> argparse.ArgumentParser:
@@ -454,6 +448,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-mismatch", action="store_true", help="truth model = the filter's nominal model")
     p.add_argument("--out", metavar="DIR", help="write every table (CSV or parquet) and summary.json here (default: print the summary only)")
     p.add_argument("--format", choices=("csv", "parquet"), default="csv", help="table file format for --out")
+    p.add_argument("--log-every", type=_positive_int, default=1, metavar="N",
+                   help="write every N-th row of each table to --out (default 1: every row)")
     p.add_argument("--plot", action="store_true", help="also write trajectory / estimation-error PNGs to --out")
     p.set_defaults(func=cmd_simulate)
 
@@ -549,22 +545,40 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    """The ``nanoauv`` command: 0 on success, 2 for a user error (one line on stderr, never a
+    traceback), 1 for a missing optional dependency, 130 on Ctrl-C, :data:`EXIT_BROKEN_PIPE` (141)
+    when the reader of stdout closed the pipe (quietly)."""
+    try:
+        code = _main(argv)
+        sys.stdout.flush()  # a closed pipe fails here, not in the interpreter's exit
+        return code
+    except BrokenPipeError:
+        quiet_stdout()
+        return EXIT_BROKEN_PIPE
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    from .executors import SchedulerError
+
+    parser = one_line_errors(build_parser())
     try:
         args = parser.parse_args(argv)
-    except SystemExit as e:  # argparse: --help (0) or a usage error (2)
+    except SystemExit as e:  # argparse: --help / --version (0) or a usage error (2)
         return int(e.code) if isinstance(e.code, int) else 2
     try:
-        if args.scheduler is not None and args.executor != "dask":
-            raise CliError("--scheduler needs --executor dask")
+        check_args(args, parsers(parser)[args.command])
         settings = load_settings(args.config, args.profile)
         return int(args.func(args, settings) or 0)
-    except (FileNotFoundError, ValueError) as e:  # includes nanoauv.ConfigError
-        msg = " ".join(str(e).split())
-        print(f"nanoauv {args.command}: error: {msg}", file=sys.stderr)
+    except BrokenPipeError:
+        raise
+    except SchedulerError as e:
+        fail(args.command, f"--scheduler {message(e)}")
+        return 2
+    except (OSError, ValueError) as e:  # includes nanoauv.ConfigError and nanoauv.StorageError
+        fail(args.command, message(e))
         return 2
     except ImportError as e:
-        print(f"nanoauv {args.command}: error: {' '.join(str(e).split())}", file=sys.stderr)
+        fail(args.command, message(e))
         return 1
     except KeyboardInterrupt:
         print("nanoauv: interrupted", file=sys.stderr)

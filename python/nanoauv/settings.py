@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, Callable, NamedTuple
 
 from . import _core
+from ._cli_checks import CliError
 
 __all__ = ["CliError", "Settings", "load_settings", "cli_tables_toml"]
 
@@ -26,10 +27,6 @@ else:  # pragma: no cover
 
 _TRAJECTORIES = tuple(_core.trajectory_names())
 _OPTIMIZERS = ("bo", "pso", "random")
-
-class CliError(ValueError):
-    """A usage error reported as one line with exit code 2."""
-
 
 def _err(path: str, msg: str) -> CliError:
     return CliError(f"invalid config at `{path}`: {msg}")
