@@ -265,7 +265,7 @@ def test_missing_output_directories_are_created(tmp_path):
     db = tmp_path / "nonexistent" / "dir" / "s.db"
     r = cli(*TUNE, "--db", db)
     assert r.returncode == 0, r.stderr
-    assert StudyStore.open(db).study_names() == ["random-sins-open-seed0"]
+    assert StudyStore.open(db).study_names() == ["sins-open-random-0"]
     out = tmp_path / "another" / "dir" / "e.csv"
     r = cli(*EVAL, "--out", out)
     assert r.returncode == 0, r.stderr

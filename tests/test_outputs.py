@@ -78,7 +78,7 @@ def test_unit_helpers():
     assert unit_header("n", "m") == "n [m]" and unit_header("crashed", None) == "crashed"
     assert split_header("fx [m/s^2]") == ("fx", "m/s^2") and split_header("crash_reason") == ("crash_reason", None)
     df = with_units(pd.DataFrame({"J": [1.0], "crashed": [False]}), {"J": "m", "other": "s"})
-    assert df.attrs["units"] == {"J": "m"}
+    assert df.attrs["units"] == {"J": "m", "crashed": "-"}  # given first, else by name ("-": flags, names)
     for bad in (0, -1, 1.5, True, "2", None):
         with pytest.raises(ValueError, match="every"):
             check_every(bad)
