@@ -198,6 +198,8 @@ CASES = [
     ("option-unknown", ("simulate", "--frobnicate"), "unrecognized arguments"),
     ("required-missing", ("tune", "--loop", "open"), "--filter"),
 ]
+if sys.platform.startswith("linux"):  # a directory nobody may create, not even root
+    CASES.append(("out-unwritable", ("simulate", "--duration", "1", "--out", "/proc/nanoauv-test/run"), "/proc"))
 if not HAVE_PARQUET:
     CASES.append(("parquet-missing", ("simulate", "--out", "{d}/sim", "--format", "parquet"), "pyarrow"))
 

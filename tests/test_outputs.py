@@ -16,7 +16,15 @@ import pytest
 
 import nanoauv
 from nanoauv import _core
-from nanoauv.tables import TABLE_UNITS, check_every, read_table, split_header, unit_header, with_units
+from nanoauv.tables import (
+    TABLE_UNITS,
+    check_every,
+    check_output,
+    read_table,
+    split_header,
+    unit_header,
+    with_units,
+)
 
 ENV = dict(os.environ, PYTHONPATH=os.pathsep.join([str(Path(nanoauv.__file__).resolve().parent.parent),
                                                    *filter(None, [os.environ.get("PYTHONPATH")])]))
@@ -118,3 +126,26 @@ def test_version_names_package_core_and_profiles():
         assert isinstance(v, int) and v >= 1
         digest = nanoauv.Config.profile(name).digest()[:12]
         assert f"{name} v{v} [config sha256 {digest}]" in line
+
+
+def test_check_output(tmp_path):
+    (tmp_path / "f").write_text("x")
+    assert check_output(tmp_path / "new" / "deeper" / "e.csv", name="--out") == tmp_path / "new" / "deeper" / "e.csv"
+    assert not (tmp_path / "new").exists()  # a check only: the writer creates the directories
+    for path, directory, match in ((tmp_path / "f" / "e.csv", False, "not a directory"),
+                                   (tmp_path, False, "is a directory"), (tmp_path / "f", True, "is a file"),
+                                   ("", False, "empty")):
+        with pytest.raises(ValueError, match=match):
+            check_output(path, directory=directory, name="--out")
+
+
+@pytest.mark.skipif(hasattr(os, "geteuid") and os.geteuid() == 0, reason="root writes read-only directories")
+def test_check_output_refuses_a_read_only_directory(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        with pytest.raises(ValueError, match="not writable"):
+            check_output(ro / "sub" / "e.csv", name="--out")
+    finally:
+        ro.chmod(0o700)
