@@ -18,6 +18,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from .tables import check_output
+
 __all__ = ["CliError", "VersionAction", "EXIT_BROKEN_PIPE", "check_args", "message", "one_line_errors",
            "parsers", "quiet_stdout", "fail"]
 
@@ -63,6 +65,7 @@ def parsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParse
 
 
 def one_line_errors(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """``parser`` and its subcommands' parsers with one-line usage errors (in place)."""
     for p in (parser, *parsers(parser).values()):
         p.__class__ = _OneLineParser
     return parser
@@ -117,8 +120,6 @@ def check_args(args: argparse.Namespace, sub: argparse.ArgumentParser) -> None:
             raise CliError("--formats does nothing without --figure PATH")
     if cmd == "compare" and args.no_montecarlo and args.n_seeds is not None:
         raise CliError("--n-seeds does nothing with --no-montecarlo")
-    from .tables import check_output
-
     for opt, is_dir in _OUTPUTS.get(cmd, ()):  # every output: checked before the work, parents created
         value = getattr(args, opt.lstrip("-").replace("-", "_"), None)
         if value is not None:
