@@ -8,7 +8,10 @@ import time
 
 SCRIPT = textwrap.dedent(
     """
-    import sys, time, numpy as np, nanoauv
+    import signal, sys, time, numpy as np, nanoauv
+    # As in an interactive shell: a process started in the background by a non-interactive shell
+    # inherits SIGINT = ignored, and Python then installs no KeyboardInterrupt handler.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     print("started", flush=True)
     t0 = time.perf_counter()
     try:
