@@ -250,3 +250,12 @@ def test_bad_format_and_save_figure(tmp_path, sins_open):
     check_files(paths, ("pdf", "svg"))
     with pytest.raises(ValueError, match="formats"):
         plots.save_figure(fig, tmp_path / "e", ())
+
+
+def test_tuning_results_ticks_count_runs_per_optimiser():
+    from nanoauv.plot_style import runs_label
+
+    row = pd.Series({"filter": "sins", "runs_bo": 3, "runs_pso": 3, "runs_random": 0})
+    assert runs_label(row) == "\n(3 BO + 3 PSO runs)"
+    assert runs_label(pd.Series({"runs_bo": 1, "runs_pso": 0})) == "\n(1 BO run)"
+    assert runs_label(pd.Series({"runs": 2})) == "\n(2 runs)"

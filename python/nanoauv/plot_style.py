@@ -324,3 +324,15 @@ def allan_deviation(y: np.ndarray, dt: float, taus: np.ndarray | None = None,
     y = np.ascontiguousarray(y, dtype=float).ravel()
     tl = None if taus is None else [float(t) for t in np.asarray(taus, dtype=float).ravel()]
     return _core.allan_deviation(y, float(dt), taus=tl, points_per_decade=int(points_per_decade))
+
+
+def runs_label(row: Any) -> str:
+    """'\n(3 BO + 3 PSO runs)' from a tuning-table row's ``runs_<optimizer>`` (or ``runs``) counts."""
+    per = [(c[5:].upper(), int(row[c])) for c in row.index if c.startswith("runs_") and int(row[c]) > 0]
+    if not per and "runs" in row.index:
+        per = [("", int(row["runs"]))]
+    if not per:
+        return ""
+    total = sum(n for _, n in per)
+    text = " + ".join(f"{n} {name}".strip() for name, n in per)
+    return f"\n({text} run{'s' if total != 1 else ''})"

@@ -51,6 +51,7 @@ from .plot_style import (
     save_figure,
     vector_label,
 )
+from .plot_style import runs_label as _runs_label
 
 __all__ = [
     "plot_trajectories",
@@ -307,8 +308,7 @@ def _tuning_panel(ax: Axes, sub: pd.DataFrame) -> None:
             if col in sub and pd.notna(r.get(col)):
                 ax.plot(x + 0.22, float(r[col]), marker, color="tab:red", ms=5, label=lab)
                 tops.append(float(r[col]))
-    ticks = [str(f).upper() + (f"\n({int(n)} run{'s' if int(n) != 1 else ''})" if "runs" in sub else "")
-             for f, n in zip(sub["filter"], sub["runs"] if "runs" in sub else [0] * len(sub))]
+    ticks = [str(f).upper() + _runs_label(row) for f, (_, row) in zip(sub["filter"], sub.iterrows())]
     ax.set_xticks(range(len(sub)), ticks, fontsize=_FS["tick"])
     ax.set_xlim(-0.6, len(sub) - 0.4)
     ax.set_ylim(0, 1.1 * max(tops))
