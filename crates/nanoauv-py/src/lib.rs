@@ -8,6 +8,7 @@
 mod convert;
 mod detach;
 mod errors;
+mod replay;
 
 use nanoauv_core::eval::{evaluate_batch, jobs_from_lists, BatchSpec};
 use nanoauv_core::gnc::{DubinsPath, Pose2};
@@ -391,6 +392,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(allan_deviation, m)?)?;
     m.add_function(wrap_pyfunction!(trajectories, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(replay::replay, m)?)?;
+    m.add_function(wrap_pyfunction!(replay::replay_control_columns, m)?)?;
+    m.add_function(wrap_pyfunction!(replay::nis_sensors, m)?)?;
+    m.add_function(wrap_pyfunction!(replay::nees_rate_hz, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(dubins_path, m)?)?;
     m.add_class::<PyDubinsPath>()?;

@@ -2,10 +2,11 @@
 //! ([`sins`], paper `eq:strapdown`), the hydrodynamic-model-based UKF ([`hmm`], paper `eq:fossen`)
 //! with the Mahony AHRS ([`mahony`]), the model-aided INS ([`mains`], the paper's future work:
 //! the SINS filter aided by the hydrodynamic model), the depth and USBL updates both filters share
-//! ([`aiding`]), their parameters and tuning map ([`params`], paper `eq:generalOptProb`) and the
+//! ([`aiding`]), their consistency measures NIS and NEES ([`consistency`]), their parameters and tuning map ([`params`], paper `eq:generalOptProb`) and the
 //! common output ([`estimate`]). See docs/models.md §6 "Navigation filters".
 
 pub mod aiding;
+pub mod consistency;
 pub mod estimate;
 pub mod hmm;
 pub mod mahony;
@@ -15,6 +16,7 @@ pub mod sins;
 pub mod ukf;
 
 pub use aiding::{NedPositionState, PositionAiding};
+pub use consistency::{NavTruth, Nees, StepNis, NIS_SENSORS};
 pub use estimate::{Divergence, NavEstimate};
 pub use hmm::HmmUkf;
 pub use mahony::MahonyAhrs;

@@ -4,9 +4,9 @@
 //! here; a row is a fixed-size array of the column list's length, so a row that does not match
 //! its columns does not compile.
 
-use crate::math::{euler_from_quat, Vec3};
-use crate::nav::NavEstimate;
-use crate::vehicle::RigidBodyState;
+use crate::math::{euler_from_quat, Vec3, Vec6};
+use crate::nav::{NavEstimate, Nees, StepNis};
+use crate::vehicle::{RigidBodyState, Trim};
 
 /// A table of `f64` rows with named columns (each with its unit), stored row-major.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -74,9 +74,10 @@ const fn units<const N: usize>(cols: &[Column; N]) -> [&'static str; N] {
     out
 }
 
-/// The truth table: time, NED position, ZYX Euler angles, body linear and angular velocity and
-/// the water current's NED velocity.
-pub const TRUTH_TABLE: [Column; 16] = [
+/// The truth table: time, NED position, ZYX Euler angles, body linear and angular velocity, the
+/// water current's NED velocity and the attitude quaternion q_b^n (scalar first; the exact
+/// attitude the Euler angles were computed from, e.g. to start a replay bitwise at the truth).
+pub const TRUTH_TABLE: [Column; 20] = [
     ("t", "s"),
     ("n", "m"),
     ("e", "m"),
@@ -93,6 +94,10 @@ pub const TRUTH_TABLE: [Column; 16] = [
     ("current_n", "m/s"),
     ("current_e", "m/s"),
     ("current_d", "m/s"),
+    ("qw", "1"),
+    ("qx", "1"),
+    ("qy", "1"),
+    ("qz", "1"),
 ];
 /// Column names of the truth table.
 pub const TRUTH_COLUMNS: &[&str] = &names(&TRUTH_TABLE);
@@ -159,8 +164,11 @@ pub const USBL_TABLE: [Column; 4] = [("t", "s"), ("n", "m"), ("e", "m"), ("d", "
 pub const USBL_COLUMNS: &[&str] = &names(&USBL_TABLE);
 /// Units of the usbl table's columns.
 pub const USBL_UNITS: &[&str] = &units(&USBL_TABLE);
-/// The control table: actuator commands and the guidance references ([`ControlRecord`]).
-pub const CONTROL_TABLE: [Column; 11] = [
+/// The control table: actuator commands and the guidance references ([`ControlRecord`]), and
+/// what the actuators apply: the generalised force `tau` (body FRD: surge, sway, heave force;
+/// roll, pitch, yaw moment) and the trim state (buoyancy change, movable-mass position) that
+/// the model-based filters' time update is driven by.
+pub const CONTROL_TABLE: [Column; 19] = [
     ("t", "s"),
     ("thrust_port", "N"),
     ("thrust_starboard", "N"),
@@ -172,6 +180,14 @@ pub const CONTROL_TABLE: [Column; 11] = [
     ("psi_d", "rad"),
     ("cross_track", "m"),
     ("vertical_error", "m"),
+    ("tau_X", "N"),
+    ("tau_Y", "N"),
+    ("tau_Z", "N"),
+    ("tau_K", "N m"),
+    ("tau_M", "N m"),
+    ("tau_N", "N m"),
+    ("trim_buoyancy", "N"),
+    ("trim_mass_x", "m"),
 ];
 /// Column names of the control table.
 pub const CONTROL_COLUMNS: &[&str] = &names(&CONTROL_TABLE);
@@ -197,6 +213,34 @@ pub const COVARIANCE_TABLE: [Column; 13] = [
 pub const COVARIANCE_COLUMNS: &[&str] = &names(&COVARIANCE_TABLE);
 /// Units of the covariance table's columns.
 pub const COVARIANCE_UNITS: &[&str] = &units(&COVARIANCE_TABLE);
+/// The NIS table: one row per step with a measurement update, the NIS of each sensor's update
+/// ([`crate::nav::NIS_SENSORS`]; NaN where that sensor had none).
+pub const NIS_TABLE: [Column; 6] = [
+    ("t", "s"),
+    ("mag", "1"),
+    ("depth", "1"),
+    ("usbl", "1"),
+    ("ahrs", "1"),
+    ("model", "1"),
+];
+/// Column names of the NIS table.
+pub const NIS_COLUMNS: &[&str] = &names(&NIS_TABLE);
+/// Units of the NIS table's columns.
+pub const NIS_UNITS: &[&str] = &units(&NIS_TABLE);
+/// The NEES table (at [`crate::sim::metrics::NEES_RATE_HZ`], where a truth exists): over the
+/// coordinates with a truth (`nees`, `dim` degrees of freedom) and per 3-dimensional block.
+pub const NEES_TABLE: [Column; 6] = [
+    ("t", "s"),
+    ("nees", "1"),
+    ("dim", "1"),
+    ("pos", "1"),
+    ("vel", "1"),
+    ("att", "1"),
+];
+/// Column names of the NEES table.
+pub const NEES_COLUMNS: &[&str] = &names(&NEES_TABLE);
+/// Units of the NEES table's columns.
+pub const NEES_UNITS: &[&str] = &units(&NEES_TABLE);
 
 /// One row of the control table ([`CONTROL_COLUMNS`]): the actuator commands and the guidance
 /// references of the step at `t`.
@@ -243,6 +287,10 @@ pub struct RunLog {
     pub estimate: Table,
     /// Estimated standard deviations.
     pub covariance: Table,
+    /// NIS of the measurement updates.
+    pub nis: Table,
+    /// NEES against the truth.
+    pub nees: Table,
 }
 
 impl Default for RunLog {
@@ -257,13 +305,15 @@ impl Default for RunLog {
             control: Table::new(CONTROL_COLUMNS, CONTROL_UNITS),
             estimate: Table::new(ESTIMATE_COLUMNS, ESTIMATE_UNITS),
             covariance: Table::new(COVARIANCE_COLUMNS, COVARIANCE_UNITS),
+            nis: Table::new(NIS_COLUMNS, NIS_UNITS),
+            nees: Table::new(NEES_COLUMNS, NEES_UNITS),
         }
     }
 }
 
 impl RunLog {
     /// Every table with its name, in the order the Python package lists them.
-    pub fn tables(&self) -> [(&'static str, &Table); 9] {
+    pub fn tables(&self) -> [(&'static str, &Table); 11] {
         [
             ("truth", &self.truth),
             ("reference", &self.reference),
@@ -274,6 +324,8 @@ impl RunLog {
             ("control", &self.control),
             ("estimate", &self.estimate),
             ("covariance", &self.covariance),
+            ("nis", &self.nis),
+            ("nees", &self.nees),
         ]
     }
 
@@ -286,6 +338,7 @@ impl RunLog {
         euler: &Vec3,
         current_n: &Vec3,
     ) {
+        let q = s.q.quaternion();
         let row: [f64; TRUTH_COLUMNS.len()] = [
             t,
             s.pos_n.x,
@@ -303,6 +356,10 @@ impl RunLog {
             current_n.x,
             current_n.y,
             current_n.z,
+            q.w,
+            q.i,
+            q.j,
+            q.k,
         ];
         self.truth.push(&row);
     }
@@ -342,9 +399,10 @@ impl RunLog {
         self.reference.push(&row);
     }
 
-    /// A control row.
+    /// A control row: the command `c`, and the generalised force `tau` and `trim` the actuators
+    /// apply.
     #[inline]
-    pub(crate) fn record_control(&mut self, c: &ControlRecord) {
+    pub(crate) fn record_control(&mut self, c: &ControlRecord, tau: &Vec6, trim: &Trim) {
         let row: [f64; CONTROL_COLUMNS.len()] = [
             c.t,
             c.thrust[0],
@@ -357,6 +415,14 @@ impl RunLog {
             c.psi_d,
             c.cross_track,
             c.vertical_error,
+            tau[0],
+            tau[1],
+            tau[2],
+            tau[3],
+            tau[4],
+            tau[5],
+            trim.delta_buoyancy_n,
+            trim.mass_x_m,
         ];
         self.control.push(&row);
     }
@@ -382,6 +448,24 @@ impl RunLog {
         self.depth.push(&row);
     }
 
+    /// The NIS of the updates at `t` (a row only if there was one).
+    #[inline]
+    pub(crate) fn record_nis(&mut self, t: f64, nis: &StepNis) {
+        if nis.iter().all(|v| v.is_nan()) {
+            return;
+        }
+        let mut row = [t; NIS_COLUMNS.len()];
+        row[1..].copy_from_slice(nis);
+        self.nis.push(&row);
+    }
+
+    /// A NEES sample at `t`.
+    #[inline]
+    pub(crate) fn record_nees(&mut self, t: f64, e: &Nees) {
+        let row: [f64; NEES_COLUMNS.len()] = [t, e.full, e.dim as f64, e.pos, e.vel, e.att];
+        self.nees.push(&row);
+    }
+
     /// A USBL fix (NED, m) that arrived at `t`.
     #[inline]
     pub(crate) fn record_usbl(&mut self, t: f64, fix: &Vec3) {
@@ -405,6 +489,13 @@ mod tests {
         }
         // The estimate table is the truth table's first ten columns, units included.
         assert_eq!(&TRUTH_TABLE[..ESTIMATE_TABLE.len()], &ESTIMATE_TABLE[..]);
-        assert_eq!(TRUTH_UNITS[TRUTH_COLUMNS.len() - 1], "m/s");
+        assert_eq!(TRUTH_COLUMNS[TRUTH_COLUMNS.len() - 5], "current_d");
+        assert_eq!(
+            &TRUTH_COLUMNS[TRUTH_COLUMNS.len() - 4..],
+            ["qw", "qx", "qy", "qz"]
+        );
+        // one NIS column per sensor, in the order of NIS_SENSORS
+        let sensors: Vec<&str> = crate::nav::NIS_SENSORS.iter().map(|s| s.0).collect();
+        assert_eq!(&NIS_COLUMNS[1..], &sensors[..]);
     }
 }

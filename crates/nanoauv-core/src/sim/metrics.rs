@@ -4,6 +4,9 @@
 use std::fmt;
 
 use crate::math::Vec3;
+use crate::nav::consistency::{
+    Nees, StepNis, NIS_AHRS, NIS_DEPTH, NIS_MAG, NIS_MODEL, NIS_SENSORS, NIS_USBL,
+};
 
 /// Why a run was stopped early. A crash is a *result*, not an error.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -80,6 +83,71 @@ pub struct RunSummary {
     /// The largest of the three per-angle RMS errors (roll, pitch, yaw), deg: the paper's
     /// "maximum RMS Euler angle error" of one run.
     pub max_rms_euler_angle_error_deg: f64,
+    /// NIS and NEES sums of the run (filter consistency, [`crate::nav::consistency`]).
+    pub consistency: ConsistencySums,
+}
+
+/// Running sums of the filter-consistency measures of one run: the NIS of every update per
+/// sensor of [`NIS_SENSORS`], and the NEES samples (taken at [`NEES_RATE_HZ`]) over the full
+/// error state with a truth and per block. The means are the summary's `anis_<sensor>` and
+/// `anees*` columns; the sums and counts pool them over runs.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ConsistencySums {
+    /// Sum of the NIS of each sensor's updates.
+    pub nis_sum: [f64; NIS_SENSORS.len()],
+    /// Number of each sensor's updates.
+    pub nis_count: [u64; NIS_SENSORS.len()],
+    /// Sums of the NEES samples: full, position, velocity, attitude.
+    pub nees_sum: [f64; 4],
+    /// Number of NEES samples.
+    pub nees_count: u64,
+    /// Degrees of freedom of the full NEES (0 without NEES samples).
+    pub nees_dim: u64,
+}
+
+/// Rate of the NEES samples, Hz (a time average over the run needs no more: the estimation
+/// error is correlated over seconds; 1 Hz keeps its factorisation of P off the 100 Hz loop).
+pub const NEES_RATE_HZ: f64 = 1.0;
+
+impl ConsistencySums {
+    /// Add the NIS of one step's updates (NaN: no update of that sensor).
+    #[inline]
+    pub fn add_nis(&mut self, nis: &StepNis) {
+        for (i, v) in nis.iter().enumerate() {
+            if !v.is_nan() {
+                self.nis_sum[i] += v;
+                self.nis_count[i] += 1;
+            }
+        }
+    }
+
+    /// Add one NEES sample.
+    #[inline]
+    pub fn add_nees(&mut self, e: &Nees) {
+        for (s, v) in self.nees_sum.iter_mut().zip([e.full, e.pos, e.vel, e.att]) {
+            *s += v;
+        }
+        self.nees_count += 1;
+        self.nees_dim = e.dim as u64;
+    }
+
+    /// ANIS of sensor `i` (NaN without updates).
+    pub fn anis(&self, i: usize) -> f64 {
+        mean(self.nis_sum[i], self.nis_count[i])
+    }
+
+    /// ANEES: `k` = 0 full, 1 position, 2 velocity, 3 attitude (NaN without samples).
+    pub fn anees(&self, k: usize) -> f64 {
+        mean(self.nees_sum[k], self.nees_count)
+    }
+}
+
+fn mean(sum: f64, n: u64) -> f64 {
+    if n == 0 {
+        f64::NAN
+    } else {
+        sum / n as f64
+    }
 }
 
 /// How to read one column of the per-run table from a [`RunSummary`].
@@ -145,6 +213,15 @@ const fn float(
         field: SummaryField::Float(f),
         per_run,
         unit,
+    }
+}
+
+const fn count(name: &'static str, f: fn(&RunSummary) -> u64, per_run: bool) -> SummaryColumn {
+    SummaryColumn {
+        name,
+        field: SummaryField::Count(f),
+        per_run,
+        unit: "1",
     }
 }
 
@@ -237,6 +314,69 @@ impl RunSummary {
             |s| s.max_rms_euler_angle_error_deg,
             true,
         ),
+        float("anees", "1", |s| s.consistency.anees(0), true),
+        float("anees_pos", "1", |s| s.consistency.anees(1), true),
+        float("anees_vel", "1", |s| s.consistency.anees(2), true),
+        float("anees_att", "1", |s| s.consistency.anees(3), true),
+        count("nees_dim", |s| s.consistency.nees_dim, true),
+        float("anis_mag", "1", |s| s.consistency.anis(NIS_MAG), true),
+        float("anis_depth", "1", |s| s.consistency.anis(NIS_DEPTH), true),
+        float("anis_usbl", "1", |s| s.consistency.anis(NIS_USBL), true),
+        float("anis_ahrs", "1", |s| s.consistency.anis(NIS_AHRS), true),
+        float("anis_model", "1", |s| s.consistency.anis(NIS_MODEL), true),
+        float("sum_nees", "1", |s| s.consistency.nees_sum[0], false),
+        count("count_nees", |s| s.consistency.nees_count, false),
+        float(
+            "sum_nis_mag",
+            "1",
+            |s| s.consistency.nis_sum[NIS_MAG],
+            false,
+        ),
+        count("count_nis_mag", |s| s.consistency.nis_count[NIS_MAG], false),
+        float(
+            "sum_nis_depth",
+            "1",
+            |s| s.consistency.nis_sum[NIS_DEPTH],
+            false,
+        ),
+        count(
+            "count_nis_depth",
+            |s| s.consistency.nis_count[NIS_DEPTH],
+            false,
+        ),
+        float(
+            "sum_nis_usbl",
+            "1",
+            |s| s.consistency.nis_sum[NIS_USBL],
+            false,
+        ),
+        count(
+            "count_nis_usbl",
+            |s| s.consistency.nis_count[NIS_USBL],
+            false,
+        ),
+        float(
+            "sum_nis_ahrs",
+            "1",
+            |s| s.consistency.nis_sum[NIS_AHRS],
+            false,
+        ),
+        count(
+            "count_nis_ahrs",
+            |s| s.consistency.nis_count[NIS_AHRS],
+            false,
+        ),
+        float(
+            "sum_nis_model",
+            "1",
+            |s| s.consistency.nis_sum[NIS_MODEL],
+            false,
+        ),
+        count(
+            "count_nis_model",
+            |s| s.consistency.nis_count[NIS_MODEL],
+            false,
+        ),
     ];
 
     /// The names of [`RunSummary::COLUMNS`], in table order.
@@ -258,6 +398,7 @@ pub(crate) struct MetricAccumulator {
     pub max_track: f64,
     pub sum_sq_pos: f64,
     pub sum_sq_euler_deg: [f64; 3],
+    pub consistency: ConsistencySums,
 }
 
 impl MetricAccumulator {
@@ -309,9 +450,16 @@ mod tests {
             sum_sq_euler_error: 6.0,
             sum_sq_euler_error_axes: [1.0, 2.0, 3.0],
             max_rms_euler_angle_error_deg: 0.75,
+            consistency: ConsistencySums {
+                nis_sum: [6.0, 0.0, 9.0, 0.0, 0.0],
+                nis_count: [2, 0, 3, 0, 0],
+                nees_sum: [30.0, 6.0, 3.0, 9.0],
+                nees_count: 2,
+                nees_dim: 15,
+            },
         };
         let names = RunSummary::column_names();
-        assert_eq!(names.len(), 17);
+        assert_eq!(names.len(), 39);
         let mut sorted = names.clone();
         sorted.sort_unstable();
         sorted.dedup();
@@ -331,6 +479,13 @@ mod tests {
         assert_eq!(value("samples"), SummaryValue::Count(7));
         assert_eq!(value("sum_sq_pitch_error"), SummaryValue::Float(2.0));
         assert_eq!(value("final_distance_m"), SummaryValue::Float(1.5));
+        assert_eq!(value("anis_mag"), SummaryValue::Float(3.0));
+        assert_eq!(value("anis_usbl"), SummaryValue::Float(3.0));
+        assert!(matches!(value("anis_depth"), SummaryValue::Float(v) if v.is_nan()));
+        assert_eq!(value("anees"), SummaryValue::Float(15.0));
+        assert_eq!(value("anees_att"), SummaryValue::Float(4.5));
+        assert_eq!(value("nees_dim"), SummaryValue::Count(15));
+        assert_eq!(value("count_nis_usbl"), SummaryValue::Count(3));
         for (name, unit) in RunSummary::column_units() {
             assert!(!unit.is_empty(), "{name}");
             if let Some(u) = ["_m", "_s", "_deg"].iter().find(|u| name.ends_with(*u)) {
@@ -338,6 +493,6 @@ mod tests {
             }
         }
         let per_run = RunSummary::COLUMNS.iter().filter(|c| c.per_run).count();
-        assert_eq!(per_run, 11);
+        assert_eq!(per_run, 21);
     }
 }

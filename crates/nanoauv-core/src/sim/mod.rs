@@ -4,7 +4,8 @@
 //! * [`prepared`]: what depends only on the configuration (nominal model, LQR design);
 //! * `state`, `navigator`, `step`, `crash`: one run in progress, its navigator dispatch, one
 //!   simulation step and the crash and goal tests;
-//! * [`run()`]: the entry, [`log`] and [`metrics`]: what a run records and returns.
+//! * [`run()`]: the entry, [`log`] and [`metrics`]: what a run records and returns;
+//! * [`replay()`]: a filter over logged measurements, open loop ([`replay`]).
 
 pub mod config;
 mod crash;
@@ -14,6 +15,7 @@ mod navigator;
 pub mod options;
 pub mod prepared;
 pub mod profile;
+pub mod replay;
 pub mod run;
 pub mod schema;
 mod state;
@@ -25,5 +27,6 @@ pub use metrics::{CrashReason, RunSummary, SummaryColumn, SummaryField, SummaryV
 pub use options::{LoopMode, Mission, Navigation, RunOptions};
 pub use prepared::Prepared;
 pub use profile::{switches, Profile, Switch, SwitchKind, PROFILE_NAMES};
+pub use replay::{replay, ReplayStreams, REPLAY_CONTROL_COLUMNS};
 pub use run::run;
 pub use schema::{key_docs, KeyDoc};

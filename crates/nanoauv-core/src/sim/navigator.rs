@@ -13,14 +13,17 @@
 //!   actuators apply (the model velocity).
 
 use crate::error::Result;
-use crate::math::Vec3;
+use crate::math::{Vec3, Vec6};
+use crate::nav::consistency::{NIS_AHRS, NIS_DEPTH, NIS_MAG, NIS_MODEL, NIS_USBL};
 use crate::nav::params::{apply_tuning_hmm, apply_tuning_mains, apply_tuning_sins};
-use crate::nav::{Divergence, HmmUkf, MahonyAhrs, MainsUkf, NavEstimate, SinsUkf};
+use crate::nav::{
+    Divergence, HmmUkf, MahonyAhrs, MainsUkf, NavEstimate, NavTruth, Nees, SinsUkf, StepNis,
+};
 use crate::sensors::UsblModel;
 use crate::sim::config::SimConfig;
 use crate::sim::options::Navigation;
 use crate::sim::prepared::Prepared;
-use crate::vehicle::{Actuators, RigidBodyState};
+use crate::vehicle::{RigidBodyState, Trim};
 
 /// The running navigation solution of one run.
 pub(crate) enum Navigator {
@@ -43,11 +46,15 @@ pub(crate) fn truth_estimate(s: &RigidBodyState) -> NavEstimate {
 /// The depth and USBL updates that every filter shares (the paper's unlabelled depth measurement
 /// model, Sec. Navigation Filter, and `eq:usbl_simulation`).
 trait PositionAided {
+    fn nis(&self) -> f64;
     fn depth(&mut self, p_pa: f64) -> std::result::Result<(), Divergence>;
     fn usbl(&mut self, fix_n: &Vec3, accuracy_m: f64) -> std::result::Result<(), Divergence>;
 }
 
 impl PositionAided for SinsUkf {
+    fn nis(&self) -> f64 {
+        self.last_nis()
+    }
     fn depth(&mut self, p_pa: f64) -> std::result::Result<(), Divergence> {
         self.update_depth(p_pa).map(|_| ())
     }
@@ -57,6 +64,9 @@ impl PositionAided for SinsUkf {
 }
 
 impl PositionAided for MainsUkf {
+    fn nis(&self) -> f64 {
+        self.last_nis()
+    }
     fn depth(&mut self, p_pa: f64) -> std::result::Result<(), Divergence> {
         self.update_depth(p_pa).map(|_| ())
     }
@@ -66,6 +76,9 @@ impl PositionAided for MainsUkf {
 }
 
 impl PositionAided for HmmUkf {
+    fn nis(&self) -> f64 {
+        self.last_nis()
+    }
     fn depth(&mut self, p_pa: f64) -> std::result::Result<(), Divergence> {
         self.update_depth(p_pa).map(|_| ())
     }
@@ -75,7 +88,7 @@ impl PositionAided for HmmUkf {
 }
 
 /// Apply the pressure and USBL updates due at this step after the filter-specific update
-/// result `prior`; the first divergence stops the chain. The USBL R is weighted by the fix
+/// result `prior`, recording each update's NIS in `nis`; the first divergence stops the chain. The USBL R is weighted by the fix
 /// accuracy the USBL model predicts at the fix's range (home transponder at the origin).
 #[inline]
 fn position_updates<F: PositionAided>(
@@ -84,13 +97,16 @@ fn position_updates<F: PositionAided>(
     pressure: Option<f64>,
     fix: Option<Vec3>,
     usbl: &UsblModel,
+    nis: &mut StepNis,
 ) -> std::result::Result<(), Divergence> {
     prior?;
     if let Some(p) = pressure {
         f.depth(p)?;
+        nis[NIS_DEPTH] = f.nis();
     }
     if let Some(z) = fix {
         f.usbl(&z, usbl.predicted_fix_std(z.norm()))?;
+        nis[NIS_USBL] = f.nis();
     }
     Ok(())
 }
@@ -172,42 +188,58 @@ impl Navigator {
         matches!(self, Navigator::Truth)
     }
 
-    /// Measurement updates at t (the filter state has been predicted to t); the first divergence
-    /// stops the chain.
+    /// Measurement updates at t (the filter state has been predicted to t), each update's NIS
+    /// written into `nis` (entries of the sensors not updated are left as they are); the first
+    /// divergence stops the chain.
     #[inline]
-    pub(crate) fn update(&mut self, m: &StepMeasurements<'_>) -> Option<Divergence> {
+    pub(crate) fn update(
+        &mut self,
+        m: &StepMeasurements<'_>,
+        nis: &mut StepNis,
+    ) -> Option<Divergence> {
         match self {
             Navigator::Truth => None,
             Navigator::Sins(f) => {
                 // MAG at its rate, then the shared depth and USBL updates.
                 let r = if m.mag_now {
-                    f.update_mag(m.mag).map(|_| ())
+                    f.update_mag(m.mag).map(|_| nis[NIS_MAG] = f.last_nis())
                 } else {
                     Ok(())
                 };
-                position_updates(f.as_mut(), r, m.pressure, m.fix, m.usbl).err()
+                position_updates(f.as_mut(), r, m.pressure, m.fix, m.usbl, nis).err()
             }
             Navigator::Hmm(f, ahrs) => {
                 // The AHRS output was integrated to t in the previous step.
                 let r = if m.imu_now {
-                    f.update_ahrs(&ahrs.euler()).map(|_| ())
+                    f.update_ahrs(&ahrs.euler())
+                        .map(|_| nis[NIS_AHRS] = f.last_nis())
                 } else {
                     Ok(())
                 };
-                position_updates(f.as_mut(), r, m.pressure, m.fix, m.usbl).err()
+                position_updates(f.as_mut(), r, m.pressure, m.fix, m.usbl, nis).err()
             }
             Navigator::Mains(f) => {
                 // model aiding when due, MAG at its rate, then depth and USBL.
                 let mut r = if f.model_update_due() {
-                    f.update_model().map(|_| ())
+                    f.update_model().map(|_| nis[NIS_MODEL] = f.last_nis())
                 } else {
                     Ok(())
                 };
                 if r.is_ok() && m.mag_now {
-                    r = f.update_mag(m.mag).map(|_| ());
+                    r = f.update_mag(m.mag).map(|_| nis[NIS_MAG] = f.last_nis());
                 }
-                position_updates(f.as_mut(), r, m.pressure, m.fix, m.usbl).err()
+                position_updates(f.as_mut(), r, m.pressure, m.fix, m.usbl, nis).err()
             }
+        }
+    }
+
+    /// The NEES of the estimate against `truth` (`None` for truth navigation).
+    pub(crate) fn nees(&self, truth: &NavTruth) -> Option<Nees> {
+        match self {
+            Navigator::Truth => None,
+            Navigator::Sins(f) => Some(f.nees(truth)),
+            Navigator::Hmm(f, _) => Some(f.nees(truth)),
+            Navigator::Mains(f) => Some(f.nees(truth)),
         }
     }
 
@@ -234,7 +266,8 @@ impl Navigator {
     }
 
     /// Time update over [t, t + dt_imu] with the inputs held over the interval: the IMU sample
-    /// `imu_f`, `imu_w` at t (SINS, MAINS), the generalised force the actuators now apply (HMM, MAINS), and
+    /// `imu_f`, `imu_w` at t (SINS, MAINS), the generalised force `tau` and trim the actuators
+    /// now apply (HMM, MAINS), and
     /// the AHRS integrating the gyro from t to t + dt_imu. `est` is the estimate of this step
     /// (its velocity aids the AHRS when `ahrs_motion_compensation`).
     #[inline]
@@ -246,7 +279,8 @@ impl Navigator {
         mag: &Vec3,
         dt_imu: f64,
         est: &NavEstimate,
-        actuators: &Actuators,
+        tau: &Vec6,
+        trim: &Trim,
         ahrs_motion_compensation: bool,
     ) -> std::result::Result<(), Divergence> {
         match self {
@@ -265,9 +299,9 @@ impl Navigator {
                     *imu_f
                 };
                 ahrs.update(imu_w, &f_ahrs, mag, dt_imu);
-                f.predict(&actuators.tau(), &actuators.trim())
+                f.predict(tau, trim)
             }
-            Navigator::Mains(f) => f.predict(imu_f, imu_w, &actuators.tau(), &actuators.trim()),
+            Navigator::Mains(f) => f.predict(imu_f, imu_w, tau, trim),
         }
     }
 }

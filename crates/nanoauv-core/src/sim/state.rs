@@ -69,6 +69,8 @@ pub(crate) struct RunState<'a> {
     pub(super) command: ControlRecord,
     // Progress and metrics.
     pub(super) acc: MetricAccumulator,
+    /// Steps between two NEES samples ([`crate::sim::metrics::NEES_RATE_HZ`]).
+    pub(super) every_nees: u64,
     pub(super) crash: Option<CrashReason>,
     pub(super) finished: bool,
     /// Step counter; the step's time is `t = k dt`.
@@ -188,6 +190,7 @@ impl<'a> RunState<'a> {
             metric_hint: 0.0,
             command: ControlRecord::default(),
             acc: MetricAccumulator::default(),
+            every_nees: cfg.steps_every(crate::sim::metrics::NEES_RATE_HZ),
             crash: None,
             finished: false,
             k: 0,

@@ -17,7 +17,7 @@ use nalgebra::SVector;
 
 use crate::gnc::SideslipMode;
 use crate::math::{c_b_n, euler_from_quat, wrap_pi, Vec3, Vec6};
-use crate::nav::{Divergence, NavEstimate};
+use crate::nav::{Divergence, NavEstimate, NavTruth, StepNis, NIS_SENSORS};
 use crate::scenario::in_outage;
 use crate::sim::crash::{step_crash, time_limit_crash, truth_is_finite};
 use crate::sim::log::{ControlRecord, RunLog};
@@ -150,15 +150,37 @@ impl RunState<'_> {
         );
 
         // 3a. Navigation, measurement updates at t (the filter state has been predicted to t).
-        let mut divergence = self.nav.update(&StepMeasurements {
-            imu_now: m.imu_now,
-            mag_now: m.mag_now,
-            mag: &self.sensors.mag_m,
-            pressure: m.pressure,
-            fix: m.fix,
-            usbl: &self.sensors.usbl,
-        });
+        let mut nis: StepNis = [f64::NAN; NIS_SENSORS.len()];
+        let mut divergence = self.nav.update(
+            &StepMeasurements {
+                imu_now: m.imu_now,
+                mag_now: m.mag_now,
+                mag: &self.sensors.mag_m,
+                pressure: m.pressure,
+                fix: m.fix,
+                usbl: &self.sensors.usbl,
+            },
+            &mut nis,
+        );
+        self.acc.consistency.add_nis(&nis);
         self.est = self.nav.estimate(&self.state);
+        // Consistency: NEES against the truth (incl. the current and the IMU biases) at 1 Hz.
+        let nees = if divergence.is_none() && self.k.is_multiple_of(self.every_nees) {
+            let imu = &self.sensors.imu;
+            self.nav.nees(&NavTruth {
+                pos_n: self.state.pos_n,
+                q: self.state.q,
+                nu: self.state.nu,
+                current_n: Some(cur_n),
+                accel_bias: Some(imu.accel_bias()),
+                gyro_bias: Some(imu.gyro_bias()),
+            })
+        } else {
+            None
+        };
+        if let Some(e) = &nees {
+            self.acc.consistency.add_nees(e);
+        }
         if logging {
             if let Some(std) = self.nav.std_devs() {
                 self.est_std = std;
@@ -180,7 +202,11 @@ impl RunState<'_> {
                 l.record_estimate(t, &self.est);
                 l.record_covariance(t, &self.est_std);
                 l.record_reference(t, &ref_point, ref_psi);
-                l.record_control(&self.command);
+                l.record_control(&self.command, &self.actuators.tau(), &self.actuators.trim());
+            }
+            l.record_nis(t, &nis);
+            if let Some(e) = &nees {
+                l.record_nees(t, e);
             }
             let s = &self.sensors;
             if m.imu_now {
@@ -208,7 +234,8 @@ impl RunState<'_> {
                     &s.mag_m,
                     s.dt_imu,
                     &self.est,
-                    &self.actuators,
+                    &self.actuators.tau(),
+                    &self.actuators.trim(),
                     cfg.sim.ahrs_motion_compensation,
                 )
                 .err();

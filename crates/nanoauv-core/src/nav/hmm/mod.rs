@@ -67,6 +67,7 @@
 use nalgebra::{SMatrix, Vector2};
 
 use super::aiding::PositionAiding;
+use super::consistency::{mark, ukf_nees, NavTruth, Nees, NeesBlocks};
 use super::estimate::NavEstimate;
 use super::params::HmmParams;
 use super::ukf::Ukf;
@@ -177,6 +178,41 @@ impl HmmUkf {
             q: x.q,
             nu: x.nu,
         }
+    }
+
+    /// NIS of the last successful measurement update ([`Ukf::last_nis`]).
+    #[inline]
+    pub fn last_nis(&self) -> f64 {
+        self.ukf.last_nis()
+    }
+
+    /// NEES of the estimate against `truth` ([`crate::nav::consistency`]): body velocity,
+    /// attitude and position, and the current when `truth` has it.
+    pub fn nees(&self, truth: &NavTruth) -> Nees {
+        let x = &self.ukf.x;
+        let mut have = [false; HMM_DIM];
+        for (b, n) in [(I_NU1, 3), (I_NU2, 3), (I_ATT, 3), (I_POS, 3)] {
+            mark(&mut have, b, n);
+        }
+        let current_ne = match truth.current_n {
+            Some(c) => {
+                mark(&mut have, I_CUR, 2);
+                Vector2::new(c.x, c.y)
+            }
+            None => x.current_ne,
+        };
+        let xt = HmmState {
+            nu: truth.nu,
+            pos_n: truth.pos_n,
+            q: truth.q,
+            current_ne,
+        };
+        let blocks = NeesBlocks {
+            pos: I_POS,
+            vel: I_NU1,
+            att: I_ATT,
+        };
+        ukf_nees(&self.ukf, &xt, &have, blocks)
     }
 
     /// Standard deviations of n, e, d (m), phi, theta, psi (rad), u, v, w (m/s), p, q, r (rad/s).

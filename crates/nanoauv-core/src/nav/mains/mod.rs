@@ -87,6 +87,7 @@ use crate::math::{euler_from_quat, euler_rate_matrix, Mat3, Vec3, Vec6};
 use crate::vehicle::Hydrodynamics;
 
 use super::aiding::PositionAiding;
+use super::consistency::{mark, ukf_nees, NavTruth, Nees, NeesBlocks};
 use super::estimate::{Divergence, NavEstimate};
 use super::params::{CurrentModel, MainsParams, SinsParams};
 use super::sins::SinsState;
@@ -255,6 +256,49 @@ impl MainsUkf {
             d(I_BG + 1),
             d(I_BG + 2),
         ]
+    }
+
+    /// NIS of the last successful measurement update ([`Ukf::last_nis`]).
+    #[inline]
+    pub fn last_nis(&self) -> f64 {
+        self.ukf.last_nis()
+    }
+
+    /// NEES of the estimate against `truth` ([`crate::nav::consistency`]): every block with a
+    /// truth (the biases and the current only when `truth` has them).
+    pub fn nees(&self, truth: &NavTruth) -> Nees {
+        let x = &self.ukf.x;
+        let mut have = [false; MAINS_DIM];
+        for b in [I_NU1, I_ATT, I_POS] {
+            mark(&mut have, b, 3);
+        }
+        let mut known = |v: Option<Vec3>, i: usize, n: usize, est: Vec3| match v {
+            Some(v) => {
+                mark(&mut have, i, n);
+                v
+            }
+            None => est,
+        };
+        let b_a = known(truth.accel_bias, I_BA, 3, x.ins.b_a);
+        let b_g = known(truth.gyro_bias, I_BG, 3, x.ins.b_g);
+        let est_cur = Vec3::new(x.current_ne.x, x.current_ne.y, 0.0);
+        let cur = known(truth.current_n, I_CUR, 2, est_cur);
+        let xt = MainsState {
+            ins: SinsState {
+                nu1: truth.nu1(),
+                pos_n: truth.pos_n,
+                q: truth.q,
+                b_a,
+                b_g,
+            },
+            current_ne: nalgebra::Vector2::new(cur.x, cur.y),
+        };
+        let blocks = NeesBlocks {
+            pos: I_POS,
+            vel: I_NU1,
+            att: I_ATT,
+        };
+        ukf_nees(&self.ukf, &xt, &have, blocks)
     }
 
     /// `Ok` if the state is finite and the covariance positive definite.

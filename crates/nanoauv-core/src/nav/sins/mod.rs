@@ -55,6 +55,7 @@ use crate::error::{NanoauvError, Result};
 use crate::math::{c_b_n, euler_from_quat, euler_rate_matrix, Mat3, Vec3, Vec6};
 
 use super::aiding::PositionAiding;
+use super::consistency::{mark, ukf_nees, NavTruth, Nees, NeesBlocks};
 use super::estimate::{Divergence, NavEstimate};
 use super::params::SinsParams;
 use super::ukf::{ManifoldState, Ukf};
@@ -187,6 +188,44 @@ impl SinsUkf {
             sq(p[(I_BG + 1, I_BG + 1)]),
             sq(p[(I_BG + 2, I_BG + 2)]),
         ]
+    }
+
+    /// NIS of the last successful measurement update ([`Ukf::last_nis`]).
+    #[inline]
+    pub fn last_nis(&self) -> f64 {
+        self.ukf.last_nis()
+    }
+
+    /// NEES of the estimate against `truth` ([`crate::nav::consistency`]): every block with a
+    /// truth (the biases only when `truth` has them).
+    pub fn nees(&self, truth: &NavTruth) -> Nees {
+        let x = &self.ukf.x;
+        let mut have = [false; SINS_DIM];
+        for b in [I_NU1, I_ATT, I_POS] {
+            mark(&mut have, b, 3);
+        }
+        let mut bias = |b: Option<Vec3>, i: usize, est: Vec3| match b {
+            Some(v) => {
+                mark(&mut have, i, 3);
+                v
+            }
+            None => est,
+        };
+        let b_a = bias(truth.accel_bias, I_BA, x.b_a);
+        let b_g = bias(truth.gyro_bias, I_BG, x.b_g);
+        let xt = SinsState {
+            nu1: truth.nu1(),
+            pos_n: truth.pos_n,
+            q: truth.q,
+            b_a,
+            b_g,
+        };
+        let blocks = NeesBlocks {
+            pos: I_POS,
+            vel: I_NU1,
+            att: I_ATT,
+        };
+        ukf_nees(&self.ukf, &xt, &have, blocks)
     }
 
     /// `Ok` if the state is finite and the covariance positive definite.

@@ -65,6 +65,9 @@ pub struct Ukf<S: ManifoldState<N>, const N: usize> {
     pub p: SMatrix<f64, N, N>,
     /// Unscented-transform weights.
     pub w: UtWeights,
+    /// Normalised innovation squared `nu^T S^-1 nu` of the last successful measurement update
+    /// (NaN before the first); see [`Ukf::last_nis`].
+    nis: f64,
 }
 
 impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
@@ -85,7 +88,12 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
                 "must be finite",
             ));
         }
-        Ok(Ukf { x: x0, p: p0, w })
+        Ok(Ukf {
+            x: x0,
+            p: p0,
+            w,
+            nis: f64::NAN,
+        })
     }
 
     /// Columns of `chol((N + lambda) P)`, i.e. the sigma-point offsets (lower-triangular
@@ -97,6 +105,15 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         }
         chol_lower_scaled(&self.p, self.w.gamma * self.w.gamma)
             .ok_or(Divergence::NotPositiveDefinite)
+    }
+
+    /// Normalised innovation squared of the last successful measurement update,
+    /// `NIS = nu^T S^-1 nu = |L_S^-1 nu|^2` with `S = L_S L_S^T` the innovation covariance
+    /// (Bar-Shalom, Li & Kirubarajan 2001, §5.4.2): chi-square with `M` degrees of freedom for
+    /// a consistent filter. NaN before the first update; a failed update leaves it unchanged.
+    #[inline]
+    pub fn last_nis(&self) -> f64 {
+        self.nis
     }
 
     /// Check that the state is finite and `P` is positive definite.
@@ -491,8 +508,20 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         if !x_new.is_finite() || !all_finite(&p_new) {
             return Err(Divergence::NonFinite);
         }
+        // NIS = |L_S^-1 nu|^2 (forward substitution)
+        let mut y = [0.0f64; M];
+        let mut nis = 0.0;
+        for i in 0..M {
+            let mut v = nu[i];
+            for k in 0..i {
+                v -= ls[(i, k)] * y[k];
+            }
+            y[i] = v / ls[(i, i)];
+            nis += y[i] * y[i];
+        }
         self.x = x_new;
         self.p = p_new;
+        self.nis = nis;
         Ok(())
     }
 }
