@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import nanoauv
-from nanoauv import _core, cli, montecarlo, pipeline, plot_style, plots, report, storage, study
+from nanoauv import _core, cli, montecarlo, pipeline, plot_style, plots, report, rosbag, storage, study
 from nanoauv.config import Config, key_docs
 from nanoauv.settings import _SCENARIO_SCHEMA, _TUNING_SCHEMA, load_settings
 
@@ -153,7 +153,8 @@ PUBLIC = [nanoauv.simulate, nanoauv.evaluate, nanoauv.objective, nanoauv.aggrega
           montecarlo.config_name, montecarlo.normalize_configs, pipeline.cases, pipeline.plan, pipeline.resolve_scale,
           pipeline.run_compare, report.best_per_study, report.table4, report.tuning_table, report.paper_findings,
           report.bo_pso_mann_whitney, report.convergence_histories, report.markdown_table, report.build_report,
-          storage.read_evaluations, study.run_study]
+          storage.read_evaluations, study.run_study, nanoauv.export_rosbag, nanoauv.read_rosbag, nanoauv.is_rosbag,
+          rosbag.check_rosbag_output]
 # every public function of the figures (plot_*, save_figure, the labels, allan_deviation, best_so_far)
 PUBLIC += [f for f in (getattr(plots, n) for n in plots.__all__) if inspect.isfunction(f)]
 

@@ -24,6 +24,7 @@ from ._core import ConfigError, DubinsPath, NanoauvValueError, __version__
 from .config import Config, default_config, profile_names, profile_switches
 from .montecarlo import monte_carlo, paper_configs, summarize_monte_carlo
 from .outage import OutageStudy, outage_study
+from .rosbag import export_rosbag, is_rosbag, read_rosbag
 from .storage import StorageError
 from .study import Study, run_study
 
@@ -44,6 +45,8 @@ __all__ = [
     "default_config",
     "dubins_path",
     "evaluate",
+    "export_rosbag",
+    "is_rosbag",
     "monte_carlo",
     "objective",
     "outage_study",
@@ -51,6 +54,7 @@ __all__ = [
     "paper_configs",
     "profile_names",
     "profile_switches",
+    "read_rosbag",
     "run_study",
     "Study",
     "summarize_monte_carlo",

@@ -133,6 +133,10 @@ def cmd_simulate(args: argparse.Namespace, settings: Settings) -> int:
         except ImportError as e:
             raise CliError(f"--format parquet: {e}") from None
     outages = _outages_arg(args, settings, "outages", DEFAULT_OUTAGES)
+    if args.rosbag:
+        from .rosbag import check_rosbag_output, export_rosbag
+
+        check_rosbag_output(args.rosbag, "--rosbag")  # before the simulation, not after it
     t0 = time.perf_counter()
     run = simulate(args.trajectory, navigation=args.navigation, loop=args.loop, seed=args.seed, outages=outages,
                    noise=not args.no_noise, current=not args.no_current, mismatch=not args.no_mismatch,
@@ -151,6 +155,8 @@ def cmd_simulate(args: argparse.Namespace, settings: Settings) -> int:
                 if args.navigation != "truth":
                     written += save_figure(plot_estimation_error(run, profile=profile), out / "estimation_error",
                                            "png")
+    if args.rosbag:
+        written.append(export_rosbag(run, args.rosbag))
     _print_json({"summary": run.summary, "settings": run.settings, "wall_time_s": round(wall, 3),
                  "written": written})
     return 0
@@ -479,6 +485,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--log-every", type=_positive_int, default=1, metavar="N",
                    help="write every N-th row of each table to --out (default 1: every row)")
     p.add_argument("--plot", action="store_true", help="also write trajectory / estimation-error PNGs to --out")
+    p.add_argument("--rosbag", metavar="DIR", help="also write the run as a ROS 2 bag (sqlite3) in the new directory "
+                   "DIR: IMU, magnetometer, pressure, USBL, wrench and ground-truth odometry (default: no bag)")
     p.set_defaults(func=cmd_simulate)
 
     p = add("evaluate", "evaluate tuning vectors (objective J, g, per-run metrics)")

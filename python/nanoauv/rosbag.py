@@ -47,9 +47,11 @@ IMU stamp: float64 resolves about 0.24 µs at 1.7e9 s).
 
 Checks on reading (a :class:`ValueError` naming the stream, the topic, the row and the allowed
 range): every value finite; ``|linear_acceleration| <= 200`` m/s^2 and ``|angular_velocity| <= 50``
-rad/s (an IMU in g or deg/s), ``|magnetic_field| <= 1e-3`` T (gauss or µT), ``fluid_pressure`` in
-[5e4, 1e8] Pa (bar, kPa or a gauge pressure), a unit attitude quaternion (within 1e-3); the
-header stamps of each stream strictly increasing; every topic of the right message type.
+rad/s (an IMU in mg or deg/s), the median ``|linear_acceleration|`` of the stream in [4.9, 14.7]
+m/s^2 (the specific force includes gravity: an IMU in g, or a gravity-compensated one, fails),
+``|magnetic_field| <= 1e-3`` T (gauss or µT), ``fluid_pressure`` in [5e4, 1e8] Pa (bar, kPa or a
+shallow gauge pressure), a unit attitude quaternion (within 1e-3); the header stamps of each
+stream strictly increasing; every topic of the right message type.
 """
 
 from __future__ import annotations
@@ -66,7 +68,8 @@ import numpy as np
 import pandas as pd
 
 __all__ = ["export_rosbag", "read_rosbag", "is_rosbag", "check_rosbag_output", "DEFAULT_TOPICS", "MESSAGE_TYPES",
-           "STREAM_COLUMNS", "REFERENCE_COLUMNS", "NED_FRAME", "BODY_FRAME", "STORAGES"]
+           "STREAM_COLUMNS", "REFERENCE_COLUMNS", "NED_FRAME", "BODY_FRAME", "STORAGES", "GRAVITY_RANGE",
+           "Q_NED_FROM_ENU", "Q_FLU_FROM_FRD"]
 
 #: The default topic of each stream.
 DEFAULT_TOPICS: Mapping[str, str] = {"imu": "/imu/data", "mag": "/mag/data", "depth": "/depth/pressure",
@@ -115,11 +118,13 @@ _VECTORS = {"imu": ((0, "body"), (3, "body")), "mag": ((0, "body"),), "depth": (
             "control": ((0, "body"), (3, "body")), "truth": ((0, "world"), (7, "body"), (10, "body"))}
 #: Range checks that catch wrong units: (first column, last + 1, what, low, high, unit, hint).
 _LIMITS = {
-    "imu": ((0, 3, "|linear_acceleration| (specific force)", 0.0, 200.0, "m/s^2", "m/s^2, not g"),
+    "imu": ((0, 3, "|linear_acceleration| (specific force)", 0.0, 200.0, "m/s^2", "m/s^2, not mg or cm/s^2"),
             (3, 6, "|angular_velocity|", 0.0, 50.0, "rad/s", "rad/s, not deg/s")),
     "mag": ((0, 3, "|magnetic_field|", 0.0, 1e-3, "T", "tesla, not gauss, µT or nT"),),
     "depth": ((0, 1, "fluid_pressure", 5e4, 1e8, "Pa", "absolute pascal, not bar, kPa or a gauge pressure"),),
 }
+#: The allowed median |specific force| of an IMU stream, m/s^2 (0.5 g to 1.5 g).
+GRAVITY_RANGE = (4.9, 14.7)
 _MAX_SEC = 2**31  # builtin_interfaces/msg/Time.sec is an int32
 
 
@@ -157,8 +162,33 @@ def is_rosbag(path: str | os.PathLike[str]) -> bool:
 
 
 def check_rosbag_output(path: str | os.PathLike[str], name: str = "rosbag") -> Path:
-    """Check before any work that a bag can be written at ``path`` (a new directory; a bag is
-    never overwritten). Returns the path; raises ``FileExistsError`` or ``ValueError`` naming ``name``."""
+    """Check before any work that a bag can be written at ``path``.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The bag directory to create: it must not exist (a bag is never overwritten), its nearest
+        existing ancestor must be a writable directory.
+    name : str, default "rosbag"
+        What the error messages call the path (e.g. ``"--rosbag"``).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    FileExistsError
+        ``path`` exists.
+    ValueError
+        ``path`` is empty, or an ancestor is a file or not writable.
+
+    Examples
+    --------
+    >>> check_rosbag_output("new-bag").name
+    'new-bag'
+    """
     from .tables import check_output
 
     p = check_output(path, directory=True, name=name)
@@ -210,8 +240,8 @@ def _stamps(t: np.ndarray, t0_ns: int, key: str) -> np.ndarray:
         raise ValueError(f"run.{key} row {bad[0]}: stamp t0_ns + t = {ns[bad[0]]} ns is outside [0, 2**31) s")
     back = np.flatnonzero(np.diff(ns) <= 0)
     if back.size:
-        raise ValueError(f"run.{key} row {back[0] + 1}: time {t[back[0] + 1]!r} s is not after the previous row's "
-                         f"{t[back[0]]!r} s (to 1 ns); stamps must increase")
+        raise ValueError(f"run.{key} row {back[0] + 1}: time {float(t[back[0] + 1])!r} s is not after the previous "
+                         f"row's {float(t[back[0]])!r} s (to 1 ns); stamps must increase")
     return ns
 
 
@@ -448,6 +478,12 @@ def _check(key: str, values: np.ndarray, where: str) -> None:
             i = out[0]
             raise ValueError(f"{where} row {i}: {what} = {v[i]:.6g} {unit} is outside the allowed range "
                              f"[{lo:g}, {hi:g}] {unit} (wrong units? the stream must be in {hint})")
+    if key == "imu":  # the specific force of a vehicle that is not in free fall is about g
+        med = float(np.median(np.linalg.norm(values[:, 0:3], axis=1)))
+        if not GRAVITY_RANGE[0] <= med <= GRAVITY_RANGE[1]:
+            raise ValueError(f"{where}: the median |linear_acceleration| is {med:.4g} m/s^2, outside "
+                             f"[{GRAVITY_RANGE[0]:g}, {GRAVITY_RANGE[1]:g}] m/s^2; it must be the specific force in "
+                             "m/s^2 including gravity (about 9.81 m/s^2 at rest), not in g nor gravity-compensated")
     if key == "truth":
         norm = np.linalg.norm(values[:, 3:7], axis=1)
         out = np.flatnonzero(np.abs(norm - 1.0) > 1e-3)
