@@ -30,6 +30,7 @@ __all__ = [
     "FILTERS",
     "LOOPS",
     "DEFAULT_OUTAGES",
+    "NIS_SENSORS",
 ]
 
 #: The built-in trajectories (owned by the core).
@@ -40,6 +41,8 @@ NAVIGATIONS: tuple[str, ...] = tuple(_core.navigation_names())
 #: (owned by the core; every filter list of the package and the CLI comes from here).
 FILTERS: tuple[str, ...] = tuple(_core.filter_names())
 LOOPS = ("closed", "open")
+#: The measurement updates whose NIS is recorded and their measurement dimensions (owned by the core).
+NIS_SENSORS: dict[str, int] = dict(_core.nis_sensors())
 #: The paper's optimisation setup: one 30 s USBL outage (we place it at t = 120 s; owned by the core).
 DEFAULT_OUTAGES: tuple[tuple[float, float], ...] = tuple((float(s), float(d)) for s, d in _core.default_outages())
 
@@ -90,7 +93,8 @@ def _frame(table: tuple[np.ndarray, list[str]], name: str) -> pd.DataFrame:
 
 
 #: The tables of a :class:`Run`, in the core's order.
-RUN_TABLES: Final = ("truth", "reference", "imu", "mag", "depth", "usbl", "control", "estimate", "covariance")
+RUN_TABLES: Final = ("truth", "reference", "imu", "mag", "depth", "usbl", "control", "estimate", "covariance",
+                      "nis", "nees")
 
 
 @dataclass(frozen=True)
@@ -129,13 +133,25 @@ class Run:
     control : pandas.DataFrame
         Actuator commands ``thrust_port``, ``thrust_starboard``, ``thrust_vertical`` (N),
         ``buoyancy`` (N), ``mass_x`` (m), and the guidance references ``u_d`` (m/s), ``theta_d``,
-        ``psi_d`` (rad), ``cross_track``, ``vertical_error`` (m).
+        ``psi_d`` (rad), ``cross_track``, ``vertical_error`` (m); what the actuators apply: the
+        generalised force ``tau_X``, ``tau_Y``, ``tau_Z`` (N), ``tau_K``, ``tau_M``, ``tau_N``
+        (N m), body frame, and the trim ``trim_buoyancy`` (N), ``trim_mass_x`` (m).
+    nis : pandas.DataFrame
+        The normalised innovation squared of every measurement update, one row per step with an
+        update, a column per sensor of :data:`NIS_SENSORS` (``mag``, ``depth``, ``usbl``,
+        ``ahrs``, ``model``; NaN where that sensor had none). Chi-square with the sensor's
+        measurement dimension for a consistent filter.
+    nees : pandas.DataFrame
+        The normalised estimation error squared against the truth at 1 Hz: ``nees`` over the
+        error-state coordinates with a truth (``dim`` of them) and per block ``pos``, ``vel``,
+        ``att`` (3 each).
     summary : dict
         The run's metrics (:func:`summary_units` gives each unit): ``rms_position_error_m``,
         ``rms_euler_error_deg``, ``max_rms_euler_angle_error_deg``, ``max_tracking_error_m``,
         ``rms_tracking_error_m``, ``final_distance_m``, ``goal_reached``, ``crashed``,
         ``crash_reason`` (None or e.g. ``"estimate_diverged"``), ``sim_time_s``,
-        ``nominal_duration_s``.
+        ``nominal_duration_s``; the consistency means ``anees`` (over ``nees_dim`` coordinates),
+        ``anees_pos``, ``anees_vel``, ``anees_att`` and ``anis_<sensor>`` (NaN where undefined).
     settings : dict
         What was run: ``trajectory``, ``navigation``, ``loop``, ``seed``, ``params``, ``outages``.
     """
@@ -149,6 +165,8 @@ class Run:
     control: pd.DataFrame
     estimate: pd.DataFrame
     covariance: pd.DataFrame
+    nis: pd.DataFrame
+    nees: pd.DataFrame
     summary: dict[str, Any]
     settings: dict[str, Any] = field(default_factory=dict)
 

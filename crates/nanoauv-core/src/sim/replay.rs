@@ -380,7 +380,7 @@ pub fn replay(
     let mut tau = Vec6::zeros();
     let mut trim = neutral;
     let mut acc = MetricAccumulator::default();
-    let mut crash = None;
+    let mut crash;
     let mut next_nees = f64::NEG_INFINITY;
     let dummy = RigidBodyState {
         pos_n: init.pos_n,
@@ -389,7 +389,7 @@ pub fn replay(
     };
     let n = s.imu.len();
     let t0 = s.imu.t(0);
-    let mut t_end = t0;
+    let mut t_end;
     // Filter epochs: every IMU sample, and within a gap of k periods after sample i the k - 1
     // virtual epochs t_i + j dt, which predict with sample i held and take the measurements
     // that fall due there.
@@ -522,7 +522,7 @@ pub fn replay(
     Ok(replay_summary(
         &acc,
         crash,
-        t_end - s.imu.t(0),
+        t_end - t0,
         s.reference.is_some(),
     ))
 }
