@@ -24,6 +24,7 @@ from ._core import ConfigError, DubinsPath, NanoauvValueError, __version__
 from .config import Config, default_config, profile_names, profile_switches
 from .montecarlo import monte_carlo, paper_configs, summarize_monte_carlo
 from .outage import OutageStudy, outage_study
+from .replay import load_log, replay
 from .rosbag import export_rosbag, is_rosbag, read_rosbag
 from .storage import StorageError
 from .study import Study, run_study
@@ -38,6 +39,8 @@ __all__ = [
     "NAVIGATIONS",
     "NanoauvValueError",
     "Run",
+    "replay",
+    "load_log",
     "StorageError",
     "TRAJECTORIES",
     "__version__",

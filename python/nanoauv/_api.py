@@ -13,7 +13,8 @@ import numpy as np
 import pandas as pd
 
 from . import _core
-from .config import ConfigLike, as_config, as_config_json
+from ._objective import CRITERIA, aggregate_objective, nis_criterion
+from .config import ConfigLike, as_config_json
 from .tables import summary_units, with_units
 
 __all__ = [
@@ -31,6 +32,8 @@ __all__ = [
     "LOOPS",
     "DEFAULT_OUTAGES",
     "NIS_SENSORS",
+    "CRITERIA",
+    "nis_criterion",
 ]
 
 #: The built-in trajectories (owned by the core).
@@ -169,6 +172,27 @@ class Run:
     nees: pd.DataFrame
     summary: dict[str, Any]
     settings: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def errors(self) -> pd.DataFrame:
+        """The estimation error ``estimate - truth`` at the estimate's times: ``n``, ``e``, ``d``
+        (m), ``phi``, ``theta``, ``psi`` (rad, wrapped to [-pi, pi)), ``u``, ``v``, ``w`` (m/s).
+        Each estimate row is matched to the truth row nearest in time (within half the median
+        estimate interval; rows without one are dropped); empty without a truth (a replay
+        without a reference)."""
+        cols = list(self.estimate.columns)
+        if len(self.truth) == 0 or len(self.estimate) == 0:
+            return with_units(pd.DataFrame(columns=cols, dtype=float), dict(self.estimate.attrs.get("units", {})))
+        est = self.estimate.sort_values("t")
+        dt = np.diff(est["t"].to_numpy())
+        tol = 0.5 * float(np.median(dt)) if len(dt) else 0.0
+        truth = self.truth[cols].sort_values("t").rename(columns={c: c + "_true" for c in cols if c != "t"})
+        m = pd.merge_asof(est, truth, on="t", direction="nearest", tolerance=tol).dropna(subset=["n_true"])
+        out = pd.DataFrame({"t": m["t"].to_numpy()})
+        for c in cols[1:]:
+            d = m[c].to_numpy() - m[c + "_true"].to_numpy()
+            out[c] = (d + math.pi) % (2 * math.pi) - math.pi if c in ("phi", "theta", "psi") else d
+        return with_units(out.reset_index(drop=True), dict(self.estimate.attrs.get("units", {})))
 
     def save(self, directory: str | os.PathLike[str], *, format: str = "csv", every: int = 1) -> list[str]:
         """Write every table and ``summary.json`` (summary and settings) into ``directory``
@@ -495,84 +519,6 @@ def _run_jobs(a, job_p, job_t, job_s, *, progress: bool, executor: Any = None, *
     return dict(out)
 
 
-def aggregate_objective(runs: pd.DataFrame, *, loop: str, config: ConfigLike = None) -> pd.DataFrame:
-    """Aggregate per-run metrics into J, g and crashed per parameter vector (``eq:generalOptProb``;
-    ``docs/models.md``, "The tuning problem"), as the config's ``objective`` section says.
-
-    Parameters
-    ----------
-    runs : pandas.DataFrame
-        The per-run table of :func:`evaluate`.
-    loop : {"open", "closed"}
-        Which J: estimation error (open) or tracking error (closed).
-    config : Config or dict, optional
-        The configuration whose ``objective`` section defines the aggregation (None = paper).
-
-    Returns
-    -------
-    pandas.DataFrame
-        One row per ``param_index``, units in ``df.attrs["units"]``: ``param_index``, ``a1`` …
-        ``a5`` (log10 multipliers), ``J`` (m), ``g`` (deg), ``crashed``, ``crash_reason``
-        (``"trajectory:reason"`` of the first failing run, else None), ``goals_reached`` and
-        ``runs`` (counts), ``J_uncensored`` (m) and ``g_uncensored`` (deg) (the values even when
-        a run failed), and per mission (``{trajectory}`` or ``{trajectory}_s{seed}``) its
-        ``_rms_position_error_m`` (m), ``_max_tracking_error_m`` (m), ``_rms_euler_error_deg``
-        (deg) and ``_goal_reached``.
-
-    Notes
-    -----
-    * open loop: J = RMS of the position error over all samples of all runs of the vector
-      (sqrt of the summed squared errors over the summed sample counts);
-    * g, in degrees, pooled the same way: with ``objective.euler_metric = "max_angle"`` (the
-      paper's "maximum RMS Euler angle error") the largest of the roll, pitch and yaw RMS errors,
-      with ``"norm"`` the RMS of the 3-angle error norm;
-    * closed loop: J = the mean (``objective.cl_aggregate = "mean"``) or the maximum (``"max"``)
-      over runs of each run's maximum tracking error; g as in open loop (reported, the paper
-      constrains it only in open loop);
-    * a run that crashed or did not reach its goal crashes the whole vector: J and g are NaN and
-      ``crash_reason`` names the first failing run's reason (``goal_not_reached`` if it only missed).
-    """
-    obj = as_config(config)["objective"]
-    metric, cl_agg = obj["euler_metric"], obj["cl_aggregate"]
-    rows = []
-    for pi, g in runs.groupby("param_index", sort=True):
-        failed = g["crashed"].to_numpy(bool) | ~g["goal_reached"].to_numpy(bool)
-        row: dict[str, Any] = {"param_index": int(pi)}
-        for k in range(5):
-            row[f"a{k + 1}"] = float(g[f"a{k + 1}"].iloc[0])
-        n = g["samples"].sum()
-        if n <= 0:
-            g_val = math.nan
-        elif metric == "max_angle":
-            g_val = max(math.sqrt(g[c].sum() / n) for c in ("sum_sq_roll_error", "sum_sq_pitch_error",
-                                                             "sum_sq_yaw_error"))
-        else:
-            g_val = math.sqrt(g["sum_sq_euler_error"].sum() / n)
-        if loop == "open":
-            j_val = math.sqrt(g["sum_sq_position_error"].sum() / n) if n > 0 else math.nan
-        elif cl_agg == "max":
-            j_val = float(g["max_tracking_error_m"].max())
-        else:
-            j_val = float(g["max_tracking_error_m"].mean())
-        crashed = bool(failed.any())
-        reason = None
-        if crashed:
-            first = g[failed].iloc[0]
-            reason = first["crash_reason"] if first["crashed"] else "goal_not_reached"
-            reason = f"{first['trajectory']}:{reason}"
-        row.update(J=math.nan if crashed else j_val, g=math.nan if crashed else g_val, crashed=crashed,
-                   crash_reason=reason, goals_reached=int(g["goal_reached"].sum()), runs=len(g),
-                   J_uncensored=j_val, g_uncensored=g_val)
-        for _, r in g.iterrows():
-            key = f"{r['trajectory']}" + (f"_s{int(r['seed'])}" if g["seed"].nunique() > 1 else "")
-            row[f"{key}_rms_position_error_m"] = r["rms_position_error_m"]
-            row[f"{key}_max_tracking_error_m"] = r["max_tracking_error_m"]
-            row[f"{key}_rms_euler_error_deg"] = r["rms_euler_error_deg"]
-            row[f"{key}_goal_reached"] = bool(r["goal_reached"])
-        rows.append(row)
-    return with_units(pd.DataFrame(rows))
-
-
 def objective(
     params: Any,
     *,
@@ -585,6 +531,7 @@ def objective(
     config: ConfigLike = None,
     progress: bool = False,
     executor: Any = None,
+    criterion: str = "rms",
 ) -> pd.DataFrame:
     """The tuning objective (``eq:generalOptProb``): one row per parameter vector with J, g and crashed.
 
@@ -602,6 +549,9 @@ def objective(
         ``"closed"``: J = tracking error (m).
     trajectories, seeds, outages, threads, config, progress, executor
         As in :func:`evaluate`.
+    criterion : {"rms", "nis"}, default "rms"
+        What J measures (:func:`aggregate_objective`): the paper's error against the truth, or
+        the NIS consistency (no ground truth needed; :func:`nis_criterion`).
 
     Returns
     -------
@@ -620,9 +570,10 @@ def objective(
     >>> bool(obj["J"].iloc[0] > 0), obj.attrs["units"]["J"]
     (True, 'm')
     """
+    _choice("criterion", criterion, CRITERIA)
     runs = evaluate(params, filter=filter, loop=loop, trajectories=trajectories, seeds=seeds, outages=outages,
                     threads=threads, config=config, progress=progress, executor=executor)
-    return aggregate_objective(runs, loop=loop, config=config)
+    return aggregate_objective(runs, loop=loop, config=config, criterion=criterion)
 
 
 def dubins_path(start: Sequence[float], goal: Sequence[float], radius: float) -> _core.DubinsPath:

@@ -23,10 +23,20 @@ class RunSummary(TypedDict):
     sim_time_s: float
     nominal_duration_s: float
     max_rms_euler_angle_error_deg: float
+    anees: float
+    anees_pos: float
+    anees_vel: float
+    anees_att: float
+    nees_dim: int
+    anis_mag: float
+    anis_depth: float
+    anis_usbl: float
+    anis_ahrs: float
+    anis_model: float
 
 @type_check_only
 class SimulateResult(TypedDict):
-    """What ``simulate`` returns: the summary and the nine recorded tables."""
+    """What ``simulate`` (and ``replay``) returns: the summary and the eleven recorded tables."""
 
     summary: RunSummary
     truth: _Table
@@ -38,6 +48,8 @@ class SimulateResult(TypedDict):
     control: _Table
     estimate: _Table
     covariance: _Table
+    nis: _Table
+    nees: _Table
 
 @type_check_only
 class EvaluateColumns(TypedDict):
@@ -60,6 +72,28 @@ class EvaluateColumns(TypedDict):
     sum_sq_pitch_error: npt.NDArray[np.float64]
     sum_sq_yaw_error: npt.NDArray[np.float64]
     max_rms_euler_angle_error_deg: npt.NDArray[np.float64]
+    anees: npt.NDArray[np.float64]
+    anees_pos: npt.NDArray[np.float64]
+    anees_vel: npt.NDArray[np.float64]
+    anees_att: npt.NDArray[np.float64]
+    nees_dim: npt.NDArray[np.uint64]
+    anis_mag: npt.NDArray[np.float64]
+    anis_depth: npt.NDArray[np.float64]
+    anis_usbl: npt.NDArray[np.float64]
+    anis_ahrs: npt.NDArray[np.float64]
+    anis_model: npt.NDArray[np.float64]
+    sum_nees: npt.NDArray[np.float64]
+    count_nees: npt.NDArray[np.uint64]
+    sum_nis_mag: npt.NDArray[np.float64]
+    count_nis_mag: npt.NDArray[np.uint64]
+    sum_nis_depth: npt.NDArray[np.float64]
+    count_nis_depth: npt.NDArray[np.uint64]
+    sum_nis_usbl: npt.NDArray[np.float64]
+    count_nis_usbl: npt.NDArray[np.uint64]
+    sum_nis_ahrs: npt.NDArray[np.float64]
+    count_nis_ahrs: npt.NDArray[np.uint64]
+    sum_nis_model: npt.NDArray[np.float64]
+    count_nis_model: npt.NDArray[np.uint64]
 
 @type_check_only
 class KeyDoc(TypedDict):
@@ -157,3 +191,19 @@ def evaluate(
     progress: Optional[Callable[[int], Any]] = None,
 ) -> EvaluateColumns: ...
 def dubins_path(start: tuple[float, float, float], goal: tuple[float, float, float], radius: float) -> DubinsPath: ...
+def replay(
+    navigation: str,
+    initial: list[float],
+    imu: npt.NDArray[np.float64],
+    mag: npt.NDArray[np.float64],
+    depth: npt.NDArray[np.float64],
+    usbl: npt.NDArray[np.float64],
+    *,
+    control: Optional[npt.NDArray[np.float64]] = None,
+    reference: Optional[npt.NDArray[np.float64]] = None,
+    params: Optional[list[float]] = None,
+    config_json: Optional[str] = None,
+) -> SimulateResult: ...
+def replay_control_columns() -> list[str]: ...
+def nis_sensors() -> list[tuple[str, int]]: ...
+def nees_rate_hz() -> float: ...

@@ -220,16 +220,20 @@ def cmd_tune(args: argparse.Namespace, settings: Settings) -> int:
     budget = settings.pick("tuning", "budget", args.budget, 225)
     seed = settings.pick("tuning", "seed", args.seed, 0)
     batch_size = settings.pick("tuning", "batch_size", args.batch_size, 1)
-    kw = _study_kwargs(args, settings)
+    if args.log and (args.trajectories or args.outage or args.no_outages):
+        raise CliError("--log: --trajectories, --outage and --no-outages do not apply to a study on a log")
+    kw = _study_kwargs(args, settings) if not args.log else {"trajectories": None, "outages": None}
     with _Exec(args) as ex:
         t0 = time.perf_counter()
         study = _run_study(optimizer=optimizer, filter=args.filter, loop=args.loop, budget=budget, seed=seed,
                            trajectories=kw["trajectories"], outages=kw["outages"], db=args.db,
                            batch_size=batch_size, progress=_progress(args), executor=ex.executor,
-                           config=settings.config, study_name=args.study_name, threads=ex.threads)
+                           config=settings.config, study_name=args.study_name, threads=ex.threads,
+                           criterion=args.criterion, log=args.log)
         wall = time.perf_counter() - t0
     hist = getattr(study, "history", None)
-    _print_json({"study": study.name, "filter": args.filter, "loop": args.loop, "optimizer": optimizer,
+    _print_json({"study": study.name, "filter": args.filter, "loop": args.loop, "criterion": args.criterion,
+                 "log": args.log, "optimizer": optimizer,
                  "budget": budget, "seed": seed, "db": args.db, "evaluations": None if hist is None else len(hist),
                  "new_evaluations": study.new_evaluations, "best": _best_dict(study), "wall_time_s": round(wall, 1)})
     return 0
@@ -450,6 +454,8 @@ def _scenario_opts(p: argparse.ArgumentParser, outages: str = "120 s + 30 s") ->
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .cli_replay import add_replay_parser, add_tune_log_options
+
     common = _common_parser()
     formats: dict[str, Any] = dict(nargs="+", choices=("png", "pdf", "svg"), default=["png", "pdf"],
                                    help="figure formats")
@@ -513,6 +519,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--db", default="study.db", metavar="FILE", help="SQLite study database")
     p.add_argument("--study-name", help="study name (default: {filter}-{loop}-{optimizer}-{seed}, e.g. sins-open-bo-0)")
     _scenario_opts(p)
+    add_tune_log_options(p)
     p.set_defaults(func=cmd_tune)
 
     from .pipeline import SCALES
@@ -592,6 +599,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .cli_studies import add_studies_parser
 
     add_studies_parser(sub)
+    add_replay_parser(add, filters=FILTERS, filter_help=_FILTER_HELP, param=_param)
     return parser
 
 

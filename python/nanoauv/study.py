@@ -205,6 +205,7 @@ def default_evaluator(
     config: Any = None,
     fresh_seed_base: int | None = None,
     executor: Any = None,
+    criterion: str = "rms",
 ) -> Evaluator:
     """Evaluator calling ``nanoauv.objective`` (imported lazily); None-valued options are omitted.
 
@@ -213,6 +214,8 @@ def default_evaluator(
     :func:`fresh_seed` ``(fresh_seed_base, k)``.
     """
     kwargs: dict[str, Any] = {"filter": filter, "loop": loop}
+    if criterion != "rms":
+        kwargs["criterion"] = criterion
     for key, val in (("trajectories", trajectories), ("seeds", seeds), ("outages", outages), ("threads", threads),
                      ("config", config), ("executor", executor)):
         if val is not None:
@@ -287,6 +290,8 @@ def run_study(
     optimizer_options: dict[str, Any] | None = None,
     config: Any = None,
     executor: Any = None,
+    criterion: str = "rms",
+    log: Any = None,
 ) -> Study:
     """Run, resume or extend a tuning study; every evaluation is stored in ``db`` as it completes
     (rerun after a kill, it continues where it stopped, proposing the points of an uninterrupted run).
@@ -326,6 +331,15 @@ def run_study(
         under its old default name (``bo-sins-open-seed0``) resumes that study.
     threads : int, optional
         Threads of the default evaluator (default: all cores).
+    criterion : {"rms", "nis"}, default "rms"
+        What J measures: the paper's error against the truth, or the NIS consistency of Chen et
+        al. (2018), which needs no ground truth (:func:`nanoauv.nis_criterion`; g is then
+        reported but not constrained unless ``g_max`` is given). Part of the study's identity.
+    log : str or path, optional
+        Tune on a logged run instead of the simulator (a ROS 2 bag or a directory of tables,
+        :func:`nanoauv.replay`; :mod:`nanoauv.log_tuning`): each evaluation replays the log.
+        The log's SHA-256 is part of the study's identity; ``trajectories``, ``seeds`` and
+        ``outages`` do not apply.
     g_max : float, None or "auto", default "auto"
         The constraint bound on g, deg. ``"auto"``: the config's ``objective.g_max_deg`` (3 deg,
         the paper's) for the open loop, None (unconstrained) for the closed loop.
@@ -374,7 +388,7 @@ def run_study(
     >>> len(s.history), s.history.attrs["units"]["J"]
     (2, 'm')
     """
-    from ._api import FILTERS, _choice
+    from ._api import CRITERIA, FILTERS, _choice
     from .config import as_config
     from .tuning.base import validate_seed
 
@@ -386,8 +400,12 @@ def run_study(
     loop_n = normalise_loop(loop)
     if study_name is not None and (not isinstance(study_name, str) or not study_name.strip()):
         raise ValueError(f"study_name must be a non-empty string (or None for the default name), got {study_name!r}")
+    _choice("criterion", criterion, CRITERIA)
+    if log is not None and (trajectories is not None or seeds is not None or outages is not None):
+        raise ValueError("trajectories, seeds and outages do not apply to a study on a log")
     if g_max == "auto":
-        g_eff = float(cfg["objective"]["g_max_deg"]) if loop_n == "open" else None
+        constrained = loop_n == "open" and criterion == "rms"
+        g_eff = float(cfg["objective"]["g_max_deg"]) if constrained else None
     else:
         g_eff = None if g_max is None else float(g_max)
 
@@ -396,15 +414,28 @@ def run_study(
                                optimizer_options=optimizer_options)
 
     opt, opt_name = build(budget)
-    name = study_name or default_study_name(filter=filter, loop=loop_n, optimizer=opt_name, seed=seed)
+    log_id = None
+    if log is not None:
+        from .log_tuning import log_digest
+
+        if not isinstance(log, (str, os.PathLike)):
+            raise ValueError("log must be the path of a ROS 2 bag or of a directory of tables for a study")
+        log_id = {"path": os.fspath(log), "sha256": log_digest(log)}
+    name = study_name or (default_study_name(filter=filter, loop=loop_n, optimizer=opt_name, seed=seed)
+                          + ("" if criterion == "rms" else f"-{criterion}")
+                          + ("" if log_id is None else f"-log{log_id['sha256'][:8]}"))
     fresh = cfg["objective"]["seeds"] == "fresh"
     if fresh and seeds is not None:
         raise ValueError("seeds must be None when the config's objective.seeds is 'fresh' (every evaluation "
                          "draws its own seed)")
-    if evaluator is None:
+    if evaluator is None and log is not None:
+        from .log_tuning import replay_evaluator
+
+        evaluator = replay_evaluator(log=log, filter=filter, criterion=criterion, config=cfg)
+    elif evaluator is None:
         evaluator = default_evaluator(
             filter=filter, loop=loop_n, trajectories=trajectories, seeds=seeds, outages=outages, threads=threads,
-            config=cfg, fresh_seed_base=seed if fresh else None, executor=executor,
+            config=cfg, fresh_seed_base=seed if fresh else None, executor=executor, criterion=criterion,
         )
     elif executor is not None:
         raise ValueError("executor only applies to the default evaluator")
@@ -428,6 +459,12 @@ def run_study(
         settings = _settings(opt, opt_name, cfg, evaluator, filter=filter, loop=loop_n, budget=budget, planned=planned,
                              seed=seed, trajectories=trajectories, outages=outages, seeds=seeds,
                              batch_size=batch_size)
+        # a study's criterion and log are identity; an rms study on the simulator stores neither
+        # (its settings are those of every earlier study)
+        if criterion != "rms":
+            settings["criterion"] = criterion
+        if log_id is not None:
+            settings["log"] = log_id
         done = _open_study(store, name, settings, stored)
         if stored is not None:
             settings = _record_budget(store, name, stored, budget, planned)
