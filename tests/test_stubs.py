@@ -36,7 +36,7 @@ def test_simulate_result_matches_its_typed_dict():
     assert set(out) == set(fields)
     summary = _typed_dict_fields("RunSummary")
     assert list(out["summary"]) == list(summary)  # same keys, same order
-    py = {"float": float, "bool": bool}
+    py = {"float": float, "bool": bool, "int": int}
     for k, v in out["summary"].items():
         if summary[k] == "Optional[str]":
             assert v is None or isinstance(v, str)

@@ -74,15 +74,17 @@ __all__ = ["export_rosbag", "read_rosbag", "is_rosbag", "check_rosbag_output", "
 #: The default topic of each stream.
 DEFAULT_TOPICS: Mapping[str, str] = {"imu": "/imu/data", "mag": "/mag/data", "depth": "/depth/pressure",
                                      "usbl": "/usbl/fix", "control": "/control/wrench",
-                                     "truth": "/ground_truth/odometry"}
+                                     "trim": "/control/trim", "truth": "/ground_truth/odometry"}
 #: The message type of each stream.
 MESSAGE_TYPES: Mapping[str, str] = {"imu": "sensor_msgs/msg/Imu", "mag": "sensor_msgs/msg/MagneticField",
                                     "depth": "sensor_msgs/msg/FluidPressure", "usbl": "geometry_msgs/msg/PointStamped",
-                                    "control": "geometry_msgs/msg/WrenchStamped", "truth": "nav_msgs/msg/Odometry"}
+                                    "control": "geometry_msgs/msg/WrenchStamped",
+                                    "trim": "geometry_msgs/msg/Vector3Stamped", "truth": "nav_msgs/msg/Odometry"}
 #: The columns of each sensor table of :func:`read_rosbag` (those of :class:`nanoauv.Run`).
 STREAM_COLUMNS: Mapping[str, tuple[str, ...]] = {
     "imu": ("t", "fx", "fy", "fz", "wx", "wy", "wz"), "mag": ("t", "mx", "my", "mz"), "depth": ("t", "pressure"),
-    "usbl": ("t", "n", "e", "d"), "control": ("t", "tau_X", "tau_Y", "tau_Z", "tau_K", "tau_M", "tau_N")}
+    "usbl": ("t", "n", "e", "d"), "control": ("t", "tau_X", "tau_Y", "tau_Z", "tau_K", "tau_M", "tau_N"),
+    "trim": ("t", "trim_buoyancy", "trim_mass_x")}
 #: The columns of :func:`read_rosbag`'s reference table (those of ``Run.truth``).
 REFERENCE_COLUMNS: tuple[str, ...] = ("t", "n", "e", "d", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r",
                                       "current_n", "current_e", "current_d", "qw", "qx", "qy", "qz")
@@ -95,7 +97,8 @@ _UNITS = {"t": "s", "fx": "m/s^2", "fy": "m/s^2", "fz": "m/s^2", "wx": "rad/s", 
           "mx": "T", "my": "T", "mz": "T", "pressure": "Pa", "n": "m", "e": "m", "d": "m", "tau_X": "N",
           "tau_Y": "N", "tau_Z": "N", "tau_K": "N m", "tau_M": "N m", "tau_N": "N m", "phi": "rad", "theta": "rad",
           "psi": "rad", "u": "m/s", "v": "m/s", "w": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s",
-          "current_n": "m/s", "current_e": "m/s", "current_d": "m/s", "qw": "1", "qx": "1", "qy": "1", "qz": "1"}
+          "current_n": "m/s", "current_e": "m/s", "current_d": "m/s", "qw": "1", "qx": "1", "qy": "1", "qz": "1",
+          "trim_buoyancy": "N", "trim_mass_x": "m"}
 _TRUTH_BODY = ("n", "e", "d", "u", "v", "w", "p", "q", "r")
 _QUAT = ("qw", "qx", "qy", "qz")
 _EULER = ("phi", "theta", "psi")
@@ -108,6 +111,7 @@ _FIELDS = {
     "usbl": ("point.x", "point.y", "point.z"),
     "control": ("wrench.force.x", "wrench.force.y", "wrench.force.z", "wrench.torque.x", "wrench.torque.y",
                 "wrench.torque.z"),
+    "trim": ("vector.x", "vector.y"),
     "truth": ("pose.pose.position.x", "pose.pose.position.y", "pose.pose.position.z", "pose.pose.orientation.w",
               "pose.pose.orientation.x", "pose.pose.orientation.y", "pose.pose.orientation.z",
               "twist.twist.linear.x", "twist.twist.linear.y", "twist.twist.linear.z", "twist.twist.angular.x",
@@ -115,7 +119,7 @@ _FIELDS = {
 }
 #: Which value triples are NED ("world") or body vectors, per stream: (first column, role).
 _VECTORS = {"imu": ((0, "body"), (3, "body")), "mag": ((0, "body"),), "depth": (), "usbl": ((0, "world"),),
-            "control": ((0, "body"), (3, "body")), "truth": ((0, "world"), (7, "body"), (10, "body"))}
+            "control": ((0, "body"), (3, "body")), "trim": (), "truth": ((0, "world"), (7, "body"), (10, "body"))}
 #: Range checks that catch wrong units: (first column, last + 1, what, low, high, unit, hint).
 _LIMITS = {
     "imu": ((0, 3, "|linear_acceleration| (specific force)", 0.0, 200.0, "m/s^2", "m/s^2, not mg or cm/s^2"),
@@ -287,6 +291,9 @@ def _builders(ts: Any) -> dict[str, Any]:
         wrench = T["geometry_msgs/msg/Wrench"](force=vec(x=v[0], y=v[1], z=v[2]), torque=vec(x=v[3], y=v[4], z=v[5]))
         return T[MESSAGE_TYPES["control"]](header=hdr(ns, BODY_FRAME), wrench=wrench)
 
+    def trim(ns: int, v: list[float]) -> Any:  # x: buoyancy change (N), y: movable-mass position (m)
+        return T[MESSAGE_TYPES["trim"]](header=hdr(ns, BODY_FRAME), vector=vec(x=v[0], y=v[1], z=0.0))
+
     def truth(ns: int, v: list[float]) -> Any:  # v: n e d u v w p q r qw qx qy qz
         pose = T["geometry_msgs/msg/Pose"](position=point(x=v[0], y=v[1], z=v[2]),
                                            orientation=quat(x=v[10], y=v[11], z=v[12], w=v[9]))
@@ -296,15 +303,15 @@ def _builders(ts: Any) -> dict[str, Any]:
             pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=zero36),
             twist=T["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=zero36))
 
-    return {"imu": imu, "mag": mag, "depth": depth, "usbl": usbl, "control": control, "truth": truth}
+    return {"imu": imu, "mag": mag, "depth": depth, "usbl": usbl, "control": control, "trim": trim, "truth": truth}
 
 
 def _values(df: pd.DataFrame, key: str) -> np.ndarray | None:
     """The values a stream writes, one row per message (None: the table lacks the control columns)."""
     if key == "truth":
         return np.column_stack([_need(df, key, _TRUTH_BODY), _quaternions(df)])
-    if key == "control" and not all(c in df.columns for c in STREAM_COLUMNS["control"][1:]):
-        return None  # a Run without the generalised-force columns: no wrench topic
+    if key in ("control", "trim") and not all(c in df.columns for c in STREAM_COLUMNS[key][1:]):
+        return None  # a Run without the generalised-force (trim) columns: no wrench (trim) topic
     return _need(df, key, STREAM_COLUMNS[key][1:])
 
 
@@ -366,7 +373,7 @@ def export_rosbag(run: Any, path: str | os.PathLike[str], *, topics: Mapping[str
     out = check_rosbag_output(path, "path")
     streams = []
     for key, topic in names.items():
-        df = _table(run, key)
+        df = _table(run, "control" if key == "trim" else key)
         if df is None:
             continue
         values = _values(df, key)
@@ -509,6 +516,8 @@ def _extract(key: str, m: Any) -> tuple[Any, tuple[str, ...], tuple[float, ...]]
     if key == "control":
         f, t = m.wrench.force, m.wrench.torque
         return h.stamp, (h.frame_id,), (f.x, f.y, f.z, t.x, t.y, t.z)
+    if key == "trim":
+        return h.stamp, (h.frame_id,), (m.vector.x, m.vector.y)
     p, q = m.pose.pose.position, m.pose.pose.orientation
     lin, ang = m.twist.twist.linear, m.twist.twist.angular
     return h.stamp, (h.frame_id, m.child_frame_id), (p.x, p.y, p.z, q.w, q.x, q.y, q.z, lin.x, lin.y, lin.z,
@@ -639,4 +648,8 @@ def read_rosbag(path: str | os.PathLike[str], *, topics: Mapping[str, str | None
             rows[key].append(_extract(key, msg))
     tables = {k: _stream_frame(k, r, f"rosbag topic {names[k]} ({k})") for k, r in rows.items() if r}
     reference = tables.pop("truth", None)
+    trim = tables.pop("trim", None)
+    if trim is not None and "control" in tables:  # the trim joins the control rows (held from its latest)
+        ctl = pd.merge_asof(tables["control"], trim, on="t", direction="backward")
+        tables["control"] = _with_units(ctl)
     return tables, reference
