@@ -31,8 +31,9 @@ def add_replay_parser(add: Any, *, filters: Any, filter_help: str, param: Any) -
                      help="a reference track (CSV/Parquet with the truth table's columns); default: the log's own "
                           "ground truth (truth table, /ground_truth/odometry) if it has one")
     ref.add_argument("--no-reference", action="store_true", help="ignore the log's own ground truth")
-    p.add_argument("--out", metavar="DIR", help="write the estimate, covariance, nis, nees tables and summary.json")
-    p.add_argument("--format", choices=("csv", "parquet"), default="csv", help="table format for --out")
+    p.add_argument("--out", metavar="DIR", help="write the estimate, covariance, nis, nees (and errors) tables and summary.json "
+                                                   "(default: none, print the summary only)")
+    p.add_argument("--format", choices=("csv", "parquet"), default="csv", help="table format for --out (default: %(default)s)")
     p.add_argument("--figure", action="store_true", help="with --out: also the consistency figure (consistency.png)")
     p.set_defaults(func=cmd_replay)
 
@@ -43,7 +44,8 @@ def add_tune_log_options(p: argparse.ArgumentParser) -> None:
                    help="J: rms = the paper's error against the truth; nis = the NIS consistency "
                         "(Chen et al. 2018), no ground truth needed (default: %(default)s)")
     p.add_argument("--log", metavar="BAG",
-                   help="tune on a logged run (ROS 2 bag or directory of tables) instead of the simulator")
+                   help="tune on a logged run (ROS 2 bag or directory of tables) instead of the simulator "
+                        "(default: none, the simulator)")
 
 
 def cmd_replay(args: argparse.Namespace, settings: Any) -> int:
