@@ -15,6 +15,10 @@ Topics, message types and units (``topics={"imu": "/my/imu", ...}`` renames them
     control  /control/wrench          geometry_msgs/msg/WrenchStamped   force tau_X, tau_Y, tau_Z (N),
                                                                          torque tau_K, tau_M, tau_N (N m),
                                                                          body FRD
+    trim     /control/trim            geometry_msgs/msg/Vector3Stamped  x = buoyancy change trim_buoyancy (N),
+                                                                         y = movable-mass position trim_mass_x
+                                                                         (m): the actuators' trim state (joined
+                                                                         to the control table on reading)
     truth    /ground_truth/odometry   nav_msgs/msg/Odometry             pose: position (m, NED) and
                                                                          attitude q_b^n; twist: body
                                                                          u, v, w (m/s), p, q, r (rad/s)
