@@ -16,6 +16,7 @@ import pytest
 
 import nanoauv
 from nanoauv import _core
+from nanoauv._api import RUN_TABLES
 from nanoauv.tables import (
     TABLE_UNITS,
     check_every,
@@ -105,7 +106,8 @@ def test_cli_simulate_out_with_log_every(tmp_path):
             "--log-every", "10")
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
-    assert len(out["written"]) == 10
+    names = [Path(w).name for w in out["written"]]
+    assert names == [f"{t}.csv" for t in RUN_TABLES] + ["summary.json", "consistency.csv"]
     ref = nanoauv.simulate("lawnmower", navigation="sins", duration_s=20.0)
     truth = read_table(tmp_path / "a" / "run" / "truth.csv")
     assert len(truth) == math.ceil(len(ref.truth) / 10)

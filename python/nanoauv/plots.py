@@ -53,6 +53,7 @@ from .plot_style import (
     vector_label,
 )
 from .plot_style import runs_label as _runs_label
+from .plots_consistency import plot_consistency
 from .plots_outage import plot_outage
 
 __all__ = [
@@ -63,6 +64,7 @@ __all__ = [
     "plot_estimation_error",
     "plot_convergence",
     "plot_outage",
+    "plot_consistency",
     "save_figure",
     "profile_label",
     "vector_label",
