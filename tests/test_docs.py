@@ -13,7 +13,19 @@ import numpy as np
 import pytest
 
 import nanoauv
-from nanoauv import _core, cli, montecarlo, pipeline, plot_style, plots, report, rosbag, storage, study
+from nanoauv import (
+    _core,
+    cli,
+    consistency,
+    montecarlo,
+    pipeline,
+    plot_style,
+    plots,
+    report,
+    rosbag,
+    storage,
+    study,
+)
 from nanoauv.config import Config, key_docs
 from nanoauv.settings import _SCENARIO_SCHEMA, _TUNING_SCHEMA, load_settings
 
@@ -155,6 +167,8 @@ PUBLIC = [nanoauv.simulate, nanoauv.evaluate, nanoauv.objective, nanoauv.aggrega
           report.bo_pso_mann_whitney, report.convergence_histories, report.markdown_table, report.build_report,
           storage.read_evaluations, study.run_study, nanoauv.export_rosbag, nanoauv.read_rosbag, nanoauv.is_rosbag,
           rosbag.check_rosbag_output]
+# every public function of the consistency tests (consistency_table, chi2_band, pooled_anis, ...)
+PUBLIC += [f for f in (getattr(consistency, n) for n in consistency.__all__) if inspect.isfunction(f)]
 # every public function of the figures (plot_*, save_figure, the labels, allan_deviation, best_so_far)
 PUBLIC += [f for f in (getattr(plots, n) for n in plots.__all__) if inspect.isfunction(f)]
 
@@ -172,7 +186,7 @@ def test_public_functions_have_numpydoc(f):
 
 
 def test_the_examples_of_the_figure_functions_run():
-    for module in (plots, plot_style):
+    for module in (plots, plot_style, consistency):
         result = doctest.testmod(module)
         assert result.attempted >= 5 and result.failed == 0, module.__name__
 

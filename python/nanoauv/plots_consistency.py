@@ -29,6 +29,7 @@ from .plot_style import (
     _panels,
     _run_text,
     _style,
+    vector_label,
 )
 
 __all__ = ["plot_consistency", "SENSOR_LABELS"]
@@ -97,6 +98,14 @@ def _outages_of(run: Any, outages: Any) -> tuple[list[tuple[float, float]], str]
     usbl = getattr(run, "usbl", None)
     t = usbl["t"].to_numpy(float) if isinstance(usbl, pd.DataFrame) and "t" in usbl.columns else []
     return stream_gaps(t, _GAP_S), f"USBL gap > {_GAP_S:g} s"
+
+
+def _column_head(run: Any, label: str | None) -> str:
+    st = getattr(run, "settings", None) or {}
+    if st.get("mode") == "replay":  # nanoauv.replay: no loop, no seed, the log's name
+        source = Path(str(st.get("source") or "log")).name
+        return f"{str(st.get('navigation', '')).upper()} replay of {source}, {vector_label(st.get('params'), label)}"
+    return _run_text(run, None, label)
 
 
 def _moving_mean(t: np.ndarray, v: np.ndarray, window: float) -> np.ndarray:
@@ -296,7 +305,7 @@ def plot_consistency(runs: Any, path: str | Path | None = None, *, outages: Any 
         t_end = max([float(df["t"].max()) for df in (nis, nees) if len(df)] or [1.0])
         dim = int(nees["dim"].iloc[0]) if len(nees) and "dim" in nees.columns else 0
         what = f"NEES over the {dim} error-state coordinates with a truth" if dim else "NEES"
-        head = name or _run_text(run, None, label)
+        head = name or _column_head(run, label)
         panels = [(grid[0][c], _panel(grid[0][c], nees, "nees", "dim", color, window_s, "ANEES", what))]
         if blocks:
             panels.append((grid[1][c], _blocks_panel(grid[1][c], nees, window_s)))
