@@ -43,7 +43,8 @@ def run():
 
 def test_every_table_carries_the_cores_units(run):
     core = _core.table_units()
-    assert list(core) == ["truth", "reference", "imu", "mag", "depth", "usbl", "control", "estimate", "covariance"]
+    assert list(core) == ["truth", "reference", "imu", "mag", "depth", "usbl", "control", "estimate", "covariance",
+                          "nis", "nees"]
     for name, units in core.items():
         df = getattr(run, name)
         assert df.attrs["units"] == units, name

@@ -486,8 +486,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-noise", action="store_true", help="ideal sensors: no noise, bias or quantisation")
     p.add_argument("--no-current", action="store_true", help="no water current")
     p.add_argument("--no-mismatch", action="store_true", help="truth model = the filter's nominal model")
-    p.add_argument("--out", metavar="DIR", help="write every table (CSV or parquet), summary.json and, with a filter, consistency.csv "
-                   "(or .parquet: the NIS/NEES chi-square tests) here (default: print the summary only)")
+    p.add_argument("--out", metavar="DIR", help="write every table (CSV or parquet), summary.json and, with a filter, consistency.csv (the NIS/NEES chi-square tests) here (default: print the summary only)")
     p.add_argument("--format", choices=("csv", "parquet"), default="csv", help="table file format for --out")
     p.add_argument("--log-every", type=_positive_int, default=1, metavar="N",
                    help="write every N-th row of each table to --out (default 1: every row)")
