@@ -226,6 +226,13 @@ def test_plot_consistency_panels_outages_and_file(sins, hmm, tmp_path):
     assert ["depth" in hmm_titles[2], "USBL" in hmm_titles[3], "AHRS" in hmm_titles[4]] == [True] * 3
     assert sins_titles[0].startswith("SINS\n") and hmm_titles[0].startswith("HMM\n")
     assert two.axes[4].get_ylim() == two.axes[5].get_ylim()  # a row shares its y range
+    # a run without a truth (a replay without reference): "no samples" NEES panels, the time axis kept
+    no_truth = dataclasses.replace(sins, nees=sins.nees.iloc[:0])
+    fig = plot_consistency([sins, no_truth])
+    assert [any("no samples" in t.get_text() for t in fig.axes[k].texts) for k in range(4)] == [False, True, False,
+                                                                                                  True]
+    fig.canvas.draw()
+    assert all(any(t.get_text() for t in ax.get_xticklabels()) for ax in fig.axes[-2:])
 
 
 def test_plot_consistency_draws_on_the_callers_axes_and_refuses_bad_input(sins):

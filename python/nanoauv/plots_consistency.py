@@ -25,7 +25,6 @@ from .plot_style import (
     _finish,
     _heading,
     _legend,
-    _no_data,
     _panels,
     _run_text,
     _style,
@@ -47,6 +46,13 @@ _AVG = f"{LEVEL:.0%} band of the run's time average (n independent samples)"
 _DENSE = 3000  # a stream of more samples is drawn as the spread per bin
 _DENSE_BIN_S = 5.0
 _DENSE_Q = 0.95
+
+
+def _empty(ax: Axes, title: str, text: str) -> None:
+    """A panel without samples (its x axis stays: the columns share it)."""
+    ax.set_title(title, fontsize=_FS["note"] + 0.5)
+    ax.tick_params(left=False, labelleft=False)
+    ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=_FS["title"], color="0.35")
 
 
 def _runs_of(runs: Any) -> list[tuple[str | None, Any]]:
@@ -184,8 +190,7 @@ def _panel(ax: Axes, df: pd.DataFrame, col: str, dof: Any, color: str, window: f
     """One quantity vs time; returns the y range of its data and bands (None: no data)."""
     t, v, d = _samples(df, col, dof)
     if v.size == 0:
-        ax.set_title(title, fontsize=_FS["title"])
-        _no_data(ax, "no samples (no truth)" if what == "ANEES" else "no updates")
+        _empty(ax, title, "no samples (no truth)" if what == "ANEES" else "no updates")
         return None
     m = float(d[0]) if np.all(d == d[0]) else float(np.median(d))  # the dof of a replay's NEES may vary
     one, avg = _bands(ax, m, v.size, float(v.mean()))
@@ -202,8 +207,7 @@ def _blocks_panel(ax: Axes, nees: pd.DataFrame, window: float) -> tuple[float, f
     title = "NEES per block (3 degrees of freedom each)"
     have = [b for b in NEES_BLOCKS if _samples(nees, b, NEES_BLOCKS[b])[1].size]
     if not have:
-        ax.set_title(title, fontsize=_FS["title"])
-        _no_data(ax, "no samples (no truth)")
+        _empty(ax, title, "no samples (no truth)")
         return None
     n = _samples(nees, have[0], 3)[1].size
     one, avg = _bands(ax, 3.0, n, None)
