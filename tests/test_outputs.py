@@ -16,6 +16,7 @@ import pytest
 
 import nanoauv
 from nanoauv import _core
+from nanoauv._api import RUN_TABLES
 from nanoauv.tables import (
     TABLE_UNITS,
     check_every,
@@ -42,7 +43,8 @@ def run():
 
 def test_every_table_carries_the_cores_units(run):
     core = _core.table_units()
-    assert list(core) == ["truth", "reference", "imu", "mag", "depth", "usbl", "control", "estimate", "covariance"]
+    assert list(core) == ["truth", "reference", "imu", "mag", "depth", "usbl", "control", "estimate", "covariance",
+                          "nis", "nees"]
     for name, units in core.items():
         df = getattr(run, name)
         assert df.attrs["units"] == units, name
@@ -105,7 +107,8 @@ def test_cli_simulate_out_with_log_every(tmp_path):
             "--log-every", "10")
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
-    assert len(out["written"]) == 10
+    names = [Path(w).name for w in out["written"]]
+    assert names == [f"{t}.csv" for t in RUN_TABLES] + ["summary.json", "consistency.csv"]
     ref = nanoauv.simulate("lawnmower", navigation="sins", duration_s=20.0)
     truth = read_table(tmp_path / "a" / "run" / "truth.csv")
     assert len(truth) == math.ceil(len(ref.truth) / 10)
