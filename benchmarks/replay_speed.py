@@ -31,10 +31,10 @@ def main() -> None:
     for flt in nanoauv.FILTERS:
         run = nanoauv.simulate("lawnmower", navigation=flt, loop="open", seed=1)
         streams = {k: getattr(run, k) for k in ("imu", "mag", "depth", "usbl", "control")}
-        wall = best_of(5, lambda: nanoauv.replay(streams, filter=flt, reference=run.truth))
+        wall = best_of(5, lambda s=streams, f=flt, r=run: nanoauv.replay(s, filter=f, reference=r.truth))
         with tempfile.TemporaryDirectory() as d:
             bag = nanoauv.export_rosbag(run, Path(d) / "bag")
-            read = best_of(1, lambda: nanoauv.read_rosbag(bag))
+            read = best_of(1, lambda b=bag: nanoauv.read_rosbag(b))
         n = len(run.imu)
         print(f"| {flt} | {n} | {wall:.3f} | {wall / n * 1e6:.2f} | {run.summary['sim_time_s'] / wall:.0f} | {read:.2f} |")
 
