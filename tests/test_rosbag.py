@@ -50,9 +50,10 @@ def test_round_trip_of_a_run_is_bit_exact(run, tmp_path):
     bag = rosbag.export_rosbag(run, tmp_path / "bag")
     assert rosbag.is_rosbag(bag) and not rosbag.is_rosbag(tmp_path)
     sensors, ref = rosbag.read_rosbag(bag)
-    assert sorted(sensors) == ["depth", "imu", "mag", "usbl"]  # no tau columns in Run.control (yet): no wrench
+    assert sorted(sensors) == ["control", "depth", "imu", "mag", "usbl"]
+    cols = ["t", "tau_X", "tau_Y", "tau_Z", "tau_K", "tau_M", "tau_N", "trim_buoyancy", "trim_mass_x"]
     for key, df in sensors.items():
-        table = getattr(run, key)
+        table = run.control[cols] if key == "control" else getattr(run, key)
         assert list(df.columns) == list(table.columns) and len(df) == len(table) > 0, key
         assert df.dtypes.eq(np.float64).all()
         np.testing.assert_array_equal(df.iloc[:, 1:].to_numpy(), table.iloc[:, 1:].to_numpy(), err_msg=key)
@@ -60,7 +61,7 @@ def test_round_trip_of_a_run_is_bit_exact(run, tmp_path):
         assert df.attrs["units"]["t"] == "s"
     assert sensors["imu"].attrs["units"]["fx"] == "m/s^2" and sensors["mag"].attrs["units"]["mx"] == "T"
     assert list(ref.columns) == list(rosbag.REFERENCE_COLUMNS)
-    for c in ("n", "e", "d", "u", "v", "w", "p", "q", "r"):
+    for c in ("n", "e", "d", "u", "v", "w", "p", "q", "r", "qw", "qx", "qy", "qz"):  # the quaternion exactly
         np.testing.assert_array_equal(ref[c].to_numpy(), run.truth[c].to_numpy(), err_msg=c)
     for c in ("phi", "theta", "psi"):  # through the quaternion: to rounding, modulo 2 pi
         err = np.angle(np.exp(1j * (ref[c].to_numpy() - run.truth[c].to_numpy())))
@@ -97,8 +98,11 @@ def test_what_is_written_frames_types_stamps_and_no_orientation(run, tmp_path):
     # read back: the quaternion and the wrench bit-exact, the absolute stamps kept
     sensors, ref = rosbag.read_rosbag(bag)
     assert sorted(sensors) == ["control", "depth", "imu", "mag", "usbl"]
-    np.testing.assert_array_equal(sensors["control"].iloc[:, 1:].to_numpy(),
+    np.testing.assert_array_equal(sensors["control"].iloc[:, 1:7].to_numpy(),
                                   tables["control"][list(rosbag.STREAM_COLUMNS["control"][1:])].to_numpy())
+    # the trim state (/control/trim) joins the control rows
+    np.testing.assert_array_equal(sensors["control"][["trim_buoyancy", "trim_mass_x"]].to_numpy(),
+                                  tables["control"][["trim_buoyancy", "trim_mass_x"]].to_numpy())
     np.testing.assert_array_equal(ref[["qw", "qx", "qy", "qz"]].to_numpy(),
                                   tables["truth"][["qw", "qx", "qy", "qz"]].to_numpy())
     rel = sensors["imu"]["t"] - sensors["imu"]["t"].iloc[0]
@@ -110,8 +114,8 @@ def test_renamed_topics_skipped_streams_and_a_single_db3_file(run, tmp_path):
     topics = {"imu": "/auv/imu", "truth": None}
     bag = rosbag.export_rosbag(run, tmp_path / "bag", topics=topics)
     with Reader(bag) as reader:
-        assert sorted(c.topic for c in reader.connections) == ["/auv/imu", "/depth/pressure", "/mag/data",
-                                                               "/usbl/fix"]
+        assert sorted(c.topic for c in reader.connections) == ["/auv/imu", "/control/trim", "/control/wrench",
+                                                               "/depth/pressure", "/mag/data", "/usbl/fix"]
     sensors, ref = rosbag.read_rosbag(bag)  # the default IMU topic is missing: no imu, no error
     assert ref is None and "imu" not in sensors and "mag" in sensors
     db3 = next(p for p in os.listdir(bag) if p.endswith(".db3"))

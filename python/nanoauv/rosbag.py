@@ -367,7 +367,7 @@ def export_rosbag(run: Any, path: str | os.PathLike[str], *, topics: Mapping[str
     >>> bag = export_rosbag(run, os.path.join(tempfile.mkdtemp(), "bag"))
     >>> sensors, reference = read_rosbag(bag)
     >>> sorted(sensors), bool((sensors["imu"]["fx"] == run.imu["fx"]).all())
-    (['depth', 'imu', 'mag', 'usbl'], True)
+    (['control', 'depth', 'imu', 'mag', 'usbl'], True)
     """
     names, _ = _topics(topics)
     if isinstance(t0_ns, bool) or not isinstance(t0_ns, (int, np.integer)) or t0_ns < 0:
