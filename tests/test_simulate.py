@@ -7,7 +7,7 @@ import pytest
 import nanoauv
 
 TRUTH_COLS = ["t", "n", "e", "d", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r",
-              "current_n", "current_e", "current_d"]
+              "current_n", "current_e", "current_d", "qw", "qx", "qy", "qz"]
 
 
 @pytest.fixture(scope="module")
@@ -25,6 +25,12 @@ def test_tables_have_the_documented_columns(lawnmower_run):
     assert list(run.usbl.columns) == ["t", "n", "e", "d"]
     assert list(run.estimate.columns) == TRUTH_COLS[:10]
     assert run.control.columns[0] == "t" and len(run.control.columns) >= 6
+    assert list(run.control.columns[-8:]) == ["tau_X", "tau_Y", "tau_Z", "tau_K", "tau_M", "tau_N",
+                                              "trim_buoyancy", "trim_mass_x"]
+    assert list(run.nis.columns) == ["t", *nanoauv.NIS_SENSORS] and list(run.nees.columns)[:2] == ["t", "nees"]
+    # the quaternion is q_b^n of the Euler angles (unit norm)
+    np.testing.assert_allclose(np.linalg.norm(run.truth[["qw", "qx", "qy", "qz"]].to_numpy(), axis=1), 1.0,
+                               atol=1e-12)
     for df in (run.truth, run.imu, run.mag, run.depth, run.usbl, run.estimate):
         assert isinstance(df, pd.DataFrame) and len(df) > 0
 
