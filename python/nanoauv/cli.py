@@ -1,5 +1,5 @@
 """The ``nanoauv`` command line: simulate, evaluate, tune, compare, montecarlo, ablation, outage, report, config,
-studies.
+studies, identify.
 
 Every command takes ``--config FILE.toml`` with overrides of the simulation parameters (the
 sections of ``nanoauv config --dump``) and two optional CLI-level tables::
@@ -584,6 +584,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .cli_studies import add_studies_parser
 
     add_studies_parser(sub)
+    from .cli_identify import add_identify_parser
+
+    add_identify_parser(sub, _HelpFormatter)
     return parser
 
 
