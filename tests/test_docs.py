@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import nanoauv
-from nanoauv import _core, cli, montecarlo, pipeline, plot_style, plots, report, storage, study
+from nanoauv import _core, cli, montecarlo, pipeline, plot_style, plots, plots_identify, report, storage, study
 from nanoauv.config import Config, key_docs
 from nanoauv.settings import _SCENARIO_SCHEMA, _TUNING_SCHEMA, load_settings
 
@@ -156,6 +156,7 @@ PUBLIC = [nanoauv.simulate, nanoauv.evaluate, nanoauv.objective, nanoauv.aggrega
           storage.read_evaluations, study.run_study]
 # every public function of the figures (plot_*, save_figure, the labels, allan_deviation, best_so_far)
 PUBLIC += [f for f in (getattr(plots, n) for n in plots.__all__) if inspect.isfunction(f)]
+PUBLIC += [nanoauv.identify, plots_identify.plot_identification, plots_identify.plot_identified]
 
 
 @pytest.mark.parametrize("f", PUBLIC, ids=lambda f: f.__qualname__)

@@ -22,6 +22,7 @@ from ._api import (
 )
 from ._core import ConfigError, DubinsPath, NanoauvValueError, __version__
 from .config import Config, default_config, profile_names, profile_switches
+from .identification import Identification, identify
 from .montecarlo import monte_carlo, paper_configs, summarize_monte_carlo
 from .outage import OutageStudy, outage_study
 from .storage import StorageError
@@ -44,6 +45,8 @@ __all__ = [
     "default_config",
     "dubins_path",
     "evaluate",
+    "identify",
+    "Identification",
     "monte_carlo",
     "objective",
     "outage_study",

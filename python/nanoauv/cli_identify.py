@@ -1,5 +1,5 @@
 """``nanoauv identify LOG --sensor imu|mag [--out DIR]``: the sensor-identification subcommand of
-:mod:`nanoauv.cli`. It only parses and calls :func:`nanoauv.identify.identify`::
+:mod:`nanoauv.cli`. It only parses and calls :func:`nanoauv.identify`::
 
     nanoauv simulate static --duration 7200 --out run          # a 2 h static log (run/imu.csv, run/mag.csv)
     nanoauv identify run/imu.csv --sensor imu --out ident      # table on stdout; ident/identified.toml,
@@ -78,7 +78,7 @@ def _shown(df: pd.DataFrame) -> pd.DataFrame:
 
 def cmd_identify(args: argparse.Namespace, settings: Any) -> int:
     from .cli import CliError
-    from .identify import identify
+    from .identification import identify
     from .tables import write_table
 
     if args.out is None and args.formats != ["png"]:

@@ -8,7 +8,8 @@ Allan variance is fitted in the logs of N, B, K, T_c within wide bounds around t
 table 5 through ``allantools.edf_simple``, for the noise type the fitted model's local slope gives)
 is ``σ² χ²_ν / ν``: its log has the mean ``ψ(ν/2) − ln(ν/2)`` (subtracted from the data) and the
 standard deviation ``sqrt(ψ'(ν/2))`` (the weight). Weights and fit alternate three times, the first
-with white-noise weights; the first fit starts from five values of T_c.
+with white-noise weights; the first fit starts from five values of T_c. Dense algebra runs on one
+BLAS thread (small matrices: more threads only contend, and one thread is reproducible).
 
 **Intervals.** Profile likelihood: the interval of a parameter is the set of its values whose best
 fit (the other three re-fitted) exceeds the best fit's weighted sum of squares by at most
@@ -189,7 +190,7 @@ def fit_axis(instrument: str, axis: str, column: str, y: np.ndarray, dt: float, 
         bias, sd = log_chi2_moments(edf)
         prob = _Problem(tau, sd, lo, hi)
         x, cost = prob.solve(lnv - bias, starts)
-        starts = [x, *starts[1:]]
+        starts = [x]  # the weights move the optimum a little: the next pass starts from it
         alpha = _slope_alpha(tau, np.exp(x))
     reps, dev = np.empty((bootstrap, 4)), np.empty((bootstrap, 4))
     for b in range(bootstrap):

@@ -158,6 +158,7 @@ def check_log(df: pd.DataFrame, sensor: str, name: str = "LOG") -> SensorLog:
         i = int(np.argmax(off)) + 1
         raise ValueError(f"{name}: samples are not evenly spaced: row {i} (0-based) is {step[i - 1]:.6g} s after the "
                          f"previous one, the median step is {dt:.6g} s (the Allan deviation needs an evenly sampled log)")
+    dt = float(t[-1] - t[0]) / (len(t) - 1)  # the mean step: free of the rounding of single steps
     if not math.isfinite(dt) or dt <= 0:
         raise ValueError(f"{name}: column 't' gives no sample period")
     return SensorLog(t=t, columns=values, dt=dt, source=name)

@@ -62,10 +62,18 @@ def gm_shape(x: np.ndarray | float) -> np.ndarray:
     """``(2x − 3 + 4 e^(−x) − e^(−2x)) / x²``: the Allan variance of a unit-variance Gauss–Markov
     process at ``x = τ / T_c`` (a series below x = 0.05, where the closed form cancels)."""
     x = np.atleast_1d(np.asarray(x, dtype=float))
+    out = np.empty_like(x)
     small = x < 0.05
-    xb = np.where(small, 1.0, x)
-    closed = (2.0 * xb - 3.0 + 4.0 * np.exp(-xb) - np.exp(-2.0 * xb)) / (xb * xb)
-    return np.where(small, np.polyval(_SERIES, x) * x, closed)
+    if small.any():
+        xs = x[small]
+        acc = np.full_like(xs, _SERIES[0])
+        for c in _SERIES[1:]:  # Horner
+            acc = acc * xs + c
+        out[small] = acc * xs
+    if not small.all():
+        xb = x[~small]
+        out[~small] = (2.0 * xb - 3.0 + 4.0 * np.exp(-xb) - np.exp(-2.0 * xb)) / (xb * xb)
+    return out
 
 
 def gm_shape_dlog(x: np.ndarray | float) -> np.ndarray:

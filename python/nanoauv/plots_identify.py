@@ -15,7 +15,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from .identify_model import FLOOR, model_adev
+from .identify_model import FLOOR, avar_terms, model_adev
 from .plot_style import _AXIS_COLORS, _FS, _check_formats, _finish, _heading, _legend, _panels, _style
 
 __all__ = ["plot_identification", "plot_identified"]
@@ -41,7 +41,8 @@ def _param_text(ident: Any, a: Any, scale: float) -> str:
     lines = []
     for (name, v, ok), unit in zip(rows[["parameter", "value", "identifiable"]].itertuples(index=False), units):
         shown = v if name == "T_c" else v * scale
-        lines.append(f"{name.replace('T_c', '$T_c$')} = {shown:.3g} {unit}" + ("" if ok else " (n.i.)"))
+        num = f"{shown:.3g}" if shown == 0 or 1e-2 <= abs(shown) < 1e4 else f"{shown:.2e}"
+        lines.append(f"{name.replace('T_c', '$T_c$')} = {num} {unit}" + ("" if ok else " (n.i.)"))
     return "\n".join(lines)
 
 
@@ -52,9 +53,11 @@ def plot_identification(ident: Any, path: str | Path | None = None, *, axes: Any
 
     Each panel: the overlapping Allan deviation of the samples (allantools) over the whole log, the
     fit range (shaded outside), the fitted model (black), the bootstrap band of the fitted model
-    (grey; replicates drawn from the fit), the asymptotes N/√τ (white noise, dotted), 0.664 B (bias
-    instability floor, dashed) and K√(τ/3) (rate random walk, dash-dotted) of the fit, and the
-    fitted values ("n.i.": not identifiable from this log). σ(τ) in m/s², rad/s or nT against τ (s).
+    (grey; replicates drawn from the fit), the fit's asymptotes N/√τ (white noise, dotted) and
+    K√(τ/3) (rate random walk, dash-dotted), its bias-instability term (the Gauss–Markov process'
+    own Allan deviation, dashed) with the floor 0.664 B it peaks at (thick, from T_c/3 to 10 T_c),
+    and the fitted values ("n.i.": not identifiable from this log). σ(τ) in m/s², rad/s or nT
+    against τ (s).
 
     Parameters
     ----------
@@ -69,7 +72,7 @@ def plot_identification(ident: Any, path: str | Path | None = None, *, axes: Any
         The files written with ``path``.
     truth : mapping, optional
         ``{instrument: {"n": [x, y, z], "b": ..., "k": ..., "t_c": ...}}`` (SI, the config's keys):
-        also draw that model (red, dashed), e.g. the parameters a simulated log was made with.
+        also draw that model (purple, dashed), e.g. the parameters a simulated log was made with.
     title : str, optional
         Replaces the figure's title.
 
@@ -86,8 +89,8 @@ def plot_identification(ident: Any, path: str | Path | None = None, *, axes: Any
     Examples
     --------
     >>> import nanoauv
-    >>> from nanoauv.identify import identify
-    >>> ident = identify(nanoauv.simulate("static", duration_s=600.0, seed=1), sensor="mag", bootstrap=0)
+    >>> from nanoauv import identify
+    >>> ident = identify(nanoauv.simulate("static", duration_s=300.0, seed=1), sensor="mag", bootstrap=0)
     >>> len(plot_identification(ident).axes)
     3
     """
@@ -101,7 +104,7 @@ def plot_identification(ident: Any, path: str | Path | None = None, *, axes: Any
         scale = _NAMES[inst][2]
         color = _AXIS_COLORS["xyz".index(a.axis)]
         t_d, d = a.display_tau, a.display_adev * scale
-        ax.loglog(t_d, d, color=color, lw=1.3, label="overlapping Allan deviation of the log")
+        ax.loglog(t_d, d, color=color, lw=1.3, label="overlapping Allan deviation of the log (x, y, z)")
         ax.axvspan(t_d[0], a.tau[0], color="0.5", alpha=0.12, lw=0, label="outside the fit range")
         ax.axvspan(a.tau[-1], t_d[-1], color="0.5", alpha=0.12, lw=0)
         t = np.logspace(np.log10(t_d[0]), np.log10(t_d[-1]), 200)
@@ -110,17 +113,23 @@ def plot_identification(ident: Any, path: str | Path | None = None, *, axes: Any
             lo, hi = np.quantile(curves, [0.025, 0.975], axis=0)
             ax.fill_between(t, lo, hi, color="0.55", alpha=0.35, lw=0, label="bootstrap 95 % band of the fit")
         ax.loglog(t, a.model(t) * scale, color="k", lw=1.3, label="fitted model")
-        n, b, k, _ = a.params * scale
-        ax.loglog(t, n / np.sqrt(t), ":", color="0.25", lw=1.0, label="fit: N/√τ (white noise)")
-        if b > 0:
-            ax.loglog(t, np.full_like(t, FLOOR * b), "--", color="0.25", lw=0.9, label="fit: 0.664 B (bias instability)")
+        n, b, k, t_c = a.params
+        ax.loglog(t, n * scale / np.sqrt(t), ":", color="0.25", lw=1.0, label="fit: N/√τ (white noise)")
+        if b > 0:  # the Gauss-Markov term itself: it peaks at 0.664 B near τ = 1.9 T_c
+            peak = (t > t_c / 3.0) & (t < 10.0 * t_c)
+            ax.loglog(t, np.sqrt(avar_terms(t, n, b, k, t_c)["B"]) * scale, "--", color="0.25", lw=0.9,
+                      label="fit: bias-instability term (Gauss–Markov)")
+            if peak.any():
+                ax.loglog(t[peak], np.full(int(peak.sum()), FLOOR * b * scale), color="0.25", lw=2.2, alpha=0.6,
+                          solid_capstyle="butt", label="fit: 0.664 B (bias-instability floor)")
         if k > 0:
-            ax.loglog(t, k * np.sqrt(t / 3.0), "-.", color="0.25", lw=0.9, label="fit: K√(τ/3) (rate random walk)")
+            ax.loglog(t, k * scale * np.sqrt(t / 3.0), "-.", color="0.25", lw=0.9,
+                      label="fit: K√(τ/3) (rate random walk)")
         if truth is not None and inst in truth:
             tr = truth[inst]
             j = "xyz".index(a.axis)
             ax.loglog(t, model_adev(t, *(float(tr[key][j]) for key in ("n", "b", "k", "t_c"))) * scale, "--",
-                      color="tab:red", lw=1.1, label="true model")
+                      color="tab:purple", lw=1.1, label="true model")
         ax.set_ylim(0.4 * float(np.min(d)), 2.5 * float(np.max(d)))
         ax.text(0.03, 0.04, _param_text(ident, a, scale), transform=ax.transAxes, fontsize=_FS["note"] - 1,
                 va="bottom", ha="left", family="DejaVu Sans",
@@ -137,11 +146,12 @@ def plot_identification(ident: Any, path: str | Path | None = None, *, axes: Any
 def plot_identified(cases: Sequence[tuple[str, Sequence[Any], Mapping[str, Mapping[str, Sequence[float]]]]],
                     path: str | Path | None = None, *, formats: Sequence[str] = ("png",),
                     title: str | None = None) -> Figure:
-    """Fitted against true error models, one panel per instrument and parameter set (the validation figure).
+    """Fitted against true error models, per instrument and parameter set (the validation figure).
 
-    Each panel overlays the axes x, y, z (red, green, blue): the Allan deviation of the simulated
-    log (thin, light), the fitted model (solid) and the true model (black, dashed) over the fit
-    range. σ(τ) in m/s², rad/s or nT against τ (s).
+    Per instrument (rows) and parameter set, two panels over the fit range, axes x, y, z in red,
+    green, blue: the Allan deviation σ(τ) (m/s², rad/s or nT) of the simulated log (thin, light),
+    the fitted model (solid) and the true model (black, dashed) against τ (s); and the ratios
+    fitted/true (solid) and log/true (thin) with the ±10 % band shaded.
 
     Parameters
     ----------
@@ -165,17 +175,20 @@ def plot_identified(cases: Sequence[tuple[str, Sequence[Any], Mapping[str, Mappi
     ValueError
         No cases, or a format outside ``png``, ``pdf``, ``svg``.
     """
+    from matplotlib.ticker import NullFormatter
+
     if path is not None:
         _check_formats(formats)
     if not cases:
         raise ValueError("cases must name at least one parameter set")
     insts = list(dict.fromkeys(a.instrument for _, idents, _ in cases for ident in idents for a in ident.axes))
-    fig, axs, own = _panels(None, len(insts) * len(cases), "", (4.2 * len(cases) + 1.0, 2.9 * len(insts) + 0.9),
-                            grid=(len(insts), len(cases)))
+    cols = 2 * len(cases)
+    fig, axs, own = _panels(None, len(insts) * cols, "", (3.6 * cols + 0.6, 2.7 * len(insts) + 1.0),
+                            grid=(len(insts), cols))
     for c, (name, idents, truth) in enumerate(cases):
         fits = {(a.instrument, a.axis): a for ident in idents for a in ident.axes}
         for r, inst in enumerate(insts):
-            ax = axs[r * len(cases) + c]
+            ax, rx = axs[r * cols + 2 * c], axs[r * cols + 2 * c + 1]
             scale = _NAMES[inst][2]
             for j, axis in enumerate("xyz"):
                 a = fits.get((inst, axis))
@@ -183,16 +196,28 @@ def plot_identified(cases: Sequence[tuple[str, Sequence[Any], Mapping[str, Mappi
                     continue
                 t = np.logspace(np.log10(a.tau[0]), np.log10(a.tau[-1]), 200)
                 keep = (a.display_tau >= a.tau[0]) & (a.display_tau <= a.tau[-1])
-                ax.loglog(a.display_tau[keep], a.display_adev[keep] * scale, color=_AXIS_COLORS[j], lw=0.8, alpha=0.4,
-                          label=f"{axis}: Allan deviation of the log")
-                ax.loglog(t, a.model(t) * scale, color=_AXIS_COLORS[j], lw=1.5, label=f"{axis}: fitted model")
-                tr = truth[inst]
-                ax.loglog(t, model_adev(t, *(float(tr[key][j]) for key in ("n", "b", "k", "t_c"))) * scale, "--",
-                          color="k", lw=0.9, label="true model")
+                td, dd = a.display_tau[keep], a.display_adev[keep]
+                true_t = model_adev(t, *(float(truth[inst][key][j]) for key in ("n", "b", "k", "t_c")))
+                true_d = model_adev(td, *(float(truth[inst][key][j]) for key in ("n", "b", "k", "t_c")))
+                color = _AXIS_COLORS[j]
+                ax.loglog(td, dd * scale, color=color, lw=0.8, alpha=0.4, label=f"{axis}: Allan deviation of the log")
+                ax.loglog(t, a.model(t) * scale, color=color, lw=1.5, label=f"{axis}: fitted model")
+                ax.loglog(t, true_t * scale, "--", color="k", lw=0.8, label="true model")
+                rx.semilogx(td, dd / true_d, color=color, lw=0.8, alpha=0.4)
+                rx.semilogx(t, a.model(t) / true_t, color=color, lw=1.5)
+            rx.axhspan(0.9, 1.1, color="0.5", alpha=0.15, lw=0, label="±10 % of the true model")
+            rx.axhline(1.0, color="k", lw=0.8, ls="--")
+            rx.set_ylim(0.5, 1.6)
+            ax.yaxis.set_minor_formatter(NullFormatter())
             ax.set_title(f"{name}: {_NAMES[inst][0]}", fontsize=_FS["title"])
-            _label_axes(ax, inst, c == 0, r == len(insts) - 1)
+            rx.set_title(f"{name}: {_NAMES[inst][0]}, ratio to the true model", fontsize=_FS["title"])
+            _label_axes(ax, inst, True, r == len(insts) - 1)
+            _style(rx)
+            if r == len(insts) - 1:
+                rx.set_xlabel("averaging time τ (s)", fontsize=_FS["label"])
+            rx.set_ylabel("σ / σ$_{true}$", fontsize=_FS["label"])
     hours = cases[0][1][0].duration_s / 3600.0
     _heading(fig, axs, own, title or f"Sensor identification from simulated static logs of {hours:.3g} h: fitted "
-             "against true error model")
+             "against true error model (thin: the log's Allan deviation)")
     _legend(fig, axs, own, ncol=4)
     return _finish(fig, path, formats)

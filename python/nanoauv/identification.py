@@ -229,7 +229,7 @@ def identify(log: Any, *, sensor: str, tau_min: float = 0.1, tau_max: float | No
     Examples
     --------
     >>> import nanoauv
-    >>> run = nanoauv.simulate("static", duration_s=600.0, seed=1)
+    >>> run = nanoauv.simulate("static", duration_s=300.0, seed=1)
     >>> ident = identify(run, sensor="mag", bootstrap=0)
     >>> sorted(ident.table["parameter"].unique())
     ['B', 'K', 'N', 'T_c']
@@ -256,13 +256,16 @@ def identify(log: Any, *, sensor: str, tau_min: float = 0.1, tau_max: float | No
         raise ValueError(f"{name}: {data.duration_s:.6g} s of samples are too short: the fit needs tau_max "
                          f"({hi:.6g} s) >= 10 tau_min ({10 * lo:.6g} s)" +
                          (f", i.e. a log of at least {100 * lo:.6g} s" if tau_max is None else ""))
+    from threadpoolctl import threadpool_limits
+
     seq = np.random.SeedSequence(int(seed))
     axes = []
-    for (inst, cols, _), child in zip(INSTRUMENTS[sensor], seq.spawn(len(INSTRUMENTS[sensor]))):
-        for (ax, col), sub in zip(zip("xyz", cols), child.spawn(3)):
-            axes.append(fit_axis(inst, ax, col, data.columns[col], data.dt, tau_min=lo, tau_max=float(hi),
-                                 per_decade=int(points_per_decade), bootstrap=int(bootstrap),
-                                 rng=np.random.default_rng(sub), level=float(confidence)))
+    with threadpool_limits(limits=1, user_api="blas"):  # small matrices: one thread is faster and reproducible
+        for (inst, cols, _), child in zip(INSTRUMENTS[sensor], seq.spawn(len(INSTRUMENTS[sensor]))):
+            for (ax, col), sub in zip(zip("xyz", cols), child.spawn(3)):
+                axes.append(fit_axis(inst, ax, col, data.columns[col], data.dt, tau_min=lo, tau_max=float(hi),
+                                     per_decade=int(points_per_decade), bootstrap=int(bootstrap),
+                                     rng=np.random.default_rng(sub), level=float(confidence)))
     table, fits = _tables(axes, data, float(max_ci_ratio))
     return Identification(sensor, table, fits, axes, data.dt, data.duration_s, name, int(bootstrap),
                           float(confidence))
