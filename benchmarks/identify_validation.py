@@ -1,7 +1,7 @@
 """Validation of ``nanoauv identify`` on simulated static logs with known error models.
 
     python benchmarks/identify_validation.py [--duration 7200] [--bootstrap 50] [--seed 1] [--seeds 4]
-                                             [--out docs/figures]
+                                             [--coverage 0] [--out docs/figures]
 
 Two parameter sets, each simulated as one static log (``nanoauv.simulate("static", ...)``) and
 identified per sensor (IMU: accelerometer and gyroscope; magnetometer):
@@ -15,7 +15,8 @@ the true model's over τ from 0.1 s to a tenth of the log; B, K, T_c reported wi
 ``OUT/identification_table.md`` (true vs fitted with 95 % intervals, per sensor, axis and parameter
 set, the acceptance per axis) and ``OUT/allan_identified.png``. With ``--seeds K`` the acceptance
 statistics are also taken over K further seeds (intervals uncalibrated there, fast) to show how
-often a single log meets them.
+often a single log meets them. With ``--coverage K`` the coverage of the 95 % intervals is counted
+over K 20 min logs of :data:`COVERAGE_MAG` (a magnetometer whose four terms all show in 20 min).
 """
 
 from __future__ import annotations
@@ -45,6 +46,9 @@ MEMS = {
                                "k": [0.8e-9, 0.6e-9, 1.0e-9], "t_c": [60.0, 150.0, 30.0]}},
 }
 SETS = {"default": None, "MEMS": MEMS}
+#: The magnetometer of the coverage count (and of tests/test_identify.py), SI.
+COVERAGE_MAG = {"n": [20e-9, 30e-9, 25e-9], "b": [10e-9, 12e-9, 8e-9], "k": [2.0e-9, 1.6e-9, 2.4e-9],
+                "t_c": [5.0, 10.0, 3.0], "resolution": 0.0}
 _KEYS = [k for _, k in PARAMETERS]
 
 
@@ -58,6 +62,21 @@ def run_set(config: dict | None, duration: float, seed: int, bootstrap: int) -> 
     seed = seed + (100 if config is not None else 0)
     run = nanoauv.simulate("static", duration_s=duration, seed=seed, config=config)
     return [identify(run, sensor=s, bootstrap=bootstrap, seed=seed) for s in ("imu", "mag")]
+
+
+def coverage(k: int, bootstrap: int) -> dict[str, tuple[int, int, int]]:
+    """Per parameter: intervals containing the truth, intervals, identifiable, over k 20 min logs."""
+    out = {p: [0, 0, 0] for p, _ in PARAMETERS}
+    cfg = {"magnetometer": {"error": COVERAGE_MAG}}
+    for s in range(k):
+        run = nanoauv.simulate("static", duration_s=1200.0, seed=1000 + s, config=cfg)
+        for r in identify(run, sensor="mag", bootstrap=bootstrap, seed=s).table.itertuples(index=False):
+            true = COVERAGE_MAG[dict(PARAMETERS)[r.parameter]]["xyz".index(r.axis)]
+            c = out[r.parameter]
+            c[0] += int(r.ci_low <= true <= r.ci_high)
+            c[1] += 1
+            c[2] += int(r.identifiable)
+    return {p: (a, b, c) for p, (a, b, c) in out.items()}
 
 
 def acceptance(idents: list, truth: dict, duration: float) -> list[dict]:
@@ -113,6 +132,7 @@ def main() -> None:
     ap.add_argument("--bootstrap", type=int, default=50, help="bootstrap replicates (default 50)")
     ap.add_argument("--seed", type=int, default=1, help="simulation and bootstrap seed (default 1)")
     ap.add_argument("--seeds", type=int, default=4, help="further seeds for the acceptance statistics (default 4)")
+    ap.add_argument("--coverage", type=int, default=0, help="20 min logs for the interval coverage (default 0)")
     ap.add_argument("--out", default="docs/figures", help="output directory (default docs/figures)")
     args = ap.parse_args()
     t0 = time.perf_counter()
@@ -134,10 +154,11 @@ def main() -> None:
     for s in range(args.seed + 1, args.seed + 1 + args.seeds):
         for name, config in SETS.items():
             stats += [(name, r) for r in acceptance(run_set(config, args.duration, s, 0), truth_of(config), args.duration)]
+    cover = coverage(args.coverage, args.bootstrap) if args.coverage else {}
     elapsed = time.perf_counter() - t0
     head = ["# Sensor identification: validation on simulated static logs", "",
             f"Produced by `python benchmarks/identify_validation.py --duration {args.duration:g} --bootstrap "
-            f"{args.bootstrap} --seed {args.seed} --seeds {args.seeds}` ({elapsed:.0f} s). One static log of "
+            f"{args.bootstrap} --seed {args.seed} --seeds {args.seeds} --coverage {args.coverage}` ({elapsed:.0f} s). One static log of "
             f"{args.duration / 3600:g} h at 100 Hz per parameter set (seed {args.seed}; the MEMS set seed + 100), identified per sensor with "
             f"`nanoauv.identify` (fit τ 0.1 s to {args.duration / 10:g} s, 95 % profile-likelihood intervals "
             f"calibrated by {args.bootstrap} bootstrap replicates). Parameter sets: `default` = STIM300 + RM3100 "
@@ -158,6 +179,12 @@ def main() -> None:
                         f"{int(np.sum(e <= 0.10))}/{len(rs)} | {100 * np.median(e):.1f} % / {100 * e.max():.1f} % | "
                         f"{sum(r['adev_err_short'] <= 0.10 for r in rs)}/{len(rs)} |")
         head.append("")
+    if cover:
+        head += [f"Coverage of the 95 % intervals over {args.coverage} logs of 20 min of the magnetometer "
+                 "`COVERAGE_MAG` (seeds 1000 on, every term visible; "
+                 f"{args.bootstrap} bootstrap replicates):", "",
+                 "| parameter | true value inside the interval | identifiable |", "|---|---|---|"]
+        head += [f"| {p} | {a}/{b} ({100 * a / b:.0f} %) | {c}/{b} |" for p, (a, b, c) in cover.items()] + [""]
     (out / "identification_table.md").write_text("\n".join(head + md))
     plot_identified(cases, out / "allan_identified", formats=("png",))
     print(f"wrote {out / 'identification_table.md'} and {out / 'allan_identified.png'} in {elapsed:.0f} s")

@@ -13,7 +13,18 @@ import numpy as np
 import pytest
 
 import nanoauv
-from nanoauv import _core, cli, montecarlo, pipeline, plot_style, plots, plots_identify, report, storage, study
+from nanoauv import (
+    _core,
+    cli,
+    montecarlo,
+    pipeline,
+    plot_style,
+    plots,
+    plots_identify,
+    report,
+    storage,
+    study,
+)
 from nanoauv.config import Config, key_docs
 from nanoauv.settings import _SCENARIO_SCHEMA, _TUNING_SCHEMA, load_settings
 

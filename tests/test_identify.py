@@ -118,6 +118,23 @@ def test_block_means_have_the_statistics_of_the_samples():
     assert np.all(np.abs(blocks.mean(0) - model) < 4 * blocks.std(0) / np.sqrt(len(blocks)))
 
 
+def test_the_weights_and_the_bias_correction_match_the_estimates_statistics():
+    """ln(σ̂² / σ²) over simulated logs has the mean ψ(ν/2) − ln(ν/2) and the spread sqrt(ψ'(ν/2)) the
+    fit assumes, for the edf of the model's local noise type."""
+    from nanoauv.identify_fit import _slope_alpha, grid
+
+    dt, n = 0.01, 60_000
+    par = np.array([2e-8, 1e-8, 1e-9, 5.0])
+    m, _ = grid(dt, n, 0.1, 60.0, 3)
+    alpha = _slope_alpha(m * dt, par)
+    bias, sd = log_chi2_moments(edf_overlapping(n, m, alpha))
+    reps = 200
+    logs = np.array([2 * np.log(oadev_strided(synthetic(np.random.default_rng(r), n, dt, *par), m, per_cluster=10**9))
+                     for r in range(reps)]) - np.log(model_adev(m * dt, *par) ** 2)
+    assert np.all(np.abs(logs.mean(0) - bias) < 4 * logs.std(0) / math.sqrt(reps)), (logs.mean(0), bias)
+    assert np.all(np.abs(logs.std(0) / sd - 1) < 0.25), (logs.std(0), sd)  # 200 replicates: about ±5 % (1 sd)
+
+
 # --------------------------------------------------------------------------------------------
 # recovery from a short log
 

@@ -29,7 +29,7 @@ import numpy as np
 import pandas as pd
 
 from .identify_fit import AxisFit, fit_axis
-from .identify_log import INSTRUMENTS, SENSORS, SensorLog, check_log, load_log
+from .identify_log import INSTRUMENTS, SENSORS, SensorLog, check_log, check_sensor, duration_text, load_log
 from .tables import with_units
 
 __all__ = ["identify", "Identification", "SENSORS", "PARAMETERS"]
@@ -81,6 +81,12 @@ class Identification:
     bootstrap: int
     confidence: float
 
+    def __repr__(self) -> str:
+        ok = self.table.groupby("parameter", sort=False)["identifiable"].agg(["sum", "size"])
+        shown = ", ".join(f"{p} {int(r['sum'])}/{int(r['size'])}" for p, r in ok.iterrows())
+        return (f"Identification({self.sensor!r}, {self.source}, {duration_text(self.duration_s)}, "
+                f"identifiable: {shown})")
+
     def params(self, instrument: str) -> dict[str, list[float]]:
         """The fitted ``n``, ``b``, ``k``, ``t_c`` of ``instrument`` (x, y, z; the config's keys and units)."""
         rows = [a for a in self.axes if a.instrument == instrument]
@@ -105,10 +111,14 @@ class Identification:
         how = (f"the profile likelihood calibrated by {self.bootstrap} bootstrap replicates" if self.bootstrap
                else "the profile likelihood, uncalibrated (optimistic)")
         f0 = self.fits.iloc[0]
-        lines = [f"# nanoauv identify: the {self.sensor} error model fitted to the overlapping Allan deviation of",
-                 f"# {self.source} ({self.duration_s / 3600:.3g} h at {1 / self.dt:.6g} Hz, tau {f0['tau_min']:.3g} .. "
-                 f"{f0['tau_max']:.4g} s).", f"# {pct} intervals from {how}. Every value is the fit; a value marked "
-                 "'no' is consistent", "# with the log but not determined by it (see the identification table).", ""]
+        from .config import comment_lines
+
+        head = (f"nanoauv identify: the {self.sensor} error model fitted to the overlapping Allan deviation of "
+                f"{self.source} ({duration_text(self.duration_s)} at {1 / self.dt:.6g} Hz, tau {f0['tau_min']:.3g} .. "
+                f"{f0['tau_max']:.4g} s). {pct} intervals from {how}. Every value is the fit; one marked "
+                "'identifiable: no' is consistent with the log but not determined by it (see the identification "
+                "table); B or K = 0: the log shows no such term.")
+        lines = [ln.replace("#   ", "# ", 1) for ln in comment_lines(head)] + [""]
         for inst, _, (section, sub) in INSTRUMENTS[self.sensor]:
             lines.append(f"[{section}.{sub}]")
             rows = self.table[self.table["instrument"] == inst]
@@ -236,20 +246,22 @@ def identify(log: Any, *, sensor: str, tau_min: float = 0.1, tau_max: float | No
     >>> "[magnetometer.error]" in ident.to_toml()
     True
     """
-    df, name = load_log(log, sensor)
-    data = check_log(df, sensor, name)
+    check_sensor(sensor)
     _check_number("tau_min", tau_min, low=0.0, what="a finite number of seconds > 0")
+    if tau_min <= 0:
+        raise ValueError(f"tau_min must be a finite number of seconds > 0, got {tau_min!r}")
+    if tau_max is not None:
+        _check_number("tau_max", tau_max, low=0.0, what="a finite number of seconds > 0")
     _check_number("bootstrap", bootstrap, low=0, what="an integer >= 0", integer=True)
     _check_number("seed", seed, low=0, what="an integer >= 0", integer=True)
     _check_number("points_per_decade", points_per_decade, low=2, what="an integer >= 2", integer=True)
     _check_number("max_ci_ratio", max_ci_ratio, low=1.0, what="a number > 1")
     if not (isinstance(confidence, (int, float)) and 0.0 < confidence < 1.0):
         raise ValueError(f"confidence must be a number in (0, 1), got {confidence!r}")
+    df, name = load_log(log, sensor)
+    data = check_log(df, sensor, name)
     lo = max(float(tau_min), data.dt)
-    if tau_min <= 0:
-        raise ValueError(f"tau_min must be a finite number of seconds > 0, got {tau_min!r}")
-    hi = data.duration_s / 10.0 if tau_max is None else tau_max
-    _check_number("tau_max", hi, low=0.0, what="a finite number of seconds > 0")
+    hi = data.duration_s / 10.0 if tau_max is None else float(tau_max)
     if hi > data.duration_s / 2.0:
         raise ValueError(f"tau_max must be at most half the log ({data.duration_s / 2:.6g} s), got {hi!r}")
     if hi < 10.0 * lo:

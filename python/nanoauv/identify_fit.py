@@ -12,17 +12,22 @@ with white-noise weights; the first fit starts from five values of T_c. Dense al
 BLAS thread (small matrices: more threads only contend, and one thread is reproducible).
 
 **Intervals.** Profile likelihood: the interval of a parameter is the set of its values whose best
-fit (the other three re-fitted) exceeds the best fit's weighted sum of squares by at most
-``κ χ²_1(level)``. Were the estimates at different τ independent, κ would be 1; they are strongly
-correlated (they share the same samples), which makes the sum of squares too sharp. κ is therefore
-calibrated by a parametric bootstrap: logs of the same length are drawn from the fitted model
-(:func:`~nanoauv.identify_model.synthetic_blocks`), fitted the same way, and κ is the mean, over
+fit (the other three re-fitted) exceeds the best fit's weighted sum of squares by at most a
+threshold. Were the estimates at different τ independent, the increase at the true value would be
+χ²_1 distributed; they are strongly correlated (neighbouring τ share most samples: correlation
+about 0.8), which makes the sum of squares too sharp, about κ χ²_1 with κ ≈ 1.5–4. κ is calibrated
+per parameter by a parametric bootstrap: B logs of the same length are drawn from the fitted model
+(:func:`~nanoauv.identify_model.synthetic_blocks`) and fitted the same way, and κ̂ is the mean, over
 the replicates, of the increase of their sum of squares when the parameter is held at its true (the
-fitted) value (the mean of κ χ²_1 is κ; at least 1). Unlike bootstrap percentiles, a profile
-interval reaches zero when the log is consistent with no such term, whatever the fit's point.
-The replicates take cluster starts every ``block = max(1, m_min // 4)`` samples and 16 per cluster
-length (:func:`~nanoauv.identify_model.oadev_strided`) rather than every sample: nearly the
-precision of the full estimator, so κ, if anything, comes out slightly large.
+fitted) value (at least 1). The threshold is ``κ̂ F_(1,B)(level)``: with κ estimated from B
+replicates, the increase over κ̂ is F(1, B) distributed, as a mean over its estimated spread is t
+distributed (``bootstrap=0``: the uncalibrated ``χ²_1(level)``, too narrow). For a parameter whose
+fit sits at a search bound (B or K = 0), the replicates' increase is zero half the time; it takes
+the largest κ̂ of the four. Unlike bootstrap percentiles, a profile interval reaches zero when the
+log is consistent with no such term, whatever the fit's point (coverage: ``benchmarks/
+identify_validation.py --coverage``, docs/figures/identification_table.md). The replicates take cluster starts every ``block = max(1, m_min // 4)`` samples and
+16 per cluster length (:func:`~nanoauv.identify_model.oadev_strided`) rather than every sample:
+nearly the precision of the full estimator (it can only make κ̂ slightly large).
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq, least_squares
 from scipy.stats import chi2
+from scipy.stats import f as f_dist
 
 from .identify_model import (
     FLOOR,
@@ -200,7 +206,11 @@ def fit_axis(instrument: str, axis: str, column: str, y: np.ndarray, dt: float, 
         for j in range(4):
             dev[b, j] = max(0.0, prob.solve(target, [reps[b], x], tol=1e-6, fixed=(j, x[j]))[1] - cb)
     kappa = np.maximum(1.0, dev.mean(axis=0)) if bootstrap else np.ones(4)
-    q1 = float(chi2.ppf(level, 1))
+    at_edge = (x <= lo + 0.01) | (x >= hi - 0.01)
+    if at_edge.any():  # a fit at its bound: the replicates' increase there is half zeros; take the largest kappa
+        kappa[at_edge] = kappa.max()
+    # D / kappa_hat ~ F(1, B) when D ~ kappa chi²_1 and kappa_hat ~ kappa chi²_B / B
+    q1 = float(f_dist.ppf(level, 1, bootstrap)) if bootstrap else float(chi2.ppf(level, 1))
     lower, upper, at_bound = np.empty(4), np.empty(4), np.zeros((4, 2), dtype=int)
     for j in range(4):
         a, b_ = (_end(prob, lnv - bias, x, cost, j, kappa[j] * q1, bound) for bound in (lo[j], hi[j]))

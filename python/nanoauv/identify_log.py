@@ -21,7 +21,8 @@ import pandas as pd
 
 from .tables import TABLE_UNITS, read_table
 
-__all__ = ["SENSORS", "INSTRUMENTS", "SensorLog", "load_log", "check_log", "read_bag", "check_sensor"]
+__all__ = ["SENSORS", "INSTRUMENTS", "SensorLog", "load_log", "check_log", "read_bag", "check_sensor",
+           "duration_text"]
 
 #: The instruments of each sensor: name, columns (x, y, z) and the config table of their error model.
 INSTRUMENTS: dict[str, tuple[tuple[str, tuple[str, str, str], tuple[str, str]], ...]] = {
@@ -50,6 +51,13 @@ class SensorLog:
     def duration_s(self) -> float:
         """Length of the log, ``n dt`` (s)."""
         return self.n_samples * self.dt
+
+
+def duration_text(seconds: float) -> str:
+    """A log's length for a title: ``"2 h"``, ``"20 min"``, ``"45 s"``."""
+    if seconds >= 3600.0:
+        return f"{seconds / 3600.0:.3g} h"
+    return f"{seconds / 60.0:.3g} min" if seconds >= 60.0 else f"{seconds:.3g} s"
 
 
 def check_sensor(sensor: Any) -> str:

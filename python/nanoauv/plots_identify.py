@@ -15,6 +15,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from .identify_log import duration_text
 from .identify_model import FLOOR, avar_terms, model_adev
 from .plot_style import _AXIS_COLORS, _FS, _check_formats, _finish, _heading, _legend, _panels, _style
 
@@ -136,8 +137,8 @@ def plot_identification(ident: Any, path: str | Path | None = None, *, axes: Any
                 bbox={"boxstyle": "round,pad=0.25", "fc": "white", "ec": "0.8", "alpha": 0.85})
         ax.set_title(f"{_NAMES[inst][0]} {a.axis} ({a.column})", fontsize=_FS["title"])
         _label_axes(ax, inst, i % 3 == 0, i // 3 == len(insts) - 1)
-    hours = ident.duration_s / 3600.0
-    _heading(fig, axs, own, title or f"Allan deviation and fitted error model: {ident.source}, {hours:.3g} h at "
+    _heading(fig, axs, own, title or f"Allan deviation and fitted error model: {ident.source}, "
+             f"{duration_text(ident.duration_s)} at "
              f"{1 / ident.dt:.4g} Hz (fit τ {ident.axes[0].tau[0]:.3g} to {ident.axes[0].tau[-1]:.4g} s)")
     _legend(fig, axs, own, ncol=4)
     return _finish(fig, path, formats)
@@ -216,8 +217,8 @@ def plot_identified(cases: Sequence[tuple[str, Sequence[Any], Mapping[str, Mappi
             if r == len(insts) - 1:
                 rx.set_xlabel("averaging time τ (s)", fontsize=_FS["label"])
             rx.set_ylabel("σ / σ$_{true}$", fontsize=_FS["label"])
-    hours = cases[0][1][0].duration_s / 3600.0
-    _heading(fig, axs, own, title or f"Sensor identification from simulated static logs of {hours:.3g} h: fitted "
+    _heading(fig, axs, own, title or "Sensor identification from simulated static logs of "
+             f"{duration_text(cases[0][1][0].duration_s)}: fitted "
              "against true error model (thin: the log's Allan deviation)")
     _legend(fig, axs, own, ncol=4)
     return _finish(fig, path, formats)
