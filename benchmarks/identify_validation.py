@@ -13,7 +13,9 @@ identified per sensor (IMU: accelerometer and gyroscope; magnetometer):
 Acceptance (the issue): N within 5 % of the truth; the fitted model's Allan deviation within 10 % of
 the true model's over τ from 0.1 s to a tenth of the log; B, K, T_c reported with intervals. Writes
 ``OUT/identification_table.md`` (true vs fitted with 95 % intervals, per sensor, axis and parameter
-set, the acceptance per axis) and ``OUT/allan_identified.png``. With ``--seeds K`` the acceptance
+set, the acceptance per axis; the rows also as ``OUT/identification_table.csv``) and
+``OUT/allan_identified.png``. ``--fit-to`` sets tau_max as a fraction of the log (the acceptance is
+always judged over 0.1 s to a tenth of the log). With ``--seeds K`` the acceptance
 statistics are also taken over K further seeds (intervals uncalibrated there, fast) to show how
 often a single log meets them. With ``--coverage K`` the coverage of the 95 % intervals is counted
 over K 20 min logs of :data:`COVERAGE_MAG` (a magnetometer whose four terms all show in 20 min).
@@ -26,6 +28,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 import nanoauv
 from nanoauv.identification import PARAMETERS, identify
@@ -57,11 +60,11 @@ def truth_of(config: dict | None) -> dict[str, dict[str, list[float]]]:
     return {"accel": cfg["imu"]["accel"], "gyro": cfg["imu"]["gyro"], "mag": cfg["magnetometer"]["error"]}
 
 
-def run_set(config: dict | None, duration: float, seed: int, bootstrap: int) -> list:
+def run_set(config: dict | None, duration: float, seed: int, bootstrap: int, fit_to: float = 0.1) -> list:
     """Simulate and identify one set; the MEMS set runs with seed + 100 (an independent noise draw)."""
     seed = seed + (100 if config is not None else 0)
     run = nanoauv.simulate("static", duration_s=duration, seed=seed, config=config)
-    return [identify(run, sensor=s, bootstrap=bootstrap, seed=seed) for s in ("imu", "mag")]
+    return [identify(run, sensor=s, bootstrap=bootstrap, seed=seed, tau_max=fit_to * duration) for s in ("imu", "mag")]
 
 
 def coverage(k: int, bootstrap: int) -> dict[str, tuple[int, int, int]]:
@@ -86,18 +89,20 @@ def acceptance(idents: list, truth: dict, duration: float) -> list[dict]:
         for a in ident.axes:
             j = "xyz".index(a.axis)
             tr = [float(truth[a.instrument][k][j]) for k in _KEYS]
-            tau = np.logspace(np.log10(a.tau[0]), np.log10(a.tau[-1]), 400)
+            tau = np.logspace(np.log10(a.tau[0]), np.log10(duration / 10.0), 400)
             err = a.model(tau) / model_adev(tau, *tr) - 1.0
             i = int(np.argmax(np.abs(err)))
             short = tau <= duration / 100.0
+            k = int(np.argmin(np.abs(a.tau - duration / 10.0)))  # the log's own estimate at T/10
             out.append({"instrument": a.instrument, "axis": a.axis, "n_err": a.params[0] / tr[0] - 1.0,
                         "adev_err": float(err[i]), "adev_err_tau": float(tau[i]),
-                        "adev_err_short": float(np.max(np.abs(err[short])))})
+                        "adev_err_short": float(np.max(np.abs(err[short]))),
+                        "log_err_end": float(a.adev[k] / model_adev(a.tau[k:k + 1], *tr)[0] - 1.0)})
     return out
 
 
 def _fmt(v: float) -> str:
-    return "0" if v == 0 else ("inf" if v == np.inf else f"{v:.3g}")
+    return "0" if v == 0 else ("inf" if v == np.inf else f"{v:.4g}")
 
 
 def table_md(name: str, idents: list, truth: dict) -> list[str]:
@@ -117,12 +122,13 @@ def table_md(name: str, idents: list, truth: dict) -> list[str]:
 def acceptance_md(name: str, rows: list[dict], duration: float) -> list[str]:
     lines = [f"### Acceptance, parameter set `{name}`", "",
              f"| sensor | axis | N error | N within 5 % | max ADEV error, τ 0.1–{duration / 10:.0f} s (at τ) | "
-             f"within 10 % | max ADEV error, τ 0.1–{duration / 100:.0f} s |", "|---|---|---|---|---|---|---|"]
+             f"within 10 % | max ADEV error, τ 0.1–{duration / 100:.0f} s | the log's ADEV error at {duration / 10:.0f} s |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['instrument']} | {r['axis']} | {100 * r['n_err']:+.2f} % | "
                      f"{'yes' if abs(r['n_err']) <= 0.05 else '**no**'} | {100 * r['adev_err']:+.1f} % "
                      f"({r['adev_err_tau']:.0f} s) | {'yes' if abs(r['adev_err']) <= 0.10 else '**no**'} | "
-                     f"{100 * r['adev_err_short']:.1f} % |")
+                     f"{100 * r['adev_err_short']:.1f} % | {100 * r['log_err_end']:+.1f} % |")
     return lines + [""]
 
 
@@ -132,6 +138,7 @@ def main() -> None:
     ap.add_argument("--bootstrap", type=int, default=50, help="bootstrap replicates (default 50)")
     ap.add_argument("--seed", type=int, default=1, help="simulation and bootstrap seed (default 1)")
     ap.add_argument("--seeds", type=int, default=4, help="further seeds for the acceptance statistics (default 4)")
+    ap.add_argument("--fit-to", type=float, default=0.1, help="tau_max as a fraction of the log (default 0.1)")
     ap.add_argument("--coverage", type=int, default=0, help="20 min logs for the interval coverage (default 0)")
     ap.add_argument("--out", default="docs/figures", help="output directory (default docs/figures)")
     args = ap.parse_args()
@@ -143,7 +150,7 @@ def main() -> None:
     _, sd = log_chi2_moments(np.array([3 * (n - 1) / (2 * n / 10) - 2 * (n - 2) / n]))
     for name, config in SETS.items():
         truth = truth_of(config)
-        idents = run_set(config, args.duration, args.seed, args.bootstrap)
+        idents = run_set(config, args.duration, args.seed, args.bootstrap, args.fit_to)
         cases.append((name, idents, truth))
         rows = acceptance(idents, truth, args.duration)
         md += acceptance_md(name, rows, args.duration) + table_md(name, idents, truth)
@@ -153,14 +160,16 @@ def main() -> None:
     stats = []
     for s in range(args.seed + 1, args.seed + 1 + args.seeds):
         for name, config in SETS.items():
-            stats += [(name, r) for r in acceptance(run_set(config, args.duration, s, 0), truth_of(config), args.duration)]
+            stats += [(name, r) for r in acceptance(run_set(config, args.duration, s, 0, args.fit_to), truth_of(config),
+                                                    args.duration)]
     cover = coverage(args.coverage, args.bootstrap) if args.coverage else {}
     elapsed = time.perf_counter() - t0
     head = ["# Sensor identification: validation on simulated static logs", "",
             f"Produced by `python benchmarks/identify_validation.py --duration {args.duration:g} --bootstrap "
-            f"{args.bootstrap} --seed {args.seed} --seeds {args.seeds} --coverage {args.coverage}` ({elapsed:.0f} s). One static log of "
+            f"{args.bootstrap} --seed {args.seed} --seeds {args.seeds} --fit-to {args.fit_to:g} --coverage {args.coverage}` "
+            f"({elapsed:.0f} s). One static log of "
             f"{args.duration / 3600:g} h at 100 Hz per parameter set (seed {args.seed}; the MEMS set seed + 100), identified per sensor with "
-            f"`nanoauv.identify` (fit τ 0.1 s to {args.duration / 10:g} s, 95 % profile-likelihood intervals "
+            f"`nanoauv.identify` (fit τ 0.1 s to {args.fit_to * args.duration:g} s, 95 % profile-likelihood intervals "
             f"calibrated by {args.bootstrap} bootstrap replicates). Parameter sets: `default` = STIM300 + RM3100 "
             "(the paper profile), `MEMS` = the MEMS-grade IMU and magnetometer of `MEMS` in the script.", "",
             f"The Allan-deviation estimate at τ = T/10 has about 13 equivalent degrees of freedom for white "
@@ -186,6 +195,15 @@ def main() -> None:
                  "| parameter | true value inside the interval | identifiable |", "|---|---|---|"]
         head += [f"| {p} | {a}/{b} ({100 * a / b:.0f} %) | {c}/{b} |" for p, (a, b, c) in cover.items()] + [""]
     (out / "identification_table.md").write_text("\n".join(head + md))
+    raw = []
+    for name, idents, truth in cases:
+        for ident in idents:
+            t = ident.table.copy()
+            t.insert(0, "set", name)
+            t["true"] = [float(truth[i][dict(PARAMETERS)[p]]["xyz".index(a)])
+                         for i, a, p in zip(t["instrument"], t["axis"], t["parameter"])]
+            raw.append(t)
+    pd.concat(raw).to_csv(out / "identification_table.csv", index=False)
     plot_identified(cases, out / "allan_identified", formats=("png",))
     print(f"wrote {out / 'identification_table.md'} and {out / 'allan_identified.png'} in {elapsed:.0f} s")
 
