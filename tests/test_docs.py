@@ -21,6 +21,7 @@ from nanoauv import (
     pipeline,
     plot_style,
     plots,
+    plots_identify,
     report,
     rosbag,
     storage,
@@ -171,6 +172,7 @@ PUBLIC = [nanoauv.simulate, nanoauv.evaluate, nanoauv.objective, nanoauv.aggrega
 PUBLIC += [f for f in (getattr(consistency, n) for n in consistency.__all__) if inspect.isfunction(f)]
 # every public function of the figures (plot_*, save_figure, the labels, allan_deviation, best_so_far)
 PUBLIC += [f for f in (getattr(plots, n) for n in plots.__all__) if inspect.isfunction(f)]
+PUBLIC += [nanoauv.identify, plots_identify.plot_identification, plots_identify.plot_identified]
 
 
 @pytest.mark.parametrize("f", PUBLIC, ids=lambda f: f.__qualname__)

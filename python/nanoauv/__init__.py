@@ -24,6 +24,7 @@ from ._api import (
 )
 from ._core import ConfigError, DubinsPath, NanoauvValueError, __version__
 from .config import Config, default_config, profile_names, profile_switches
+from .identification import Identification, identify
 from .montecarlo import monte_carlo, paper_configs, summarize_monte_carlo
 from .outage import OutageStudy, outage_study
 from .replay import load_log, replay
@@ -54,6 +55,8 @@ __all__ = [
     "evaluate",
     "export_rosbag",
     "is_rosbag",
+    "identify",
+    "Identification",
     "monte_carlo",
     "objective",
     "outage_study",

@@ -1,5 +1,5 @@
 """The ``nanoauv`` command line: simulate, evaluate, tune, compare, montecarlo, ablation, outage, report, config,
-studies.
+studies, identify.
 
 Every command takes ``--config FILE.toml`` with overrides of the simulation parameters (the
 sections of ``nanoauv config --dump``) and two optional CLI-level tables::
@@ -602,10 +602,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="print the complete configuration as TOML, every key with unit, meaning and valid values")
     p.set_defaults(func=cmd_config)
 
+    from .cli_identify import add_identify_parser
     from .cli_studies import add_studies_parser
 
     add_studies_parser(sub)
     add_replay_parser(add, filters=FILTERS, filter_help=_FILTER_HELP, param=_param)
+    add_identify_parser(sub, _HelpFormatter)
     return parser
 
 
