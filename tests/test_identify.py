@@ -360,3 +360,16 @@ def test_docs_examples_run():
     for module in (identification, plots_identify):
         result = doctest.testmod(module)
         assert result.attempted >= 1 and result.failed == 0, module.__name__
+
+
+def test_a_ros2_bag_is_identified_like_its_table(saved_run, tmp_path):
+    """A static log written as a ROS 2 bag (``export_rosbag``) gives the fit of the run's own table."""
+    run, _ = saved_run
+    bag = nanoauv.export_rosbag(run, tmp_path / "static-bag")
+    from_bag = nanoauv.identify(bag, sensor="mag", bootstrap=0)
+    direct = nanoauv.identify(run, sensor="mag", bootstrap=0)
+    for p in ("n", "b"):
+        np.testing.assert_allclose(from_bag.params("mag")[p], direct.params("mag")[p], rtol=1e-9)
+    assert cli.main(["identify", str(bag), "--sensor", "imu", "--bootstrap", "0"]) == 0
+    with pytest.raises(ValueError, match="no mag stream"):
+        nanoauv.identify(nanoauv.export_rosbag({"imu": run.imu}, tmp_path / "imu-only"), sensor="mag")

@@ -9,7 +9,6 @@ taken for a ROS 2 bag and handed to :func:`read_bag`, the one place a bag reader
 
 from __future__ import annotations
 
-import importlib
 import math
 import os
 from dataclasses import dataclass
@@ -68,21 +67,16 @@ def check_sensor(sensor: Any) -> str:
 
 
 def read_bag(path: Path, sensor: str) -> pd.DataFrame:
-    """The sensor's table from a ROS 2 bag directory: ``t`` (s) and the columns of
-    :data:`INSTRUMENTS` in SI units, as :attr:`nanoauv.Run.imu` / :attr:`nanoauv.Run.mag`.
+    """The sensor's table from a ROS 2 bag (a directory with ``metadata.yaml``, or a ``.db3`` /
+    ``.mcap`` file): ``t`` (s) and the columns of :data:`INSTRUMENTS` in SI units, as
+    :attr:`nanoauv.Run.imu` / :attr:`nanoauv.Run.mag`, read by :func:`nanoauv.read_rosbag`
+    (topics ``/imu/data``, ``/mag/data``; frames converted, units checked)."""
+    from .rosbag import read_rosbag
 
-    The plug-in point for ``nanoauv.rosbag``: it calls ``nanoauv.rosbag.read_sensor_table(path,
-    sensor)`` when that module provides it.
-    """
-    try:
-        module: Any = importlib.import_module(f"{__package__}.rosbag")
-    except ImportError:
-        module = None
-    reader = getattr(module, "read_sensor_table", None)
-    if reader is None:
-        raise ValueError(f"LOG {path}: is a directory; reading a ROS 2 bag needs nanoauv.rosbag "
-                         "(not available yet): give a CSV or Parquet file")
-    return reader(path, sensor)
+    sensors, _ = read_rosbag(path)
+    if sensor not in sensors:
+        raise ValueError(f"LOG {path}: the bag has no {sensor} stream (topic {'/imu/data' if sensor == 'imu' else '/mag/data'})")
+    return sensors[sensor]
 
 
 def load_log(log: Any, sensor: str) -> tuple[pd.DataFrame, str]:
@@ -96,8 +90,13 @@ def load_log(log: Any, sensor: str) -> tuple[pd.DataFrame, str]:
     if not isinstance(log, (str, os.PathLike)):
         raise ValueError(f"log must be a file path, a DataFrame or a nanoauv.Run, got {type(log).__name__}")
     p = Path(log)
-    if p.is_dir():
+    from .rosbag import is_rosbag
+
+    if is_rosbag(p):
         return read_bag(p, sensor), str(p)
+    if p.is_dir():
+        raise ValueError(f"LOG {p}: a directory that is not a ROS 2 bag (no metadata.yaml); give the CSV or "
+                         "Parquet file, or a bag")
     if not p.exists():
         raise FileNotFoundError(f"LOG {p}: no such file")
     if p.suffix not in (".csv", ".parquet"):

@@ -399,12 +399,13 @@ impl RunLog {
         self.reference.push(&row);
     }
 
-    /// A control row: the command `c`, and the generalised force `tau` and `trim` the actuators
-    /// apply.
+    /// A control row at `t`: the latest command `c`, and the generalised force `tau` and `trim`
+    /// the actuators apply at `t` (the row's time is the step's, also without a planner, whose
+    /// command stays the zero command of t = 0).
     #[inline]
-    pub(crate) fn record_control(&mut self, c: &ControlRecord, tau: &Vec6, trim: &Trim) {
+    pub(crate) fn record_control(&mut self, t: f64, c: &ControlRecord, tau: &Vec6, trim: &Trim) {
         let row: [f64; CONTROL_COLUMNS.len()] = [
-            c.t,
+            t,
             c.thrust[0],
             c.thrust[1],
             c.thrust[2],

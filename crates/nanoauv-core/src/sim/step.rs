@@ -202,7 +202,12 @@ impl RunState<'_> {
                 l.record_estimate(t, &self.est);
                 l.record_covariance(t, &self.est_std);
                 l.record_reference(t, &ref_point, ref_psi);
-                l.record_control(&self.command, &self.actuators.tau(), &self.actuators.trim());
+                l.record_control(
+                    t,
+                    &self.command,
+                    &self.actuators.tau(),
+                    &self.actuators.trim(),
+                );
             }
             l.record_nis(t, &nis);
             if let Some(e) = &nees {
@@ -482,8 +487,13 @@ mod tests {
         }
         assert_eq!(steps + 1, 5);
         assert_eq!(s.crash, None, "a static run does not time out");
-        // Without a planner the control rows stay at zero and the reference is the truth.
-        assert!(log.control.data.iter().all(|v| *v == 0.0));
+        // Without a planner the command columns stay at zero (the rows have the step's time) and
+        // the reference is the truth.
+        let w = log.control.columns.len();
+        for (k, row) in log.control.data.chunks(w).enumerate() {
+            assert_eq!(row[0], k as f64 * prep.config.sim.dt);
+            assert!(row[1..11].iter().all(|v| *v == 0.0), "{row:?}");
+        }
         assert_eq!(&log.reference.data[1..4], &[1.0, 2.0, 10.0]);
     }
 }
