@@ -94,8 +94,7 @@ def cmd_identify(args: argparse.Namespace, settings: Any) -> int:
         out.mkdir(parents=True, exist_ok=True)
         (out / "identified.toml").write_text(ident.to_toml())
         write_table(ident.table, out / "identification.csv")
-        figs = plot_identification(ident, out / "allan", formats=args.formats)
-        del figs
+        plot_identification(ident, out / "allan", formats=args.formats)
         print(f"wrote {out / 'identified.toml'}, {out / 'identification.csv'}, "
               + ", ".join(str(out / f"allan.{f}") for f in args.formats))
     return 0
