@@ -43,7 +43,7 @@
 //! names the stream and the row.
 
 use crate::error::{NanoauvError, Result};
-use crate::math::{euler_from_quat, quat_from_euler, wrap_pi, Quat, Vec3, Vec6};
+use crate::math::{quat_from_euler, Quat, Vec3, Vec6};
 use crate::nav::estimate::unit_quat;
 use crate::nav::{NavEstimate, NavTruth, StepNis, NIS_SENSORS};
 use crate::scenario::{stream_rng, Stream};
@@ -56,6 +56,7 @@ use crate::sim::metrics::{MetricAccumulator, RunSummary, NEES_RATE_HZ};
 use crate::sim::navigator::{Navigator, StepMeasurements};
 use crate::sim::options::Navigation;
 use crate::sim::prepared::Prepared;
+use crate::sim::step::errors_against;
 use crate::vehicle::{RigidBodyState, Trim};
 
 /// Columns of the control stream of a replay: `t`, the generalised force (6), the trim (2).
@@ -476,7 +477,7 @@ pub fn replay(
             }
             if ir < r.len() && r.t(ir) <= t + tol {
                 let truth = reference_truth(r.row(ir));
-                let (pos_sq, euler_sq) = estimate_errors(&est, &truth);
+                let (_, pos_sq, euler_sq) = errors_against(&est, &truth.pos_n, &truth.q);
                 acc.add(0.0, pos_sq, euler_sq);
                 truth_pos = Some(truth.pos_n);
                 if divergence.is_none() && t >= next_nees - tol {
@@ -525,22 +526,6 @@ pub fn replay(
         t_end - t0,
         s.reference.is_some(),
     ))
-}
-
-/// |position error|^2 (m^2) and the squared wrapped Euler-angle errors (deg^2), as the
-/// simulator's metrics.
-fn estimate_errors(est: &NavEstimate, truth: &NavTruth) -> (f64, Vec3) {
-    let te = euler_from_quat(&truth.q);
-    let ee = euler_from_quat(&est.q);
-    let de = Vec3::new(
-        wrap_pi(ee.x - te.x),
-        wrap_pi(ee.y - te.y),
-        wrap_pi(ee.z - te.z),
-    ) * (180.0 / std::f64::consts::PI);
-    (
-        (est.pos_n - truth.pos_n).norm_squared(),
-        de.component_mul(&de),
-    )
 }
 
 fn replay_summary(

@@ -16,7 +16,7 @@
 use nalgebra::SVector;
 
 use crate::gnc::SideslipMode;
-use crate::math::{c_b_n, euler_from_quat, wrap_pi, Vec3, Vec6};
+use crate::math::{c_b_n, euler_from_quat, wrap_pi, Quat, Vec3, Vec6};
 use crate::nav::{Divergence, NavEstimate, NavTruth, StepNis, NIS_SENSORS};
 use crate::scenario::in_outage;
 use crate::sim::crash::{step_crash, time_limit_crash, truth_is_finite};
@@ -95,10 +95,22 @@ impl Sensors {
 /// and the squared wrapped Euler-angle errors (deg^2); zero for truth navigation.
 #[inline]
 fn estimate_errors(truth_nav: bool, est: &NavEstimate, s: &RigidBodyState) -> (Vec3, f64, Vec3) {
-    let true_euler = euler_from_quat(&s.q);
     if truth_nav {
-        return (true_euler, 0.0, Vec3::zeros());
+        return (euler_from_quat(&s.q), 0.0, Vec3::zeros());
     }
+    errors_against(est, &s.pos_n, &s.q)
+}
+
+/// The true Euler angles of `q_true`, |position error|^2 (m^2) and the squared wrapped
+/// Euler-angle errors (deg^2) of `est` against the true position and attitude (the metrics of
+/// a run and of a replay).
+#[inline]
+pub(crate) fn errors_against(
+    est: &NavEstimate,
+    pos_true: &Vec3,
+    q_true: &Quat,
+) -> (Vec3, f64, Vec3) {
+    let true_euler = euler_from_quat(q_true);
     let est_euler = euler_from_quat(&est.q);
     let de = Vec3::new(
         wrap_pi(est_euler.x - true_euler.x),
@@ -107,7 +119,7 @@ fn estimate_errors(truth_nav: bool, est: &NavEstimate, s: &RigidBodyState) -> (V
     ) * (180.0 / std::f64::consts::PI);
     (
         true_euler,
-        (est.pos_n - s.pos_n).norm_squared(),
+        (est.pos_n - pos_true).norm_squared(),
         de.component_mul(&de),
     )
 }
