@@ -23,6 +23,13 @@ class RunSummary(TypedDict):
     sim_time_s: float
     nominal_duration_s: float
     max_rms_euler_angle_error_deg: float
+    rms_roll_error_deg: float
+    rms_pitch_error_deg: float
+    rms_yaw_error_deg: float
+    rms_velocity_error_m_s: float
+    rms_accel_bias_error_m_s2: float
+    rms_gyro_bias_error_deg_h: float
+    rms_current_error_m_s: float
     anees: float
     anees_pos: float
     anees_vel: float
@@ -72,6 +79,19 @@ class EvaluateColumns(TypedDict):
     sum_sq_pitch_error: npt.NDArray[np.float64]
     sum_sq_yaw_error: npt.NDArray[np.float64]
     max_rms_euler_angle_error_deg: npt.NDArray[np.float64]
+    rms_roll_error_deg: npt.NDArray[np.float64]
+    rms_pitch_error_deg: npt.NDArray[np.float64]
+    rms_yaw_error_deg: npt.NDArray[np.float64]
+    rms_velocity_error_m_s: npt.NDArray[np.float64]
+    rms_accel_bias_error_m_s2: npt.NDArray[np.float64]
+    rms_gyro_bias_error_deg_h: npt.NDArray[np.float64]
+    rms_current_error_m_s: npt.NDArray[np.float64]
+    sum_sq_velocity_error: npt.NDArray[np.float64]
+    sum_sq_accel_bias_error: npt.NDArray[np.float64]
+    sum_sq_gyro_bias_error: npt.NDArray[np.float64]
+    samples_bias: npt.NDArray[np.uint64]
+    sum_sq_current_error: npt.NDArray[np.float64]
+    samples_current: npt.NDArray[np.uint64]
     anees: npt.NDArray[np.float64]
     anees_pos: npt.NDArray[np.float64]
     anees_vel: npt.NDArray[np.float64]

@@ -16,7 +16,7 @@ from . import _core
 from .config import ConfigLike, as_config
 from .tables import with_units
 
-__all__ = ["CRITERIA", "nis_criterion", "aggregate_objective"]
+__all__ = ["CRITERIA", "METRICS", "aggregate_objective", "block_metrics", "nis_criterion"]
 
 #: The measurement dimension of every sensor with a NIS (the core's).
 _NIS_DIMS: dict[str, int] = dict(_core.nis_sensors())
@@ -56,6 +56,80 @@ def _pooled_nis(g: pd.DataFrame) -> float:
     return nis_criterion(sums, counts)
 
 
+#: The per-vector error metrics of :func:`aggregate_objective` (every loop), pooled over the
+#: vector's runs: name -> (sum-of-squares column, sample-count column) of the per-run table.
+_POOLED_RMS: dict[str, tuple[str, str]] = {
+    "rms_position_error_m": ("sum_sq_position_error", "samples"),
+    "rms_velocity_error_m_s": ("sum_sq_velocity_error", "samples"),
+    "rms_roll_error_deg": ("sum_sq_roll_error", "samples"),
+    "rms_pitch_error_deg": ("sum_sq_pitch_error", "samples"),
+    "rms_yaw_error_deg": ("sum_sq_yaw_error", "samples"),
+    "rms_euler_error_deg": ("sum_sq_euler_error", "samples"),
+    "rms_accel_bias_error_m_s2": ("sum_sq_accel_bias_error", "samples_bias"),
+    "rms_gyro_bias_error_deg_h": ("sum_sq_gyro_bias_error", "samples_bias"),
+    "rms_current_error_m_s": ("sum_sq_current_error", "samples_current"),
+}
+
+#: The per-vector metrics of :func:`aggregate_objective` (the objectives a multi-objective study
+#: can name, :func:`nanoauv.pareto`), with their units.
+METRICS: dict[str, str] = {
+    name: dict(_core.summary_units())[name]
+    for name in (*_POOLED_RMS, "max_rms_euler_angle_error_deg", "max_tracking_error_m", "rms_tracking_error_m",
+                 "anees")
+}
+
+
+def block_metrics(runs: pd.DataFrame, cl_aggregate: str = "mean") -> dict[str, float]:
+    """The per-block error metrics of one parameter vector, pooled over its runs (:data:`METRICS`).
+
+    Every RMS is pooled over all samples of all runs (sqrt of the summed squared errors over the
+    summed sample counts), NaN where no run has the block (the biases of the HMM filter, the
+    current of the SINS filter); ``max_rms_euler_angle_error_deg`` is the largest of the pooled
+    roll, pitch and yaw RMS errors; ``max_tracking_error_m`` aggregates the runs' maxima as
+    ``objective.cl_aggregate`` says (``"mean"`` or ``"max"``: the closed-loop J);
+    ``rms_tracking_error_m`` pools the runs' RMS tracking errors; ``anees`` is the NEES pooled
+    over the runs' samples. The values are uncensored: a crashed run contributes what it
+    recorded before it stopped.
+
+    Parameters
+    ----------
+    runs : pandas.DataFrame
+        The per-run rows of one vector (:func:`nanoauv.evaluate`).
+    cl_aggregate : {"mean", "max"}, default "mean"
+        How the runs' maximum tracking errors combine.
+
+    Returns
+    -------
+    dict
+        Metric name -> value.
+
+    Examples
+    --------
+    >>> import nanoauv
+    >>> runs = nanoauv.evaluate([0, 0, 0, 0, 0], filter="hmm", loop="open", trajectories=["zigzag"])
+    >>> m = block_metrics(runs)
+    >>> m["rms_position_error_m"] == runs["rms_position_error_m"].iloc[0], math.isnan(m["rms_gyro_bias_error_deg_h"])
+    (True, True)
+    """
+    def total(col: str) -> float:  # NaN if any run (or the table, e.g. a hand-made one) lacks it
+        return float(runs[col].sum(min_count=len(runs))) if col in runs.columns else math.nan
+
+    out: dict[str, float] = {}
+    for name, (ss, cnt) in _POOLED_RMS.items():
+        n, sq = total(cnt), total(ss)
+        out[name] = math.sqrt(sq / n) if n > 0 and math.isfinite(sq) else math.nan
+    out["max_rms_euler_angle_error_deg"] = max(out["rms_roll_error_deg"], out["rms_pitch_error_deg"],
+                                               out["rms_yaw_error_deg"])
+    mx = runs["max_tracking_error_m"]
+    out["max_tracking_error_m"] = float(mx.max() if cl_aggregate == "max" else mx.mean())
+    n = total("samples")
+    sq = float((runs["rms_tracking_error_m"] ** 2 * runs["samples"]).sum()) if "rms_tracking_error_m" in runs else math.nan
+    out["rms_tracking_error_m"] = math.sqrt(sq / n) if n > 0 and math.isfinite(sq) else math.nan
+    k = total("count_nees")
+    out["anees"] = total("sum_nees") / k if k > 0 else math.nan
+    return out
+
+
 def aggregate_objective(runs: pd.DataFrame, *, loop: str, config: ConfigLike = None,
                         criterion: str = "rms") -> pd.DataFrame:
     """Aggregate per-run metrics into J, g and crashed per parameter vector (``eq:generalOptProb``;
@@ -80,7 +154,10 @@ def aggregate_objective(runs: pd.DataFrame, *, loop: str, config: ConfigLike = N
         ``a5`` (log10 multipliers), ``J`` (m), ``g`` (deg), ``crashed``, ``crash_reason``
         (``"trajectory:reason"`` of the first failing run, else None), ``goals_reached`` and
         ``runs`` (counts), ``J_uncensored`` (m) and ``g_uncensored`` (deg) (the values even when
-        a run failed), and per mission (``{trajectory}`` or ``{trajectory}_s{seed}``) its
+        a run failed), the per-block error metrics of :func:`block_metrics` pooled over the
+        vector's runs (:data:`METRICS`: ``rms_position_error_m``, ``rms_velocity_error_m_s``, the
+        per-angle ``rms_roll|pitch|yaw_error_deg``, the bias and current errors where the
+        filter has them, ``max_tracking_error_m``, ...; uncensored), and per mission (``{trajectory}`` or ``{trajectory}_s{seed}``) its
         ``_rms_position_error_m`` (m), ``_max_tracking_error_m`` (m), ``_rms_euler_error_deg``
         (deg) and ``_goal_reached``.
 
@@ -131,6 +208,7 @@ def aggregate_objective(runs: pd.DataFrame, *, loop: str, config: ConfigLike = N
         row.update(J=math.nan if crashed else j_val, g=math.nan if crashed else g_val, crashed=crashed,
                    crash_reason=reason, goals_reached=int(g["goal_reached"].sum()), runs=len(g),
                    J_uncensored=j_val, g_uncensored=g_val)
+        row.update(block_metrics(g, cl_agg))
         for _, r in g.iterrows():
             key = f"{r['trajectory']}" + (f"_s{int(r['seed'])}" if g["seed"].nunique() > 1 else "")
             row[f"{key}_rms_position_error_m"] = r["rms_position_error_m"]

@@ -83,7 +83,8 @@ def unit_of(column: str) -> str:
     for name, unit in summary.items():
         if column == name or column.endswith("_" + name):  # per-mission detail columns
             return unit
-    for suffix, unit in (("_m", "m"), ("_s", "s"), ("_deg", "deg")):
+    for suffix, unit in (("_m_s2", "m/s^2"), ("_m_s", "m/s"), ("_deg_h", "deg/h"), ("_m", "m"), ("_s", "s"),
+                         ("_deg", "deg")):
         if column.endswith(suffix):
             return unit
     return "-"

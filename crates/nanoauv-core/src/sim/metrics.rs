@@ -83,6 +83,9 @@ pub struct RunSummary {
     /// The largest of the three per-angle RMS errors (roll, pitch, yaw), deg: the paper's
     /// "maximum RMS Euler angle error" of one run.
     pub max_rms_euler_angle_error_deg: f64,
+    /// Sums of the squared errors of the velocity, bias and current blocks (pooling; the RMS
+    /// columns of the biases and the current are NaN where the filter has no such state).
+    pub blocks: BlockSums,
     /// NIS and NEES sums of the run (filter consistency, [`crate::nav::consistency`]).
     pub consistency: ConsistencySums,
 }
@@ -314,6 +317,74 @@ impl RunSummary {
             |s| s.max_rms_euler_angle_error_deg,
             true,
         ),
+        float(
+            "rms_roll_error_deg",
+            "deg",
+            |s| BlockSums::rms(s.sum_sq_euler_error_axes[0], s.samples),
+            true,
+        ),
+        float(
+            "rms_pitch_error_deg",
+            "deg",
+            |s| BlockSums::rms(s.sum_sq_euler_error_axes[1], s.samples),
+            true,
+        ),
+        float(
+            "rms_yaw_error_deg",
+            "deg",
+            |s| BlockSums::rms(s.sum_sq_euler_error_axes[2], s.samples),
+            true,
+        ),
+        float(
+            "rms_velocity_error_m_s",
+            "m/s",
+            |s| BlockSums::rms(s.blocks.velocity, s.samples),
+            true,
+        ),
+        float(
+            "rms_accel_bias_error_m_s2",
+            "m/s^2",
+            |s| BlockSums::rms(s.blocks.accel_bias, s.blocks.bias_samples),
+            true,
+        ),
+        float(
+            "rms_gyro_bias_error_deg_h",
+            "deg/h",
+            |s| BlockSums::rms(s.blocks.gyro_bias, s.blocks.bias_samples),
+            true,
+        ),
+        float(
+            "rms_current_error_m_s",
+            "m/s",
+            |s| BlockSums::rms(s.blocks.current, s.blocks.current_samples),
+            true,
+        ),
+        float(
+            "sum_sq_velocity_error",
+            "m^2/s^2",
+            |s| BlockSums::sum_or_nan(s.blocks.velocity, s.samples),
+            false,
+        ),
+        float(
+            "sum_sq_accel_bias_error",
+            "m^2/s^4",
+            |s| BlockSums::sum_or_nan(s.blocks.accel_bias, s.blocks.bias_samples),
+            false,
+        ),
+        float(
+            "sum_sq_gyro_bias_error",
+            "deg^2/h^2",
+            |s| BlockSums::sum_or_nan(s.blocks.gyro_bias, s.blocks.bias_samples),
+            false,
+        ),
+        count("samples_bias", |s| s.blocks.bias_samples, false),
+        float(
+            "sum_sq_current_error",
+            "m^2/s^2",
+            |s| BlockSums::sum_or_nan(s.blocks.current, s.blocks.current_samples),
+            false,
+        ),
+        count("samples_current", |s| s.blocks.current_samples, false),
         float("anees", "1", |s| s.consistency.anees(0), true),
         float("anees_pos", "1", |s| s.consistency.anees(1), true),
         float("anees_vel", "1", |s| s.consistency.anees(2), true),
@@ -390,6 +461,70 @@ impl RunSummary {
     }
 }
 
+/// Degrees per hour in one radian per second (the gyro-bias metric's unit, deg/h).
+pub const DEG_H_PER_RAD_S: f64 = 180.0 / std::f64::consts::PI * 3600.0;
+
+/// The squared errors of one sample of the estimate's further blocks: body linear velocity
+/// (m^2/s^2) and, where the filter estimates them and the truth is known, the IMU biases
+/// (accelerometer (m/s^2)^2, gyroscope (deg/h)^2) and the horizontal NED water current
+/// (m^2/s^2).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct BlockErrorsSq {
+    pub vel: f64,
+    pub bias: Option<(f64, f64)>,
+    pub current: Option<f64>,
+}
+
+impl BlockErrorsSq {
+    /// The squared accelerometer (m/s^2)^2 and gyroscope (deg/h)^2 bias errors of the
+    /// estimates `b_a`, `b_g` (m/s^2, rad/s) against the truth `t_a`, `t_g`.
+    #[inline]
+    pub fn bias(b_a: &Vec3, b_g: &Vec3, t_a: &Vec3, t_g: &Vec3) -> (f64, f64) {
+        (
+            (b_a - t_a).norm_squared(),
+            ((b_g - t_g) * DEG_H_PER_RAD_S).norm_squared(),
+        )
+    }
+}
+
+/// Sums of the squared errors of the blocks beyond position and attitude, with the number of
+/// samples of the bias and current blocks (0: the filter has no such state, or no truth).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct BlockSums {
+    /// Sum of |velocity error|^2, m^2/s^2 (one sample per metric sample).
+    pub velocity: f64,
+    /// Sum of |accelerometer-bias error|^2, (m/s^2)^2.
+    pub accel_bias: f64,
+    /// Sum of |gyroscope-bias error|^2, (deg/h)^2.
+    pub gyro_bias: f64,
+    /// Samples of the bias sums.
+    pub bias_samples: u64,
+    /// Sum of |horizontal current error|^2, m^2/s^2.
+    pub current: f64,
+    /// Samples of the current sum.
+    pub current_samples: u64,
+}
+
+impl BlockSums {
+    /// The RMS of `sum` over `n` samples; NaN without samples (the block does not exist).
+    pub fn rms(sum: f64, n: u64) -> f64 {
+        if n == 0 {
+            f64::NAN
+        } else {
+            (sum / n as f64).sqrt()
+        }
+    }
+
+    /// `sum`, or NaN without samples (so that pooling a block no run has gives NaN).
+    pub fn sum_or_nan(sum: f64, n: u64) -> f64 {
+        if n == 0 {
+            f64::NAN
+        } else {
+            sum
+        }
+    }
+}
+
 /// Running sums of the metrics.
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct MetricAccumulator {
@@ -398,6 +533,7 @@ pub(crate) struct MetricAccumulator {
     pub max_track: f64,
     pub sum_sq_pos: f64,
     pub sum_sq_euler_deg: [f64; 3],
+    pub blocks: BlockSums,
     pub consistency: ConsistencySums,
 }
 
@@ -416,6 +552,22 @@ impl MetricAccumulator {
             .zip(euler_err_sq_deg.iter())
         {
             *s += e;
+        }
+    }
+
+    /// Add the further blocks' squared errors of the sample just added with [`Self::add`].
+    #[inline]
+    pub fn add_blocks(&mut self, e: &BlockErrorsSq) {
+        let b = &mut self.blocks;
+        b.velocity += e.vel;
+        if let Some((a, g)) = e.bias {
+            b.accel_bias += a;
+            b.gyro_bias += g;
+            b.bias_samples += 1;
+        }
+        if let Some(c) = e.current {
+            b.current += c;
+            b.current_samples += 1;
         }
     }
 
@@ -450,6 +602,14 @@ mod tests {
             sum_sq_euler_error: 6.0,
             sum_sq_euler_error_axes: [1.0, 2.0, 3.0],
             max_rms_euler_angle_error_deg: 0.75,
+            blocks: BlockSums {
+                velocity: 28.0,
+                accel_bias: 0.0,
+                gyro_bias: 0.0,
+                bias_samples: 0,
+                current: 7.0,
+                current_samples: 7,
+            },
             consistency: ConsistencySums {
                 nis_sum: [6.0, 0.0, 9.0, 0.0, 0.0],
                 nis_count: [2, 0, 3, 0, 0],
@@ -459,7 +619,7 @@ mod tests {
             },
         };
         let names = RunSummary::column_names();
-        assert_eq!(names.len(), 39);
+        assert_eq!(names.len(), 52);
         let mut sorted = names.clone();
         sorted.sort_unstable();
         sorted.dedup();
@@ -486,13 +646,39 @@ mod tests {
         assert_eq!(value("anees_att"), SummaryValue::Float(4.5));
         assert_eq!(value("nees_dim"), SummaryValue::Count(15));
         assert_eq!(value("count_nis_usbl"), SummaryValue::Count(3));
+        assert_eq!(value("rms_velocity_error_m_s"), SummaryValue::Float(2.0));
+        assert_eq!(
+            value("rms_pitch_error_deg"),
+            SummaryValue::Float((2.0f64 / 7.0).sqrt())
+        );
+        assert_eq!(value("rms_current_error_m_s"), SummaryValue::Float(1.0));
+        assert_eq!(value("samples_bias"), SummaryValue::Count(0));
+        for name in [
+            "rms_accel_bias_error_m_s2",
+            "rms_gyro_bias_error_deg_h",
+            "sum_sq_gyro_bias_error",
+        ] {
+            assert!(
+                matches!(value(name), SummaryValue::Float(v) if v.is_nan()),
+                "{name}: no bias state"
+            );
+        }
         for (name, unit) in RunSummary::column_units() {
             assert!(!unit.is_empty(), "{name}");
-            if let Some(u) = ["_m", "_s", "_deg"].iter().find(|u| name.ends_with(*u)) {
-                assert_eq!(format!("_{unit}"), *u, "{name}: the name's unit suffix");
+            // the longest matching suffix names the unit
+            let suffixes = [
+                ("_m_s2", "m/s^2"),
+                ("_m_s", "m/s"),
+                ("_deg_h", "deg/h"),
+                ("_m", "m"),
+                ("_s", "s"),
+                ("_deg", "deg"),
+            ];
+            if let Some((_, u)) = suffixes.iter().find(|(sfx, _)| name.ends_with(sfx)) {
+                assert_eq!(unit, *u, "{name}: the name's unit suffix");
             }
         }
         let per_run = RunSummary::COLUMNS.iter().filter(|c| c.per_run).count();
-        assert_eq!(per_run, 21);
+        assert_eq!(per_run, 28);
     }
 }

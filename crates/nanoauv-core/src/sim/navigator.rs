@@ -21,6 +21,7 @@ use crate::nav::{
 };
 use crate::sensors::UsblModel;
 use crate::sim::config::SimConfig;
+use crate::sim::metrics::BlockErrorsSq;
 use crate::sim::options::Navigation;
 use crate::sim::prepared::Prepared;
 use crate::vehicle::{RigidBodyState, Trim};
@@ -240,6 +241,36 @@ impl Navigator {
             Navigator::Sins(f) => Some(f.nees(truth)),
             Navigator::Hmm(f, _) => Some(f.nees(truth)),
             Navigator::Mains(f) => Some(f.nees(truth)),
+        }
+    }
+
+    /// The squared errors of the estimate's body linear velocity and, where the filter has them
+    /// and `truth` knows them, of its IMU biases and horizontal current (per-block metrics).
+    #[inline]
+    pub(crate) fn block_errors(&self, est: &NavEstimate, truth: &NavTruth) -> BlockErrorsSq {
+        let dv = Vec3::new(est.nu[0], est.nu[1], est.nu[2]) - truth.nu1();
+        let bias = |b_a: &Vec3, b_g: &Vec3| match (truth.accel_bias, truth.gyro_bias) {
+            (Some(ta), Some(tg)) => Some(BlockErrorsSq::bias(b_a, b_g, &ta, &tg)),
+            _ => None,
+        };
+        let current = |c: [f64; 2]| {
+            truth
+                .current_n
+                .map(|t| (c[0] - t.x).powi(2) + (c[1] - t.y).powi(2))
+        };
+        let (bias, current) = match self {
+            Navigator::Truth => (None, None),
+            Navigator::Sins(f) => (bias(&f.state().b_a, &f.state().b_g), None),
+            Navigator::Hmm(f, _) => (None, current(f.current_n())),
+            Navigator::Mains(f) => {
+                let x = &f.state().ins;
+                (bias(&x.b_a, &x.b_g), current(f.current_n()))
+            }
+        };
+        BlockErrorsSq {
+            vel: dv.norm_squared(),
+            bias,
+            current,
         }
     }
 

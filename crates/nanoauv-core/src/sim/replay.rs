@@ -479,6 +479,7 @@ pub fn replay(
                 let truth = reference_truth(r.row(ir));
                 let (_, pos_sq, euler_sq) = errors_against(&est, &truth.pos_n, &truth.q);
                 acc.add(0.0, pos_sq, euler_sq);
+                acc.add_blocks(&nav.block_errors(&est, &truth));
                 truth_pos = Some(truth.pos_n);
                 if divergence.is_none() && t >= next_nees - tol {
                     if let Some(e) = nav.nees(&truth) {
@@ -562,6 +563,7 @@ fn replay_summary(
             .iter()
             .map(|s| rms(*s))
             .fold(f64::NAN, f64::max),
+        blocks: acc.blocks,
         consistency: acc.consistency,
     }
 }

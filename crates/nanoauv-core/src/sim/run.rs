@@ -69,6 +69,7 @@ impl RunState<'_> {
                 .iter()
                 .map(|s| MetricAccumulator::rms(*s, acc.n))
                 .fold(0.0, f64::max),
+            blocks: acc.blocks,
             consistency: acc.consistency,
         }
     }

@@ -176,17 +176,20 @@ impl RunState<'_> {
         );
         self.acc.consistency.add_nis(&nis);
         self.est = self.nav.estimate(&self.state);
-        // Consistency: NEES against the truth (incl. the current and the IMU biases) at 1 Hz.
+        // The truth the estimate is judged against (incl. the current and the IMU biases).
+        let imu = &self.sensors.imu;
+        let truth = NavTruth {
+            pos_n: self.state.pos_n,
+            q: self.state.q,
+            nu: self.state.nu,
+            current_n: Some(cur_n),
+            accel_bias: Some(imu.accel_bias()),
+            gyro_bias: Some(imu.gyro_bias()),
+        };
+        let block_errors = self.nav.block_errors(&self.est, &truth);
+        // Consistency: NEES at 1 Hz.
         let nees = if divergence.is_none() && self.k.is_multiple_of(self.every_nees) {
-            let imu = &self.sensors.imu;
-            self.nav.nees(&NavTruth {
-                pos_n: self.state.pos_n,
-                q: self.state.q,
-                nu: self.state.nu,
-                current_n: Some(cur_n),
-                accel_bias: Some(imu.accel_bias()),
-                gyro_bias: Some(imu.gyro_bias()),
-            })
+            self.nav.nees(&truth)
         } else {
             None
         };
@@ -206,6 +209,7 @@ impl RunState<'_> {
         // 4. Planning, guidance, control.
         let (tracking_error, ref_point, ref_psi) = self.control(&true_euler);
         self.acc.add(tracking_error, pos_err_sq, euler_err_sq_deg);
+        self.acc.add_blocks(&block_errors);
 
         // Logging.
         if let Some(l) = log {
