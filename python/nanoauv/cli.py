@@ -460,7 +460,7 @@ def _scenario_opts(p: argparse.ArgumentParser, outages: str = "120 s + 30 s") ->
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .cli_replay import add_replay_parser, add_tune_log_options
+    from .cli_replay import add_tune_log_options
 
     common = _common_parser()
     formats: dict[str, Any] = dict(nargs="+", choices=("png", "pdf", "svg"), default=["png", "pdf"],
@@ -602,13 +602,22 @@ def build_parser() -> argparse.ArgumentParser:
                    help="print the complete configuration as TOML, every key with unit, meaning and valid values")
     p.set_defaults(func=cmd_config)
 
+    _add_topic_parsers(sub, add)
+    return parser
+
+
+def _add_topic_parsers(sub: Any, add: Any) -> None:
+    """The subcommands that live in their own modules (``cli_<topic>.py``)."""
     from .cli_identify import add_identify_parser
+    from .cli_pareto import add_pareto_parser
+    from .cli_replay import add_replay_parser
     from .cli_studies import add_studies_parser
 
     add_studies_parser(sub)
     add_replay_parser(add, filters=FILTERS, filter_help=_FILTER_HELP, param=_param)
     add_identify_parser(sub, _HelpFormatter)
-    return parser
+    add_pareto_parser(add, filters=FILTERS, filter_help=_FILTER_HELP, scenario_opts=_scenario_opts,
+                      positive_int=_positive_int, nonneg_int=_nonneg_int)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -586,13 +586,21 @@ def _open_study(store: StudyStore, name: str, settings: dict[str, Any],
     return done
 
 
-def _tell_rows(opt: Optimizer, rows: list[Evaluation]) -> None:
+def _tell_rows(opt: Optimizer, rows: list[Evaluation], objectives: Sequence[str] | None = None) -> None:
     X = np.array([r.x for r in rows])
-    opt.tell(X, [r.J for r in rows], [r.g for r in rows], [r.crashed for r in rows])
+    if objectives:  # a multi-objective study: the objectives are stored metrics
+        F = [[_float_or_nan(r.metrics.get(o)) for o in objectives] for r in rows]
+        opt.tell(X, F, [r.g for r in rows], [r.crashed for r in rows])
+    else:
+        opt.tell(X, [r.J for r in rows], [r.g for r in rows], [r.crashed for r in rows])
 
 
 def _drive(opt: Optimizer, store: StudyStore, name: str, opt_name: str, seed: int, done: list[Evaluation],
-           batch_size: int, budget: int, evaluator: Evaluator, progress: bool) -> None:
+           batch_size: int, budget: int, evaluator: Evaluator, progress: bool,
+           objectives: Sequence[str] | None = None) -> None:
+    """Ask, evaluate, store and tell until ``budget`` evaluations are stored, replaying ``done``
+    first. With ``objectives`` (a multi-objective optimiser) the optimiser is told the evaluator's
+    columns of those names (stored in the metrics) instead of J."""
     from tqdm.auto import tqdm
 
     pos = 0
@@ -603,7 +611,7 @@ def _drive(opt: Optimizer, store: StudyStore, name: str, opt_name: str, seed: in
             if n_ask < 1:
                 raise RuntimeError(f"{type(opt).__name__} cannot propose points (told={opt.n_told})")
             if pos + n_ask <= len(done):
-                _tell_rows(opt, done[pos : pos + n_ask])  # replay a complete batch
+                _tell_rows(opt, done[pos : pos + n_ask], objectives)  # replay a complete batch
                 pos += n_ask
                 continue
             X = opt.ask(n_ask)
@@ -615,7 +623,7 @@ def _drive(opt: Optimizer, store: StudyStore, name: str, opt_name: str, seed: in
                         f"resuming study {name!r}: the optimiser re-proposed different points than stored "
                         "(non-deterministic optimiser or changed code)"
                     )
-                _tell_rows(opt, done[pos:])
+                _tell_rows(opt, done[pos:], objectives)
                 pos = len(done)
             Xn = X[k:]
             started = utc_now()
@@ -636,10 +644,13 @@ def _drive(opt: Optimizer, store: StudyStore, name: str, opt_name: str, seed: in
                 store.write_evaluation(name, opt.n_told, Xn[i], J=J, g=g, crashed=crashed, crash_reason=reason,
                                        metrics={c: rec[c] for c in extra}, started=started, finished=finished,
                                        optimizer=opt_name, seed=seed)
-                opt.tell(Xn[i], J, g, crashed)
+                if objectives:
+                    opt.tell(Xn[i], [_float_or_nan(rec[o]) for o in objectives], g, crashed)
+                else:
+                    opt.tell(Xn[i], J, g, crashed)
+                    best = opt.best
+                    if best is not None:
+                        bar.set_postfix(best=f"{best.J:.4g}", refresh=False)
                 bar.update(1)
-                best = opt.best
-                if best is not None:
-                    bar.set_postfix(best=f"{best.J:.4g}", refresh=False)
     finally:
         bar.close()
