@@ -15,13 +15,17 @@ import pytest
 import nanoauv
 from nanoauv import (
     _core,
+    _pareto_common,
     cli,
     consistency,
     montecarlo,
+    pareto_analysis,
+    pareto_heuristics,
     pipeline,
     plot_style,
     plots,
     plots_identify,
+    plots_pareto,
     report,
     rosbag,
     storage,
@@ -173,6 +177,8 @@ PUBLIC += [f for f in (getattr(consistency, n) for n in consistency.__all__) if 
 # every public function of the figures (plot_*, save_figure, the labels, allan_deviation, best_so_far)
 PUBLIC += [f for f in (getattr(plots, n) for n in plots.__all__) if inspect.isfunction(f)]
 PUBLIC += [nanoauv.identify, plots_identify.plot_identification, plots_identify.plot_identified]
+# the Pareto front, hypervolume and heuristics (pareto_analysis re-exports pareto_heuristics) and their figures
+PUBLIC += [f for m in (pareto_analysis, plots_pareto) for f in (getattr(m, n) for n in m.__all__) if inspect.isfunction(f)]
 
 
 @pytest.mark.parametrize("f", PUBLIC, ids=lambda f: f.__qualname__)
@@ -188,7 +194,7 @@ def test_public_functions_have_numpydoc(f):
 
 
 def test_the_examples_of_the_figure_functions_run():
-    for module in (plots, plot_style, consistency):
+    for module in (plots, plot_style, consistency, pareto_analysis, pareto_heuristics, _pareto_common, plots_pareto):
         result = doctest.testmod(module)
         assert result.attempted >= 5 and result.failed == 0, module.__name__
 
