@@ -201,6 +201,11 @@ def _crashed(df: pd.DataFrame) -> np.ndarray:
     return pd.array(df["crashed"], dtype="boolean").fillna(True).to_numpy(dtype=bool)
 
 
-def _usable(df: pd.DataFrame, cols: Sequence[str]) -> np.ndarray:
-    """Rows that did not crash and have a finite value in every column of ``cols``."""
-    return ~_crashed(df) & np.isfinite(_values(df, cols)).all(axis=1)
+def _usable(df: pd.DataFrame, cols: Sequence[str], *, feasible_only: bool = True) -> np.ndarray:
+    """Rows that did not crash and have a finite value in every column of ``cols``; with
+    ``feasible_only`` and a ``feasible`` column (a study's: not crashed and g <= g_max), only the
+    feasible ones (an infeasible vector is never on the front and adds no hypervolume)."""
+    ok = ~_crashed(df) & np.isfinite(_values(df, cols)).all(axis=1)
+    if feasible_only and "feasible" in df.columns:
+        ok &= pd.array(df["feasible"], dtype="boolean").fillna(False).to_numpy(dtype=bool)
+    return ok

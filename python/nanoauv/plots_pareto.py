@@ -167,7 +167,7 @@ def plot_pareto(evaluations: pd.DataFrame, front: pd.DataFrame | None = None, pa
     fig, ax, own = _one_axes(ax, (6.0, 4.8))
     _style(ax)
     color = _filter_color(filter, "tab:blue")
-    ok, crashed = _usable(ev, objs), _crashed(ev)
+    ok, crashed = _usable(ev, objs, feasible_only=False), _crashed(ev)
     F = _values(ev, objs)
     ax.scatter(F[ok, 0], F[ok, 1], s=12, color=color, alpha=0.28, lw=0, label=f"evaluations ({int(ok.sum())})",
                zorder=2)

@@ -79,6 +79,8 @@ def unit_of(column: str) -> str:
     :func:`nanoauv.monte_carlo` and a study history, from its name."""
     if column in _UNITS:
         return _UNITS[column]
+    if column.startswith(("open:", "closed:")):  # a Pareto study's metric of one loop
+        return unit_of(column.split(":", 1)[1])
     summary = summary_units()
     for name, unit in summary.items():
         if column == name or column.endswith("_" + name):  # per-mission detail columns
