@@ -26,9 +26,12 @@ from nanoauv import (
     rosbag,
     storage,
     study,
+    tuning,
 )
 from nanoauv.config import Config, key_docs
 from nanoauv.settings import _SCENARIO_SCHEMA, _TUNING_SCHEMA, load_settings
+from nanoauv.tuning import mobo as tuning_mobo
+from nanoauv.tuning import multi as tuning_multi
 
 COMMENT = re.compile(r"^(\S+) — (.+); (.+)$")
 KEY_LINE = re.compile(r"^(# )?([A-Za-z_][A-Za-z0-9_]*) = ")
@@ -173,6 +176,12 @@ PUBLIC += [f for f in (getattr(consistency, n) for n in consistency.__all__) if 
 # every public function of the figures (plot_*, save_figure, the labels, allan_deviation, best_so_far)
 PUBLIC += [f for f in (getattr(plots, n) for n in plots.__all__) if inspect.isfunction(f)]
 PUBLIC += [nanoauv.identify, plots_identify.plot_identification, plots_identify.plot_identified]
+# the multi-objective optimisers (issue 14)
+PUBLIC += [tuning.MultiObjectiveBO, tuning.NSGA2, tuning.MultiObjectiveOptimizer, tuning.make_multi_optimizer,
+           tuning.MultiObjectiveOptimizer.tell, tuning.NSGA2.tell, tuning.MultiObjectiveOptimizer.hypervolume,
+           tuning.MultiObjectiveOptimizer.hypervolume_curve, tuning.MultiObjectiveOptimizer.front_indices,
+           tuning.MultiObjectiveBO.weights, tuning_multi.non_dominated, tuning_mobo.simplex_weights,
+           tuning_mobo.augmented_chebyshev]
 
 
 @pytest.mark.parametrize("f", PUBLIC, ids=lambda f: f.__qualname__)
