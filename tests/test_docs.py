@@ -15,12 +15,14 @@ import pytest
 import nanoauv
 from nanoauv import (
     _core,
+    _objective,
     _pareto_common,
     cli,
     consistency,
     montecarlo,
     pareto_analysis,
     pareto_heuristics,
+    pareto_study,
     pipeline,
     plot_style,
     plots,
@@ -30,9 +32,13 @@ from nanoauv import (
     rosbag,
     storage,
     study,
+    tuning,
 )
+from nanoauv import pareto as pareto_facade
 from nanoauv.config import Config, key_docs
 from nanoauv.settings import _SCENARIO_SCHEMA, _TUNING_SCHEMA, load_settings
+from nanoauv.tuning import mobo as tuning_mobo
+from nanoauv.tuning import multi as tuning_multi
 
 COMMENT = re.compile(r"^(\S+) — (.+); (.+)$")
 KEY_LINE = re.compile(r"^(# )?([A-Za-z_][A-Za-z0-9_]*) = ")
@@ -179,6 +185,16 @@ PUBLIC += [f for f in (getattr(plots, n) for n in plots.__all__) if inspect.isfu
 PUBLIC += [nanoauv.identify, plots_identify.plot_identification, plots_identify.plot_identified]
 # the Pareto front, hypervolume and heuristics (pareto_analysis re-exports pareto_heuristics) and their figures
 PUBLIC += [f for m in (pareto_analysis, plots_pareto) for f in (getattr(m, n) for n in m.__all__) if inspect.isfunction(f)]
+# the multi-objective optimisers (issue 14)
+PUBLIC += [tuning.MultiObjectiveBO, tuning.NSGA2, tuning.MultiObjectiveOptimizer, tuning.make_multi_optimizer,
+           tuning.MultiObjectiveOptimizer.tell, tuning.NSGA2.tell, tuning.MultiObjectiveOptimizer.hypervolume,
+           tuning.MultiObjectiveOptimizer.hypervolume_curve, tuning.MultiObjectiveOptimizer.front_indices,
+           tuning.MultiObjectiveBO.weights, tuning_multi.non_dominated, tuning_mobo.simplex_weights,
+           tuning_mobo.augmented_chebyshev]
+# the Pareto study, its facade and the per-block metrics (issue 14)
+PUBLIC += [pareto_facade.pareto, pareto_facade.pareto_marks, pareto_facade.single_objective_optima,
+           pareto_study.run_pareto_study, pareto_study.both_loops_evaluator, pareto_study.parse_objectives,
+           _objective.block_metrics]
 
 
 @pytest.mark.parametrize("f", PUBLIC, ids=lambda f: f.__qualname__)
