@@ -25,7 +25,12 @@ import pandas as pd
 
 import nanoauv
 from nanoauv.pareto import pareto_marks
-from nanoauv.pareto_analysis import compare_final_hypervolume, hypervolume_curves, pareto_front, reference_point
+from nanoauv.pareto_analysis import (
+    compare_final_hypervolume,
+    hypervolume_curves,
+    pareto_front,
+    reference_point,
+)
 from nanoauv.pareto_heuristics import heuristics, heuristics_markdown
 from nanoauv.pareto_study import DEFAULT_OBJECTIVES, run_pareto_study
 from nanoauv.plots_pareto import plot_hypervolume, plot_pareto
