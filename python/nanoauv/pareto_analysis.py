@@ -105,22 +105,9 @@ def non_dominated(F: Any) -> np.ndarray:
     >>> non_dominated([[1, 3], [2, 2], [3, 3], [1, 3], [np.nan, 0]]).tolist()
     [True, True, False, True, False]
     """
-    a = _matrix(F)
-    keep = np.zeros(len(a), dtype=bool)
-    rows = np.flatnonzero(np.isfinite(a).all(axis=1))
-    if rows.size == 0:
-        return keep
-    # a point is dominated only by points before it in lexicographic order, and then by one on
-    # the front (domination is transitive): one pass against the front found so far
-    order = rows[np.lexsort(a[rows].T[::-1])]
-    front = np.empty((0, a.shape[1]))
-    for i in order:
-        f = a[i]
-        if front.shape[0] and np.any(np.all(front <= f, axis=1) & np.any(front < f, axis=1)):
-            continue
-        keep[i] = True
-        front = np.vstack([front, f])
-    return keep
+    from .tuning.multi import non_dominated as mask  # the optimisers' own front (one implementation)
+
+    return mask(_matrix(F))
 
 
 def pareto_front(df: pd.DataFrame, objectives: Sequence[str]) -> pd.DataFrame:

@@ -64,11 +64,12 @@ def non_dominated(F: FloatArray) -> BoolArray:
 
     Row ``a`` dominates row ``b`` when ``a <= b`` in every objective and ``a < b`` in at least
     one; equal rows do not dominate each other, so duplicates of a front point are all kept.
+    Rows with a non-finite value (NaN, inf) are never non-dominated and dominate nothing.
 
     Parameters
     ----------
     F : array of shape (n, m)
-        Finite objective values.
+        Objective values.
 
     Returns
     -------
@@ -80,18 +81,21 @@ def non_dominated(F: FloatArray) -> BoolArray:
     >>> non_dominated(np.array([[1.0, 2.0], [2.0, 1.0], [2.0, 2.0]])).tolist()
     [True, True, False]
     """
-    F = np.asarray(F, dtype=float)
-    n = F.shape[0]
-    keep = np.ones(n, dtype=bool)
-    for i in range(n):
-        if not keep[i]:
+    a = np.asarray(F, dtype=float)
+    keep = np.zeros(len(a), dtype=bool)
+    rows = np.flatnonzero(np.isfinite(a).all(axis=1))
+    if rows.size == 0:
+        return keep
+    # a point is dominated only by points before it in lexicographic order, and then by one on
+    # the front (domination is transitive): one pass against the front found so far
+    order = rows[np.lexsort(a[rows].T[::-1])]
+    front = np.empty((0, a.shape[1]))
+    for i in order:
+        f = a[i]
+        if front.shape[0] and np.any(np.all(front <= f, axis=1) & np.any(front < f, axis=1)):
             continue
-        le = np.all(F <= F[i], axis=1) & np.any(F < F[i], axis=1)
-        if le.any():
-            keep[i] = False
-            continue
-        # i survives: drop everything it dominates (speeds up the remaining checks)
-        keep &= ~(np.all(F[i] <= F, axis=1) & np.any(F[i] < F, axis=1))
+        keep[i] = True
+        front = np.vstack([front, f])
     return keep
 
 
