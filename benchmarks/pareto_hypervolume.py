@@ -98,7 +98,8 @@ def main() -> None:
         if len(v := per_study[[n for n in per_study.index if n.startswith(f"{flt}-pareto-{opt}-")]].to_numpy()))]
     (out / "pareto_hypervolume_table.md").write_text("\n".join(lines) + "\n")
     (out / "pareto_heuristics.md").write_text(heuristics_markdown(results))
-    pd.concat([h.to_frame().assign(filter=f) for f, h in results.items()]).to_csv(
+    pd.concat([t.assign(filter=f, table=name) for f, h in results.items()
+               for name, t in (("tracking", h.tracking), ("tuning", h.tuning))]).to_csv(
         out / "pareto_correlations.csv", index=False, float_format="%.4g")
     print("\n".join(lines))
 

@@ -118,7 +118,9 @@ def metric_label(column: str, unit: bool = True) -> str:
 
 
 def metric_columns(df: pd.DataFrame, loop: str | None = None) -> list[str]:
-    """The ``"<loop>:<metric>"`` columns of a table, in its column order.
+    """The ``"<loop>:<metric>"`` columns of a table whose metric is one of
+    :data:`nanoauv._objective.METRICS` (not a loop's ``J``, ``g`` or ``crashed``, which repeat
+    metrics or are flags), in its column order.
 
     Parameters
     ----------
@@ -147,7 +149,14 @@ def metric_columns(df: pd.DataFrame, loop: str | None = None) -> list[str]:
     _frame(df)
     if loop is not None and loop not in LOOPS:
         raise ValueError(f"loop must be one of {', '.join(map(repr, LOOPS))} or None; got {loop!r}")
-    return [str(c) for c in df.columns if _split(str(c))[0] is not None and (loop is None or _split(str(c))[0] == loop)]
+    from ._objective import METRICS
+
+    out = []
+    for c in map(str, df.columns):
+        lp, metric = _split(c)
+        if lp is not None and metric in METRICS and (loop is None or lp == loop):
+            out.append(c)
+    return out
 
 
 def _units(df: pd.DataFrame, extra: Mapping[str, str] | None = None) -> pd.DataFrame:
