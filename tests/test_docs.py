@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import doctest
+import importlib
 import inspect
 import pydoc
 import re
@@ -34,7 +35,6 @@ from nanoauv import (
     study,
     tuning,
 )
-from nanoauv import pareto as pareto_facade
 from nanoauv.config import Config, key_docs
 from nanoauv.settings import _SCENARIO_SCHEMA, _TUNING_SCHEMA, load_settings
 from nanoauv.tuning import mobo as tuning_mobo
@@ -191,7 +191,8 @@ PUBLIC += [tuning.MultiObjectiveBO, tuning.NSGA2, tuning.MultiObjectiveOptimizer
            tuning.MultiObjectiveOptimizer.hypervolume_curve, tuning.MultiObjectiveOptimizer.front_indices,
            tuning.MultiObjectiveBO.weights, tuning_multi.non_dominated, tuning_mobo.simplex_weights,
            tuning_mobo.augmented_chebyshev]
-# the Pareto study, its facade and the per-block metrics (issue 14)
+# the Pareto study, its facade and the per-block metrics (issue 14); nanoauv.pareto is the function
+pareto_facade = importlib.import_module("nanoauv.pareto")
 PUBLIC += [pareto_facade.pareto, pareto_facade.pareto_marks, pareto_facade.single_objective_optima,
            pareto_study.run_pareto_study, pareto_study.both_loops_evaluator, pareto_study.parse_objectives,
            _objective.block_metrics]

@@ -27,6 +27,8 @@ from .config import Config, default_config, profile_names, profile_switches
 from .identification import Identification, identify
 from .montecarlo import monte_carlo, paper_configs, summarize_monte_carlo
 from .outage import OutageStudy, outage_study
+from .pareto import ParetoResult, pareto
+from .pareto_study import run_pareto_study
 from .replay import load_log, replay
 from .rosbag import export_rosbag, is_rosbag, read_rosbag
 from .storage import StorageError
@@ -62,10 +64,13 @@ __all__ = [
     "outage_study",
     "OutageStudy",
     "paper_configs",
+    "pareto",
+    "ParetoResult",
     "profile_names",
     "profile_switches",
     "read_rosbag",
     "run_study",
+    "run_pareto_study",
     "Study",
     "summarize_monte_carlo",
     "simulate",
