@@ -127,3 +127,15 @@ def test_cli_pareto_prints_the_front_and_names_bad_input(tmp_path, capsys) -> No
     assert main([*args, "--objectives", "open:bogus", "closed:max_tracking_error_m"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "objectives" in err[0] and "Traceback" not in err[0]
+
+
+def test_cli_pareto_checks_its_paths_before_any_work(tmp_path, capsys) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    base = ["pareto", "--filter", "hmm", "--budget", "2", "--trajectories", "zigzag", "--no-progress"]
+    assert main([*base, "--db", str(tmp_path / "p.db"), "--out", str(blocker / "o")]) == 2
+    assert main([*base, "--db", str(tmp_path / "p.db"), "--out", str(tmp_path / "o"),
+                 "--tuned", str(tmp_path / "missing.db")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and "tuned" in err[1]
+    assert not (tmp_path / "p.db").exists()  # refused before the study was opened

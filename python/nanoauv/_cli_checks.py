@@ -132,7 +132,8 @@ def check_args(args: argparse.Namespace, sub: argparse.ArgumentParser) -> None:
 _OUTPUTS = {"simulate": (("--out", True),), "evaluate": (("--out", False),), "tune": (("--db", False),),
             "montecarlo": (("--out", False), ("--figure", False)), "report": (("--out", True),),
             "compare": (("--out", True),), "ablation": (("--out", True),),
-            "outage": (("--out", True),), "identify": (("--out", True),)}
+            "outage": (("--out", True),), "identify": (("--out", True),),
+            "pareto": (("--db", False), ("--out", True))}
 
 
 def message(e: BaseException) -> str:

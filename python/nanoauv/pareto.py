@@ -193,6 +193,8 @@ def pareto(filter: str, *, db: str | os.PathLike[str], budget: int = 100, out: s
     from .tables import write_table
 
     objs = parse_objectives(objectives)
+    if tuned is not None and not Path(tuned).exists():  # before any work
+        raise ValueError(f"tuned: no study database at {os.fspath(tuned)}")
     study = run_pareto_study(filter=filter, db=db, optimizer=optimizer, objectives=objs, budget=budget, seed=seed,
                              study_name=study_name, trajectories=trajectories, seeds=seeds, outages=outages,
                              threads=threads, config=config, batch_size=batch_size, progress=progress,
