@@ -139,3 +139,14 @@ def test_cli_pareto_checks_its_paths_before_any_work(tmp_path, capsys) -> None:
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and "tuned" in err[1]
     assert not (tmp_path / "p.db").exists()  # refused before the study was opened
+
+
+def test_report_leaves_pareto_studies_to_their_own_front(tmp_path, capsys) -> None:
+    db = tmp_path / "p.db"
+    run_pareto_study(filter="hmm", db=db, budget=1, trajectories=ZIG, progress=False)
+    assert main(["report", "--db", str(db), "--no-simulate", "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "single-objective" in err[0]
+    nanoauv.run_study(optimizer="random", filter="hmm", loop="open", budget=1, db=db, trajectories=ZIG,
+                      progress=False)
+    assert main(["report", "--db", str(db), "--no-simulate", "--out", str(tmp_path / "r")]) == 0

@@ -370,7 +370,7 @@ def _tables(out: Path, db: Path, sim: dict[str, Any], scenario: dict[str, Any],
         o = objective(np.zeros(5), filter=flt, loop=lp, **scenario, **sim)
         nominal[(flt, lp)] = float(o["J_uncensored"].iloc[0])
     ev = read_evaluations(db)
-    ev = ev[ev["filter"].isin(filters)].reset_index(drop=True)
+    ev = ev[ev["filter"].isin(filters) & ev["loop"].isin(("open", "closed"))].reset_index(drop=True)
     best = report.best_per_study(ev)
     best.to_csv(out / "tuned_params.csv", index=False)
     t4 = report.table4(best, nominal)

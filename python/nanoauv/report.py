@@ -505,9 +505,11 @@ def build_report(out_dir: str | os.PathLike[str], *, db: str | os.PathLike[str] 
     tuned: dict[str, dict[str, Any]] | None = None
     if db is not None:
         ev = read_evaluations(db)
-        ev = ev[ev["filter"].isin(flts)].reset_index(drop=True)
+        # the single-objective studies (a Pareto study, loop "open+closed", has its own front: nanoauv pareto)
+        ev = ev[ev["filter"].isin(flts) & ev["loop"].isin(("open", "closed"))].reset_index(drop=True)
         if ev.empty:
-            raise ValueError(f"{os.fspath(db)} holds no evaluation of a {' or '.join(flts)} study; nothing to report")
+            raise ValueError(f"{os.fspath(db)} holds no evaluation of a single-objective {' or '.join(flts)} study; "
+                             "nothing to report")
         tuned = tuned_vectors(ev)
         written += _report_study(out, ev, formats, sim if simulate_figures else None, profile)
     if montecarlo_csv is not None:
