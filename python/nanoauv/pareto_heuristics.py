@@ -34,6 +34,7 @@ from ._pareto_common import (
     _frame,
     _split,
     _values,
+    metric_columns,
     metric_label,
 )
 from .tables import with_units
@@ -372,7 +373,7 @@ def heuristics(df: pd.DataFrame, filter: str, *, n_boot: int = 2000, seed: int =
     missing = [c for c in _PARAMS if c not in df.columns]
     if missing:
         raise ValueError(f"df lacks the tuning parameters {missing} (columns a1..a5 are needed)")
-    metrics = [str(c) for c in df.columns if _split(str(c))[0] is not None]
+    metrics = metric_columns(df)  # the metrics of both loops (not a loop's J, g or crashed)
     track = _informative(df, [c for c in TRACKING_COLUMNS if c in df.columns])
     if not track:
         raise ValueError(f"df has none of the closed-loop tracking errors {', '.join(TRACKING_COLUMNS)} with a value "
