@@ -210,7 +210,7 @@ def test_build_report_of_some_filters(tmp_path, study_db):
     written = build_report(tmp_path / "m", db=db, simulate_figures=False, formats=("png",), filters=["mains"])
     assert set(pd.read_csv(tmp_path / "m" / "tuning_results.csv")["filter"]) == {"mains"}
     assert not any("convergence_sins" in w for w in written)
-    with pytest.raises(ValueError, match="holds no evaluation of a hmm study"):
+    with pytest.raises(ValueError, match="holds no evaluation of a single-objective hmm study"):
         build_report(tmp_path / "h", db=db, simulate_figures=False, filters=["hmm"])
     with pytest.raises(ValueError, match="filters must be one of 'sins', 'hmm', 'mains'; got 'ekf'"):
         build_report(tmp_path / "e", db=db, simulate_figures=False, filters=["ekf"])
