@@ -178,6 +178,7 @@ def plot_pareto(evaluations: pd.DataFrame, front: pd.DataFrame | None = None, pa
         ax.step(P[:, 0], P[:, 1], where="post", color=color, lw=1.5, marker="o", ms=4.5, mec="k", mew=0.5,
                 label=f"Pareto front ({len(P)} vector{'s' if len(P) != 1 else ''})", zorder=4)
     pts = [F[ok], P]
+    drawn_marks: list[tuple[int, np.ndarray]] = []
     for k, (label, value) in enumerate((marks or {}).items()):
         x, y = _mark_xy(value, objs, label)
         m, face, size = _MARKS[k % len(_MARKS)]
@@ -185,6 +186,7 @@ def plot_pareto(evaluations: pd.DataFrame, front: pd.DataFrame | None = None, pa
             ax.plot([x], [y], ls="none", marker=m, ms=size, mfc=face, mec="k", mew=0.8, zorder=6,
                     label=f"{label} ({x:.3g} {metric_unit(objs[0])}, {y:.3g} {metric_unit(objs[1])})")
             pts.append(np.array([[x, y]]))
+            drawn_marks.append((k, pts[-1]))
         else:
             ax.plot([], [], ls="none", marker=m, ms=size, mfc="none", mec="0.5", label=f"{label} (crashed: not drawn)")
     allp = np.vstack(pts) if pts else np.empty((0, 2))
@@ -206,12 +208,41 @@ def plot_pareto(evaluations: pd.DataFrame, front: pd.DataFrame | None = None, pa
             _strip(ax, "y", F[has_y, 1])
     ax.set_xlabel(metric_label(objs[0]), fontsize=_FS["label"])
     ax.set_ylabel(metric_label(objs[1]), fontsize=_FS["label"])
+    _zoom(ax, F[ok], P, drawn_marks, color)
     case = _case(filter, None, profile)
     text = (f"Pareto front: {metric_label(objs[1], unit=False)} vs {metric_label(objs[0], unit=False)}"
             f"{', ' + case if case else ''}, {len(ev)} evaluations")
     _heading(fig, [ax], own, title or text)
     _legend(fig, [ax], own, ncol=2)
     return _finish(fig, path, formats)
+
+
+def _zoom(ax: Axes, F: np.ndarray, P: np.ndarray, marks: list[tuple[int, np.ndarray]], color: Any) -> None:
+    """An inset around the front (and the marks near it) when the front fills less than a fifth
+    of the panel's x range: the evaluations, the front and the marks again, linear axes."""
+    if len(P) < 2:
+        return
+    lo, hi = ax.get_xlim()
+    if ax.get_xscale() == "log" or (P[:, 0].max() - P[:, 0].min()) > 0.2 * (hi - lo):
+        return
+    box = np.vstack([P, *(xy for _, xy in marks)])
+    x0, x1 = P[:, 0].min(), P[:, 0].max()
+    near = box[(box[:, 0] <= x1 + 2.0 * (x1 - x0) + 1e-9) & (box[:, 1] <= 2.0 * P[:, 1].max())]
+    (xa, ya), (xb, yb) = near.min(axis=0), near.max(axis=0)
+    dx, dy = 0.15 * max(xb - xa, 1e-6), 0.15 * max(yb - ya, 1e-6)
+    inset = ax.inset_axes((0.52, 0.38, 0.45, 0.5))
+    inside = (F[:, 0] >= xa - dx) & (F[:, 0] <= xb + dx) & (F[:, 1] >= ya - dy) & (F[:, 1] <= yb + dy)
+    inset.scatter(F[inside, 0], F[inside, 1], s=10, color=color, alpha=0.28, lw=0)
+    inset.step(P[:, 0], P[:, 1], where="post", color=color, lw=1.5, marker="o", ms=4.0, mec="k", mew=0.5)
+    for k, xy in marks:
+        m, face, size = _MARKS[k % len(_MARKS)]
+        inset.plot(xy[:, 0], xy[:, 1], ls="none", marker=m, ms=0.8 * size, mfc=face, mec="k", mew=0.6)
+    inset.set_xlim(xa - dx, xb + dx)
+    inset.set_ylim(ya - dy, yb + dy)
+    inset.tick_params(labelsize=_FS["note"])
+    inset.grid(True, alpha=0.3)
+    inset.set_title("near the front", fontsize=_FS["note"])
+    ax.indicate_inset_zoom(inset, edgecolor="0.4")
 
 
 def _comparison_text(res: Mapping[str, Any], unit: str) -> str:
