@@ -257,8 +257,3 @@ def run_pareto_study(*, filter: str, db: str | os.PathLike[str], optimizer: str 
             opt.extend_budget(target)
         _drive(opt, store, name, optimizer, seed, done, batch_size, target, evaluator, progress, objectives=objs)
     return Study(name=name, db=db_path, settings=settings, optimizer=opt, new_evaluations=max(0, budget - len(done)))
-
-
-def is_pareto_study(settings: dict[str, Any]) -> bool:
-    """Whether stored study settings are those of a Pareto study (they name objectives)."""
-    return bool(settings.get("objectives")) and settings.get("loop") == "open+closed"
