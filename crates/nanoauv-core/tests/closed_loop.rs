@@ -297,9 +297,12 @@ fn a_diverging_mains_is_a_crash_result_with_its_reason() {
     // the attitude over whole turns and the estimate leaves the truth at once
     // (estimate_diverged, 0.08 s). Q_a, Q_b_g, Q_cur x 1e10 with Q_g, R_model x 1e-10: by the
     // first model-aiding and USBL updates (t = 1 s) the covariance is no longer positive
-    // definite. Closed loop with Q_g x 1e-10: the filter believes its gyro-integrated attitude
-    // and velocity, its position estimate runs metres off the truth (RMS 6.8 m against 1.6 m
-    // nominal on this run) and the controller, steering on it, does not finish in time.
+    // definite. Closed loop with Q_g x 1e-10 and R_model x 1e10: the filter believes its
+    // gyro-integrated attitude and velocity and all but ignores the model aiding, its position
+    // estimate runs metres off the truth (RMS 11.7 m against 1.6 m nominal on this run) and the
+    // controller, steering on it, does not finish in time. (Q_g x 1e-10 alone was this case
+    // until the strapdown step's arithmetic changed in the last bits (issue 15): it then
+    // finished at 618.4 s of the 620.3 s limit, a case on the edge, not a robust timeout.)
     let prep = prep();
     let cases: [([f64; 5], LoopMode, CrashReason, f64); 5] = [
         (
@@ -327,7 +330,7 @@ fn a_diverging_mains_is_a_crash_result_with_its_reason() {
             1.5,
         ),
         (
-            [0.0, -10.0, 0.0, 0.0, 0.0],
+            [0.0, -10.0, 0.0, 10.0, 0.0],
             LoopMode::Closed,
             CrashReason::Timeout,
             f64::INFINITY,

@@ -135,13 +135,9 @@ impl Real for F64x4 {
     }
     #[inline(always)]
     fn neg_where_negative(s: Self, x: Self) -> Self {
-        let mut out = x.0;
-        for (o, sv) in out.iter_mut().zip(s.0) {
-            if sv < 0.0 {
-                *o = -*o;
-            }
-        }
-        F64x4(out)
+        let (a, b) = (s.0, x.0);
+        let f = |s: f64, v: f64| if s < 0.0 { -v } else { v };
+        F64x4([f(a[0], b[0]), f(a[1], b[1]), f(a[2], b[2]), f(a[3], b[3])])
     }
 }
 

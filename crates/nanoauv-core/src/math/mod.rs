@@ -29,6 +29,8 @@ pub type Mat6 = SMatrix<f64, 6, 6>;
 /// Unit quaternion q_b^n (body to NED).
 pub type Quat = UnitQuaternion<f64>;
 
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod avx;
 pub mod lanes;
 pub mod linalg;
 pub mod quat;

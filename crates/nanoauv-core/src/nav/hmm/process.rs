@@ -6,7 +6,7 @@
 
 use super::state::{HmmLanes, HmmState, HmmVec, HMM_DIM, I_ATT, I_CUR, I_POS, PASSIVE_TAIL};
 use super::HmmUkf;
-use crate::math::lanes::{lane_of, quat_conj_mul, quat_mul, quat_to_matrix, wide_dispatch, F64x4};
+use crate::math::lanes::{quat_conj_mul, quat_mul, quat_to_matrix, F64x4};
 use crate::math::quat::QuatMaps;
 use crate::math::Vec6;
 use crate::nav::estimate::Divergence;
@@ -120,30 +120,43 @@ fn sigma_deviation_lanes<T: QuatMaps>(
     Some(d)
 }
 
-/// Sigma-point deviations of the HMM prediction, four sigma points per call of the lane
-/// code ([`F64x4`]); every lane is bitwise the one-point result, so the filter does not
-/// depend on how the points are grouped (a batch with a lane outside the quaternion series
-/// ranges, or the last partial batch, is evaluated one point at a time).
+/// Sigma-point deviations of the HMM prediction, four sigma points per call of the lane code
+/// with the lane type `L` ([`F64x4`], or [`Avx4`](crate::math::avx) in AVX2 code); every lane
+/// is bitwise the one-point result, so the filter does not depend on how the points are grouped
+/// (a batch with a lane outside the quaternion series ranges, or the last partial batch, is
+/// evaluated one point at a time).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub(super) fn hmm_sigma_deviations_generic(
+pub(super) fn hmm_sigma_deviations_generic<L: QuatMaps>(
     hydro: &Hydrodynamics,
     x: &HmmState,
     y0: &HmmState,
     offsets: &[HmmVec],
     out: &mut [HmmVec],
-    tau: &Vec6,
-    trim: &TrimTerms,
-    dt: f64,
+    inputs: (&Vec6, &TrimTerms, f64),
+    pack: impl Fn([f64; 4]) -> L,
+    unpack: impl Fn(L) -> [f64; 4],
 ) {
+    let (tau, trim, dt) = inputs;
     let (xl, yl) = (HmmLanes::of(x), HmmLanes::of(y0));
     for (offs, outs) in offsets.chunks(4).zip(out.chunks_mut(4)) {
-        if let [c0, c1, c2, c3] = offs {
-            let c: [F64x4; HMM_DIM] = std::array::from_fn(|k| F64x4([c0[k], c1[k], c2[k], c3[k]]));
+        if let ([c0, c1, c2, c3], [o0, o1, o2, o3]) = (offs, &mut *outs) {
+            let c: [L; HMM_DIM] = std::array::from_fn(|k| pack([c0[k], c1[k], c2[k], c3[k]]));
             if let Some(d) = sigma_deviation_lanes(hydro, &xl, &yl, &c, tau, trim, dt) {
-                for (i, o) in outs.iter_mut().enumerate() {
-                    *o = HmmVec::from(lane_of(&d, i));
+                // (a transpose without a loop over the lanes, which would let the compiler
+                // sink the lane computation into it, one lane at a time)
+                let mut t = [[0.0f64; HMM_DIM]; 4];
+                for (k, v) in d.into_iter().enumerate() {
+                    let [a, b, c, e] = unpack(v);
+                    t[0][k] = a;
+                    t[1][k] = b;
+                    t[2][k] = c;
+                    t[3][k] = e;
                 }
+                *o0 = HmmVec::from(t[0]);
+                *o1 = HmmVec::from(t[1]);
+                *o2 = HmmVec::from(t[2]);
+                *o3 = HmmVec::from(t[3]);
                 continue;
             }
         }
@@ -156,20 +169,46 @@ pub(super) fn hmm_sigma_deviations_generic(
     }
 }
 
-wide_dispatch! {
-    /// [`hmm_sigma_deviations_generic`], compiled for AVX2 where the CPU has it (four lanes in
-    /// one register; the same IEEE operations, bitwise the same results).
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn hmm_sigma_deviations(
-        hydro: &Hydrodynamics,
-        x: &HmmState,
-        y0: &HmmState,
-        offsets: &[HmmVec],
-        out: &mut [HmmVec],
-        tau: &Vec6,
-        trim: &TrimTerms,
-        dt: f64,
-    ) -> () = hmm_sigma_deviations_generic;
+/// [`hmm_sigma_deviations_generic`] in AVX2 registers where the CPU has them (checked at run
+/// time), the portable lanes otherwise: the same IEEE operations, bitwise the same results.
+#[inline]
+pub(super) fn hmm_sigma_deviations(
+    hydro: &Hydrodynamics,
+    x: &HmmState,
+    y0: &HmmState,
+    offsets: &[HmmVec],
+    out: &mut [HmmVec],
+    inputs: (&Vec6, &TrimTerms, f64),
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2")]
+        fn wide256(
+            hydro: &Hydrodynamics,
+            x: &HmmState,
+            y0: &HmmState,
+            offsets: &[HmmVec],
+            out: &mut [HmmVec],
+            inputs: (&Vec6, &TrimTerms, f64),
+        ) {
+            use crate::math::avx::Avx4;
+            hmm_sigma_deviations_generic(
+                hydro,
+                x,
+                y0,
+                offsets,
+                out,
+                inputs,
+                Avx4::new,
+                Avx4::lanes,
+            );
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { wide256(hydro, x, y0, offsets, out, inputs) };
+        }
+    }
+    hmm_sigma_deviations_generic(hydro, x, y0, offsets, out, inputs, F64x4, |v| v.0);
 }
 
 impl HmmUkf {
@@ -183,7 +222,7 @@ impl HmmUkf {
         // are propagated four at a time
         self.ukf.predict_with_deviations::<PASSIVE_TAIL>(
             |x| hmm_step(hydro, x, tau, trim, dt),
-            |x, y0, offsets, out| hmm_sigma_deviations(hydro, x, y0, offsets, out, tau, trim, dt),
+            |x, y0, offsets, out| hmm_sigma_deviations(hydro, x, y0, offsets, out, (tau, trim, dt)),
             &self.q_step,
         )
     }

@@ -5,6 +5,7 @@
 use super::measurement::{ahrs_h, wrap_pi_near};
 use super::process::{hmm_sigma_deviations, hmm_sigma_deviations_generic, hmm_step};
 use super::*;
+use crate::math::lanes::F64x4;
 use crate::math::{quat_from_euler, wrap_pi, Quat, Vec6};
 use crate::nav::estimate::Divergence;
 use crate::nav::ukf::{quat_local, quat_retract, ManifoldState};
@@ -245,9 +246,18 @@ fn batched_sigma_points_equal_single_points_bitwise() {
         .collect();
     offsets[5][I_ATT] = 0.8; // |d_theta| > 0.5 rad: libm path for its group
     let mut batched = vec![HmmVec::zeros(); offsets.len()];
-    hmm_sigma_deviations(&h, &x, &y0, &offsets, &mut batched, &tau, &tt, DT);
+    hmm_sigma_deviations(&h, &x, &y0, &offsets, &mut batched, (&tau, &tt, DT));
     let mut portable = vec![HmmVec::zeros(); offsets.len()];
-    hmm_sigma_deviations_generic(&h, &x, &y0, &offsets, &mut portable, &tau, &tt, DT);
+    hmm_sigma_deviations_generic(
+        &h,
+        &x,
+        &y0,
+        &offsets,
+        &mut portable,
+        (&tau, &tt, DT),
+        F64x4,
+        |v| v.0,
+    );
     for (i, c) in offsets.iter().enumerate() {
         let mut single = [HmmVec::zeros()];
         hmm_sigma_deviations(
@@ -256,9 +266,7 @@ fn batched_sigma_points_equal_single_points_bitwise() {
             &y0,
             std::slice::from_ref(c),
             &mut single,
-            &tau,
-            &tt,
-            DT,
+            (&tau, &tt, DT),
         );
         assert_eq!(batched[i], single[0], "point {i}");
         assert_eq!(portable[i], single[0], "point {i}");

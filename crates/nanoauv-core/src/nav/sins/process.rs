@@ -1,40 +1,195 @@
 //! SINS time update (paper `eq:strapdown`, explicit Euler; see the [`super`] module docs for the
 //! equations and the two departures from the printed model): the strapdown process model
-//! [`sins_propagate`], the discrete process noise `Q_d = G Q_c G^T dt` and the UKF prediction
-//! with the passive position tail.
+//! [`sins_propagate`] in lane form (one state or four sigma points per call, bitwise the same per
+//! lane), the discrete process noise `Q_d = G Q_c G^T dt` and the UKF prediction with the
+//! passive position tail, its sigma points propagated four at a time.
 
-use super::state::{Mat15, SinsState, I_ATT, I_BA, I_BG, I_NU1, PASSIVE_TAIL};
+use super::state::{
+    Mat15, SinsLanes, SinsState, Vec15, I_ATT, I_BA, I_BG, I_NU1, I_POS, PASSIVE_TAIL, SINS_DIM,
+};
 use super::SinsUkf;
 use nalgebra::SMatrix;
 
-use crate::math::{quat_exp, skew, Mat3, Vec3};
+use crate::math::lanes::{cross, quat_conj_mul, quat_mul, quat_to_matrix, F64x4};
+use crate::math::quat::QuatMaps;
+use crate::math::{skew, Mat3, Vec3};
 use crate::nav::estimate::Divergence;
 
-/// Strapdown process model `x_{k+1} = x_k + dt f(x_k, u_k)` (explicit Euler, attitude by the
-/// exponential map); see the module documentation.
-///
-/// Evaluated per sigma point (31 times per step), so the gravity term `C_n^b [0, 0, g]` is the
-/// third row of `C_b^n` times `g` (no full rotation) and the attitude increment uses the
-/// trig-free small-angle path of [`quat_exp`].
-#[inline]
-pub fn sins_propagate(x: &SinsState, f_b: &Vec3, w_b: &Vec3, g: f64, dt: f64) -> SinsState {
-    let w = w_b - x.b_g;
-    let a = f_b - x.b_a;
-    let qq = x.q.quaternion();
-    let (qw, qx, qy, qz) = (qq.w, qq.i, qq.j, qq.k);
-    // C_n^b e_z = third row of C_b^n
-    let g_b = Vec3::new(
-        2.0 * (qx * qz - qw * qy),
-        2.0 * (qy * qz + qw * qx),
-        qw * qw - qx * qx - qy * qy + qz * qz,
-    ) * g;
-    SinsState {
-        nu1: x.nu1 + (a + g_b - w.cross(&x.nu1)) * dt,
-        pos_n: x.pos_n + x.q.transform_vector(&x.nu1) * dt,
-        q: x.q * quat_exp(&(w * dt)),
+/// Strapdown process model (paper `eq:strapdown`, explicit Euler, attitude by the exponential
+/// map; see the module documentation) in lane form: one state or four sigma points per call,
+/// bitwise the same per lane ([`crate::math::lanes`]). The gravity term `C_n^b [0, 0, g]` is
+/// the third row of `C_b^n` times `g`, and the same matrix rotates `nu1` into the position
+/// increment; the attitude increment uses the trig-free small-angle exponential
+/// ([`QuatMaps::exp_map`]). `None` if a lane is outside the series range of the exponential.
+#[inline(always)]
+fn sins_step_lanes<T: QuatMaps>(
+    x: &SinsLanes<T>,
+    f_b: &[f64; 3],
+    w_b: &[f64; 3],
+    g: f64,
+    dt: f64,
+) -> Option<SinsLanes<T>> {
+    let s = T::splat;
+    let dts = s(dt);
+    let mut w = x.b_g;
+    let mut a = x.b_a;
+    for k in 0..3 {
+        w[k] = s(w_b[k]) - x.b_g[k];
+        a[k] = s(f_b[k]) - x.b_a[k];
+    }
+    // C_b^n (rows); C_n^b e_z is its third row
+    let r = quat_to_matrix(&x.q);
+    let wxn = cross(&w, &x.nu1);
+    let nu = x.nu1;
+    let mut nu1 = nu;
+    let mut pos = x.pos;
+    for k in 0..3 {
+        nu1[k] = nu[k] + ((a[k] + r[2][k] * s(g)) - wxn[k]) * dts;
+        pos[k] = x.pos[k] + ((r[k][0] * nu[0] + r[k][1] * nu[1]) + r[k][2] * nu[2]) * dts;
+    }
+    let dq = T::exp_map(&[w[0] * dts, w[1] * dts, w[2] * dts])?;
+    Some(SinsLanes {
+        nu1,
+        q: quat_mul(&x.q, &dq),
         b_a: x.b_a,
         b_g: x.b_g,
+        pos,
+    })
+}
+
+/// Strapdown process model `x_{k+1} = x_k + dt f(x_k, u_k)` (paper `eq:strapdown`, explicit
+/// Euler, attitude by the exponential map; see the module documentation) of one state: the lane
+/// code with one lane, so the centre point and the sigma points of the time update are
+/// evaluated by the same arithmetic.
+#[inline]
+pub fn sins_propagate(x: &SinsState, f_b: &Vec3, w_b: &Vec3, g: f64, dt: f64) -> SinsState {
+    sins_step_lanes(&SinsLanes::of(x), &(*f_b).into(), &(*w_b).into(), g, dt)
+        .expect("the f64 quaternion maps cover every angle")
+        .state()
+}
+
+/// `y0 (-) f(x (+) c)` for the lanes of `c` (the SINS sigma-point deviation; the retract and
+/// local maps of [`SinsState`] in lane form), `None` if some lane is outside the series ranges
+/// of the quaternion maps.
+#[inline(always)]
+fn sigma_deviation_lanes<T: QuatMaps>(
+    x: &SinsLanes<f64>,
+    y0: &SinsLanes<f64>,
+    c: &[T; SINS_DIM],
+    u: &StrapdownInput,
+) -> Option<[T; SINS_DIM]> {
+    let s = T::splat;
+    let dq = T::exp_map(&[c[I_ATT], c[I_ATT + 1], c[I_ATT + 2]])?;
+    let xq = [s(x.q[0]), s(x.q[1]), s(x.q[2]), s(x.q[3])];
+    let mut xs = SinsLanes {
+        nu1: [s(0.0); 3],
+        q: quat_mul(&xq, &dq),
+        b_a: [s(0.0); 3],
+        b_g: [s(0.0); 3],
+        pos: [s(0.0); 3],
+    };
+    for k in 0..3 {
+        xs.nu1[k] = s(x.nu1[k]) + c[I_NU1 + k];
+        xs.b_a[k] = s(x.b_a[k]) + c[I_BA + k];
+        xs.b_g[k] = s(x.b_g[k]) + c[I_BG + k];
+        xs.pos[k] = s(x.pos[k]) + c[I_POS + k];
     }
+    let y = sins_step_lanes(&xs, &u.f_b, &u.w_b, u.g, u.dt)?;
+    let y0q = [s(y0.q[0]), s(y0.q[1]), s(y0.q[2]), s(y0.q[3])];
+    let att = T::log_map(&quat_conj_mul(&y0q, &y.q))?;
+    let mut d = [s(0.0); SINS_DIM];
+    for k in 0..3 {
+        d[I_NU1 + k] = y.nu1[k] - s(y0.nu1[k]);
+        d[I_ATT + k] = att[k];
+        d[I_BA + k] = y.b_a[k] - s(y0.b_a[k]);
+        d[I_BG + k] = y.b_g[k] - s(y0.b_g[k]);
+        d[I_POS + k] = y.pos[k] - s(y0.pos[k]);
+    }
+    Some(d)
+}
+
+/// The IMU sample and constants of one strapdown step.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct StrapdownInput {
+    pub(super) f_b: [f64; 3],
+    pub(super) w_b: [f64; 3],
+    pub(super) g: f64,
+    pub(super) dt: f64,
+}
+
+/// Sigma-point deviations of the SINS prediction, four sigma points per call of the lane code
+/// with the lane type `L` ([`F64x4`], or [`Avx4`](crate::math::avx) in AVX2 code); every lane
+/// is bitwise the one-point result, so the filter does not depend on how the points are grouped
+/// (a batch with a lane outside the quaternion series ranges, or the last partial batch, is
+/// evaluated one point at a time).
+#[inline(always)]
+pub(super) fn sins_sigma_deviations_generic<L: QuatMaps>(
+    x: &SinsState,
+    y0: &SinsState,
+    offsets: &[Vec15],
+    out: &mut [Vec15],
+    u: &StrapdownInput,
+    pack: impl Fn([f64; 4]) -> L,
+    unpack: impl Fn(L) -> [f64; 4],
+) {
+    let (xl, yl) = (SinsLanes::of(x), SinsLanes::of(y0));
+    for (offs, outs) in offsets.chunks(4).zip(out.chunks_mut(4)) {
+        if let ([c0, c1, c2, c3], [o0, o1, o2, o3]) = (offs, &mut *outs) {
+            let c: [L; SINS_DIM] = std::array::from_fn(|k| pack([c0[k], c1[k], c2[k], c3[k]]));
+            if let Some(d) = sigma_deviation_lanes(&xl, &yl, &c, u) {
+                let mut t = [[0.0f64; SINS_DIM]; 4];
+                for (k, v) in d.into_iter().enumerate() {
+                    let [a, b, c, e] = unpack(v);
+                    t[0][k] = a;
+                    t[1][k] = b;
+                    t[2][k] = c;
+                    t[3][k] = e;
+                }
+                *o0 = Vec15::from(t[0]);
+                *o1 = Vec15::from(t[1]);
+                *o2 = Vec15::from(t[2]);
+                *o3 = Vec15::from(t[3]);
+                continue;
+            }
+        }
+        for (c, o) in offs.iter().zip(outs.iter_mut()) {
+            let c: [f64; SINS_DIM] = std::array::from_fn(|k| c[k]);
+            let d = sigma_deviation_lanes(&xl, &yl, &c, u)
+                .expect("the f64 quaternion maps cover every angle");
+            *o = Vec15::from(d);
+        }
+    }
+}
+
+/// [`sins_sigma_deviations_generic`] in AVX2 registers where the CPU has them (checked at run
+/// time), the portable lanes otherwise: the same IEEE operations, bitwise the same results.
+#[inline]
+pub(super) fn sins_sigma_deviations(
+    x: &SinsState,
+    y0: &SinsState,
+    offsets: &[Vec15],
+    out: &mut [Vec15],
+    u: &StrapdownInput,
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2")]
+        fn wide256(
+            x: &SinsState,
+            y0: &SinsState,
+            offsets: &[Vec15],
+            out: &mut [Vec15],
+            u: &StrapdownInput,
+        ) {
+            use crate::math::avx::Avx4;
+            sins_sigma_deviations_generic(x, y0, offsets, out, u, Avx4::new, Avx4::lanes);
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { wide256(x, y0, offsets, out, u) };
+        }
+    }
+    sins_sigma_deviations_generic(x, y0, offsets, out, u, F64x4, |v| v.0);
 }
 
 /// Discrete process noise of the strapdown blocks `Q_d = G Q_c G^T dt` at the body velocity
@@ -80,9 +235,17 @@ impl SinsUkf {
         }
         let q = self.process_noise();
         let (g, dt) = (self.gravity, self.dt);
-        // the position is passive in sins_propagate: pos' = pos + C(q) nu1 dt
-        self.ukf.predict_with_passive_tail::<PASSIVE_TAIL>(
+        let u = StrapdownInput {
+            f_b: (*f_b).into(),
+            w_b: (*w_b).into(),
+            g,
+            dt,
+        };
+        // the position is passive in sins_propagate: pos' = pos + C(q) nu1 dt; the sigma
+        // points are propagated four at a time
+        self.ukf.predict_with_deviations::<PASSIVE_TAIL>(
             |x| sins_propagate(x, f_b, w_b, g, dt),
+            |x, y0, offsets, out| sins_sigma_deviations(x, y0, offsets, out, &u),
             &q,
         )?;
         self.last_w = *w_b;

@@ -1,6 +1,7 @@
 //! The SINS filter state: [`SinsState`] `[nu1, q_b^n, b_a, b_g, eta1]`, its 15-dimensional
 //! tangent layout (the `I_*` block indices; table in the [`super`] module docs) and the
-//! manifold maps (vector blocks add, attitude by [`quat_retract`] / [`quat_local`]).
+//! manifold maps (vector blocks add, attitude by [`quat_retract`] / [`quat_local`]), and its
+//! lane form `SinsLanes` (one state, or four sigma points side by side).
 
 use nalgebra::{SMatrix, SVector};
 
@@ -104,5 +105,42 @@ impl NedPositionState<SINS_DIM> for SinsState {
     #[inline]
     fn pos_n(&self) -> &Vec3 {
         &self.pos_n
+    }
+}
+
+/// [`SinsState`] in lane form: one state (`T = f64`) or four sigma points side by side
+/// (`T = F64x4`); quaternion `[w, x, y, z]`.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct SinsLanes<T> {
+    pub(super) nu1: [T; 3],
+    pub(super) q: [T; 4],
+    pub(super) b_a: [T; 3],
+    pub(super) b_g: [T; 3],
+    pub(super) pos: [T; 3],
+}
+
+impl SinsLanes<f64> {
+    #[inline(always)]
+    pub(super) fn of(x: &SinsState) -> Self {
+        let q = x.q.quaternion();
+        Self {
+            nu1: [x.nu1.x, x.nu1.y, x.nu1.z],
+            q: [q.w, q.i, q.j, q.k],
+            b_a: [x.b_a.x, x.b_a.y, x.b_a.z],
+            b_g: [x.b_g.x, x.b_g.y, x.b_g.z],
+            pos: [x.pos_n.x, x.pos_n.y, x.pos_n.z],
+        }
+    }
+
+    #[inline(always)]
+    pub(super) fn state(&self) -> SinsState {
+        let [w, i, j, k] = self.q;
+        SinsState {
+            nu1: Vec3::from(self.nu1),
+            pos_n: Vec3::from(self.pos),
+            q: Quat::new_unchecked(nalgebra::Quaternion::new(w, i, j, k)),
+            b_a: Vec3::from(self.b_a),
+            b_g: Vec3::from(self.b_g),
+        }
     }
 }

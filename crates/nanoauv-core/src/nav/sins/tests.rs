@@ -419,3 +419,49 @@ fn predict_and_mag_update_do_not_allocate() {
     });
     assert!(n >= 1);
 }
+
+#[test]
+fn batched_sigma_points_equal_single_points_bitwise() {
+    // four sigma points per call of the lane code (AVX2 registers where available, the
+    // portable lanes otherwise): every point is bitwise the point evaluated alone, whatever it
+    // is grouped with, including a group with an attitude offset outside the series range
+    // (evaluated one at a time) and the last partial group
+    use super::process::{sins_sigma_deviations, sins_sigma_deviations_generic, StrapdownInput};
+    use crate::math::lanes::F64x4;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+    use rand_distr::StandardNormal;
+    let x = SinsState {
+        nu1: Vec3::new(0.5, 0.02, -0.01),
+        pos_n: Vec3::new(3.0, -4.0, 10.0),
+        q: quat_from_euler(&Vec3::new(0.1, 0.05, 2.0)),
+        b_a: Vec3::new(0.01, -0.02, 0.005),
+        b_g: Vec3::new(1e-4, -2e-4, 5e-5),
+    };
+    let (f, w) = (Vec3::new(0.1, -0.05, -9.7), Vec3::new(0.01, -0.02, 0.05));
+    let u = StrapdownInput {
+        f_b: f.into(),
+        w_b: w.into(),
+        g: G,
+        dt: 0.01,
+    };
+    let y0 = sins_propagate(&x, &f, &w, G, 0.01);
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let mut offsets: Vec<Vec15> = (0..11)
+        .map(|_| Vec15::from_fn(|_, _| 0.01 * rng.sample::<f64, _>(StandardNormal)))
+        .collect();
+    offsets[5][I_ATT] = 0.8; // |d_theta| > 0.5 rad: libm path for its group
+    let mut batched = vec![Vec15::zeros(); offsets.len()];
+    sins_sigma_deviations(&x, &y0, &offsets, &mut batched, &u);
+    let mut portable = vec![Vec15::zeros(); offsets.len()];
+    sins_sigma_deviations_generic(&x, &y0, &offsets, &mut portable, &u, F64x4, |v| v.0);
+    for (i, c) in offsets.iter().enumerate() {
+        let mut single = [Vec15::zeros()];
+        sins_sigma_deviations(&x, &y0, std::slice::from_ref(c), &mut single, &u);
+        assert_eq!(batched[i], single[0], "point {i}");
+        assert_eq!(portable[i], single[0], "point {i}");
+        // and it is y0 (-) f(x (+) c) of the nalgebra state operations, to rounding
+        let want = y0.local(&sins_propagate(&x.retract(c), &f, &w, G, 0.01));
+        assert!((want - single[0]).norm() < 1e-13, "point {i}");
+    }
+}
