@@ -7,70 +7,138 @@ All functions work on the *normalised* input space (unit cube) and on the
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
-from scipy.linalg import cho_factor
-from scipy.spatial.distance import cdist
+from scipy.linalg import blas, lapack
 from scipy.special import erfcx, log_ndtr, ndtr
 
 from .base import FloatArray
+from .gp import GaussianProcess, sq_dist
 
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 _SQRT_HALF_PI = math.sqrt(0.5 * math.pi)
 
 
 class Posterior:
-    """Posterior mean/std of a fitted ``skopt.learning.GaussianProcessRegressor``.
+    """Posterior mean/std of a fitted :class:`~nanoauv.tuning.gp.GaussianProcess`.
 
-    Supports the kernel ``ConstantKernel * RBF(ARD) + WhiteKernel`` used by
-    :class:`~nanoauv.tuning.BayesianOptimizer`; skopt zeroes the white-noise
-    term after fitting, so the std is that of the latent function. Computing
-    the kernel directly (``cdist`` + one GEMM with ``K_inv_``) is several
-    times faster than ``gp.predict`` on thousands of candidates.
+    The kernel is ``ConstantKernel * RBF(ARD) + WhiteKernel``; the std is that of the latent
+    function (without the white noise), as skopt's ``GaussianProcessRegressor`` reports it. The
+    cross-covariance with the last large point set is kept (the candidate set is scored, then
+    subsampled for the CMES samples).
     """
 
-    def __init__(self, gp: Any) -> None:
-        k = gp.kernel_.k1  # Product(ConstantKernel, RBF)
-        self.c = float(k.k1.constant_value)
-        self.ls = np.atleast_1d(np.asarray(k.k2.length_scale, dtype=float))
-        self.Xs = np.asarray(gp.X_train_, dtype=float) / self.ls
-        self.alpha = np.asarray(gp.alpha_, dtype=float).reshape(-1)
-        self.K_inv = np.asarray(gp.K_inv_, dtype=float)
-        self.y_mean = float(np.asarray(gp.y_train_mean_).reshape(-1)[0])
-        self.y_std = float(np.asarray(gp.y_train_std_).reshape(-1)[0])
+    #: Point sets of at least this many rows have their cross-covariance cached.
+    CACHE_ROWS = 64
+
+    def __init__(self, gp: GaussianProcess) -> None:
+        self.c = gp.c
+        self.ls = gp.ls
+        self.Xs = gp.Xs
+        self.alpha = gp.alpha
+        self.L = gp.L
+        self.y_mean = gp.y_mean
+        self.y_std = gp.y_std
+        self._cached: tuple[FloatArray, FloatArray] | None = None
 
     def cross(self, U: FloatArray) -> FloatArray:
-        return self.c * np.exp(-0.5 * cdist(np.atleast_2d(U) / self.ls, self.Xs, "sqeuclidean"))
+        """The kernel between the points ``U`` (rows, unit cube) and the training inputs."""
+        if self._cached is not None and self._cached[0] is U:
+            return self._cached[1]
+        Ks = sq_dist(np.atleast_2d(U) / self.ls, self.Xs)
+        Ks *= -0.5
+        np.exp(Ks, out=Ks)
+        Ks *= self.c
+        if len(Ks) >= self.CACHE_ROWS:
+            self._cached = (U, Ks)
+        return Ks
+
+    def mean(self, U: FloatArray) -> FloatArray:
+        """The posterior mean at the points ``U``."""
+        return (self.cross(U) @ self.alpha) * self.y_std + self.y_mean
 
     def predict(self, U: FloatArray) -> tuple[FloatArray, FloatArray]:
-        Ks = self.cross(U)
-        mean = Ks @ self.alpha
-        var = self.c - np.einsum("ij,ij->i", Ks @ self.K_inv, Ks)
-        var = np.maximum(var, 1e-12 * self.c)
-        return mean * self.y_std + self.y_mean, np.sqrt(var) * self.y_std
+        """The posterior mean and std at the points ``U``."""
+        mu, sd, _ = self._predict(np.atleast_2d(U), False)
+        return mu, sd
 
-    def sample(self, U: FloatArray, n_samples: int, rng: np.random.Generator) -> FloatArray:
-        """Joint posterior samples at U, shape (n_samples, len(U))."""
+    def predict_grad(self, U: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Mean, std and their gradients (shape ``(len(U), d)``) with respect to the points ``U``.
+
+        With ``k_i(u) = c exp(-|(u - x_i) / l|^2 / 2)``: ``dk_i/du = -k_i (u - x_i) / l^2``, so
+        ``dmu/du = sum_i alpha_i dk_i/du`` and ``dvar/du = -2 sum_i (K^-1 k)_i dk_i/du``; the
+        std's gradient is zero where the variance is clipped at its floor.
+        """
         U = np.atleast_2d(U)
+        mu, sd, parts = self._predict(U, True)
+        assert parts is not None
+        Ks, V, floored = parts
+        # rows k^T K^-1 = (L^-1 k)^T L^-1
+        if len(V) == 1:
+            KK = blas.dtrsv(self.L, V[0], lower=1, trans=1)[None, :]
+        else:
+            KK = blas.dtrsm(1.0, self.L, V, side=1, lower=1)
+        S = U / self.ls
+        A = Ks * self.alpha
+        dmu = (A @ self.Xs - A.sum(axis=1)[:, None] * S) / self.ls
+        B = KK * Ks
+        dvar = 2.0 * (B.sum(axis=1)[:, None] * S - B @ self.Xs) / self.ls
+        dsd = np.where(floored[:, None], 0.0, dvar * (0.5 * self.y_std**2 / sd)[:, None])
+        return mu, sd, dmu * self.y_std, dsd
+
+    def _whiten(self, Ks: FloatArray) -> FloatArray:
+        """Rows ``(L^-1 k)^T`` of ``Ks L^-T``: the posterior variance is ``c - |L^-1 k|^2``, stabler
+        than ``c - k^T K^-1 k`` with an explicit inverse (whose rounding, amplified by the
+        condition number of ``K``, made the acquisition noisy near the data)."""
+        if len(Ks) == 1:  # a polishing step: dtrsv is five times faster than dtrsm on one row
+            return np.asarray(blas.dtrsv(self.L, Ks[0], lower=1))[None, :]
+        return np.asarray(blas.dtrsm(1.0, self.L, Ks, side=1, lower=1, trans_a=1))
+
+    def _predict(
+        self, U: FloatArray, keep: bool
+    ) -> tuple[FloatArray, FloatArray, tuple[FloatArray, FloatArray, FloatArray] | None]:
         Ks = self.cross(U)
         mean = Ks @ self.alpha
-        Kuu = self.c * np.exp(-0.5 * cdist(U / self.ls, U / self.ls, "sqeuclidean"))
-        cov = Kuu - Ks @ self.K_inv @ Ks.T
-        cov = 0.5 * (cov + cov.T)
+        V = self._whiten(Ks)
+        var = self.c - np.einsum("ij,ij->i", V, V)
+        floor = 1e-12 * self.c
+        floored = var < floor
+        var = np.maximum(var, floor)
+        sd = np.sqrt(var) * self.y_std
+        return mean * self.y_std + self.y_mean, sd, ((Ks, V, floored) if keep else None)
+
+    def sample(
+        self, U: FloatArray, n_samples: int, rng: np.random.Generator, Ks: FloatArray | None = None
+    ) -> FloatArray:
+        """Joint posterior samples at U, shape (n_samples, len(U)); ``Ks`` is ``cross(U)`` if known."""
+        U = np.atleast_2d(U)
+        m = len(U)
+        if Ks is None:
+            Ks = self.cross(U)
+        mean = Ks @ self.alpha
+        Us = U / self.ls
+        prior = sq_dist(Us, Us)
+        prior *= -0.5
+        np.exp(prior, out=prior)
+        prior *= self.c
+        V = self._whiten(Ks)
+        # the lower triangle of the posterior covariance prior - V V^T (all that potrf reads)
+        cov = np.asfortranarray(prior) - blas.dsyrk(1.0, V, lower=1)
         jitter = 1e-9 * self.c
+        diag = np.arange(m)
         for _ in range(6):
-            try:
-                L, _low = cho_factor(cov + jitter * np.eye(len(U)), lower=True)
+            A = cov.copy(order="F")
+            A[diag, diag] += jitter
+            L, info = lapack.dpotrf(A, lower=1, clean=1, overwrite_a=1)
+            if info == 0:
                 break
-            except np.linalg.LinAlgError:
-                jitter *= 100.0
+            jitter *= 100.0
         else:  # pragma: no cover - fall back to independent marginals
-            std = np.sqrt(np.maximum(np.diag(cov), 0.0))
-            z = rng.standard_normal((n_samples, len(U)))
+            std = np.sqrt(np.maximum(np.diagonal(cov), 0.0))
+            z = rng.standard_normal((n_samples, m))
             return (mean + z * std) * self.y_std + self.y_mean
-        z = rng.standard_normal((len(U), n_samples))
-        f = mean[:, None] + np.tril(L) @ z
+        z = rng.standard_normal((m, n_samples))
+        f = mean[:, None] + L @ z
         return f.T * self.y_std + self.y_mean
 
 
@@ -101,8 +169,33 @@ def log_expected_improvement(mu: FloatArray, sd: FloatArray, best: float, xi: fl
     return np.log(sd) + log_h(z)
 
 
+def log_expected_improvement_grad(
+    mu: FloatArray, sd: FloatArray, best: float, xi: float = 0.0
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """log EI and its partial derivatives in ``mu`` and ``sd``.
+
+    ``h'(z) = Phi(z)``, so with ``r = Phi(z) / h(z)`` (formed in log space):
+    ``d/dmu = -r / sd`` and ``d/dsd = (1 - r z) / sd``.
+    """
+    z = (best - xi - mu) / sd
+    lh = log_h(z)
+    r = np.exp(log_ndtr(z) - lh)
+    return np.log(sd) + lh, -r / sd, (1.0 - r * z) / sd
+
+
 def log_prob_feasible(mu_g: FloatArray, sd_g: FloatArray, g_max: float) -> FloatArray:
+    """``log P(g <= g_max)`` under the Gaussian predictive distribution of ``g``."""
     return log_ndtr((g_max - mu_g) / sd_g)
+
+
+def log_prob_feasible_grad(
+    mu_g: FloatArray, sd_g: FloatArray, g_max: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``log P(g <= g_max)`` and its partial derivatives in ``mu_g`` and ``sd_g``."""
+    gc = (g_max - mu_g) / sd_g
+    lp = log_ndtr(gc)
+    q = np.exp(-0.5 * gc * gc - _LOG_SQRT_2PI - lp)  # phi / Phi
+    return lp, -q / sd_g, -q * gc / sd_g
 
 
 def cmes(
@@ -126,19 +219,80 @@ def cmes(
     averaged over the samples of ``y*``. Without a constraint it reduces to
     the MES of Wang & Jegelka (2017).
     """
+    return _cmes(mu, sd, y_star, mu_g, sd_g, g_max, False)[0]
+
+
+def cmes_grad(
+    mu: FloatArray,
+    sd: FloatArray,
+    y_star: FloatArray,
+    mu_g: FloatArray | None = None,
+    sd_g: FloatArray | None = None,
+    g_max: float | None = None,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None, FloatArray | None]:
+    """:func:`cmes` and its partial derivatives in ``mu``, ``sd``, ``mu_g``, ``sd_g`` (None without a constraint).
+
+    With ``v = -log Z - N / (2 Z)`` and ``N`` the numerator:
+    ``dv = -dZ / Z - dN / (2 Z) + N dZ / (2 Z^2)``, where (``p_c = Phi(gamma_c)``)
+    ``dZ/dgamma = -p_c phi(gamma)``, ``dZ/dgamma_c = -phi(gamma_c) Phi(gamma)``,
+    ``dN/dgamma = p_c phi(gamma) (1 - gamma^2) + phi(gamma) gamma_c phi(gamma_c)`` and
+    ``dN/dgamma_c = phi(gamma_c) gamma phi(gamma) + Phi(gamma) phi(gamma_c) (1 - gamma_c^2)``;
+    ``gamma`` depends on ``(mu, sd)`` by ``-1/sd`` and ``-gamma/sd``, ``gamma_c`` likewise on
+    ``(mu_g, sd_g)``. Where ``Z`` underflows (clipped at 1e-300) the derivatives are set to 0.
+    """
+    val, d_gam, d_gc, gam, gc = _cmes(mu, sd, y_star, mu_g, sd_g, g_max, True)
+    assert d_gam is not None and gam is not None
+    dmu = -(d_gam / sd[None, :]).mean(axis=0)
+    dsd = -(d_gam * gam / sd[None, :]).mean(axis=0)
+    if d_gc is None or gc is None or sd_g is None:
+        return val, dmu, dsd, None, None
+    dmg = -(d_gc / sd_g[None, :]).mean(axis=0)
+    dsg = -(d_gc * gc / sd_g[None, :]).mean(axis=0)
+    return val, dmu, dsd, dmg, dsg
+
+
+def _cmes(
+    mu: FloatArray,
+    sd: FloatArray,
+    y_star: FloatArray,
+    mu_g: FloatArray | None,
+    sd_g: FloatArray | None,
+    g_max: float | None,
+    grad: bool,
+) -> tuple[FloatArray, FloatArray | None, FloatArray | None, FloatArray | None, FloatArray | None]:
+    """The CMES value (averaged over ``y*``) and, with ``grad``, the per-sample ``dv/dgamma``,
+    ``dv/dgamma_c`` and ``gamma``, ``gamma_c`` (``(n_samples, n_points)`` arrays)."""
     y_star = np.asarray(y_star, dtype=float).reshape(-1, 1)
     gam = (y_star - mu[None, :]) / sd[None, :]
     phi = np.exp(-0.5 * gam * gam - _LOG_SQRT_2PI)
     cdf = ndtr(gam)
     tail = ndtr(-gam)
-    if g_max is None or mu_g is None or sd_g is None:
+    constrained = not (g_max is None or mu_g is None or sd_g is None)
+    if not constrained:
         Z = tail
         num = gam * phi
     else:
+        assert mu_g is not None and sd_g is not None and g_max is not None
         gc = ((g_max - mu_g) / sd_g)[None, :]
         pc = ndtr(gc)
+        phic = np.exp(-0.5 * gc * gc - _LOG_SQRT_2PI)
         Z = ndtr(-gc) + pc * tail
-        num = pc * gam * phi + cdf * gc * np.exp(-0.5 * gc * gc - _LOG_SQRT_2PI)
+        num = pc * gam * phi + cdf * gc * phic
+    underflow = Z < 1e-300
     Z = np.maximum(Z, 1e-300)
-    val = -np.log(Z) - num / (2.0 * Z)
-    return val.mean(axis=0)
+    val = (-np.log(Z) - num / (2.0 * Z)).mean(axis=0)
+    if not grad:
+        return val, None, None, None, None
+    if not constrained:
+        dZ_g = -phi
+        dN_g = phi * (1.0 - gam * gam)
+    else:
+        dZ_g = -pc * phi
+        dN_g = pc * phi * (1.0 - gam * gam) + phi * gc * phic
+    d_gam = np.where(underflow, 0.0, -dZ_g / Z - dN_g / (2.0 * Z) + num * dZ_g / (2.0 * Z * Z))
+    if not constrained:
+        return val, d_gam, None, gam, None
+    dZ_c = -phic * cdf
+    dN_c = phic * gam * phi + cdf * phic * (1.0 - gc * gc)
+    d_gc = np.where(underflow, 0.0, -dZ_c / Z - dN_c / (2.0 * Z) + num * dZ_c / (2.0 * Z * Z))
+    return val, d_gam, d_gc, gam, np.broadcast_to(gc, d_gc.shape)

@@ -49,6 +49,7 @@ is proposed while ``k < n_initial``.
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Callable
 from typing import Any, TypedDict
@@ -57,7 +58,15 @@ import numpy as np
 from scipy.optimize import minimize
 from scipy.stats import qmc
 
-from .acquisition import Posterior, cmes, log_expected_improvement, log_prob_feasible
+from .acquisition import (
+    Posterior,
+    cmes,
+    cmes_grad,
+    log_expected_improvement,
+    log_expected_improvement_grad,
+    log_prob_feasible,
+    log_prob_feasible_grad,
+)
 from .base import (
     DEFAULT_BUDGET,
     BoolArray,
@@ -66,14 +75,20 @@ from .base import (
     child_rng,
     validate_positive_int,
 )
+from .gp import GaussianProcess, default_theta, fit_hyperparameters, normalise, theta_bounds
 
 _ACQUISITIONS = ("cei", "ei", "cmes")
 _DESIGNS = ("sobol", "lhs", "random")
 _LIARS = ("min", "mean", "max")
 _Y_TRANSFORMS = (None, "log")
+#: Every this many checkpoints the hyperparameter chain restarts from the defaults (see ``_theta``).
+_ANCHOR_EVERY = 3
+#: L-BFGS-B iteration cap of a cold hyperparameter fit (in effect: to convergence).
+_COLD_MAXITER = 15000
 
-#: An acquisition function: one value per row of a matrix of unit-cube points (larger is better).
-Acquisition = Callable[[FloatArray], FloatArray]
+#: An acquisition function: ``acq(U, grad)`` gives one value per row of a matrix of unit-cube
+#: points (larger is better) and, with ``grad``, their gradients (same shape as ``U``), else None.
+Acquisition = Callable[[FloatArray, bool], tuple[FloatArray, FloatArray | None]]
 
 
 class _TrainingBase(TypedDict):
@@ -91,20 +106,35 @@ class _Training(_TrainingBase, total=False):
     yg: FloatArray
 
 
-class _LbfgsHyper:
-    """Marginal-likelihood optimiser for sklearn's GP: L-BFGS-B with an iteration cap."""
+_CONTROLLER: Any = None
 
-    def __init__(self, maxiter: int) -> None:
-        self.maxiter = maxiter
 
-    def __call__(
-        self, obj_func: Callable[..., Any], initial_theta: FloatArray, bounds: FloatArray
-    ) -> tuple[FloatArray, float]:
-        res = minimize(
-            obj_func, initial_theta, method="L-BFGS-B", jac=True, bounds=bounds,
-            options={"maxiter": self.maxiter},
-        )
-        return res.x, res.fun
+def _blas_threads(n: int) -> Any:
+    """A context that limits BLAS to ``n`` threads (threadpoolctl).
+
+    ``threadpool_limits`` would scan the loaded libraries on every call (10 ms, a quarter of a
+    proposal); the controller is built once.
+    """
+    global _CONTROLLER  # noqa: PLW0603 (a per-process cache)
+    if _CONTROLLER is None:
+        from threadpoolctl import ThreadpoolController
+
+        _CONTROLLER = ThreadpoolController()
+    return _CONTROLLER.limit(limits=n, user_api="blas")
+
+
+def _negated(acq: Acquisition) -> Callable[[FloatArray], tuple[float, FloatArray]]:
+    """``u -> (-acq(u), -grad acq(u))`` for L-BFGS-B; a non-finite value ends the line search
+    there (``+inf``, zero slope), a non-finite slope component counts as zero."""
+
+    def fun(u: FloatArray) -> tuple[float, FloatArray]:
+        v, g = acq(u[None, :], True)
+        f = float(v[0])
+        if not math.isfinite(f) or g is None:
+            return math.inf, np.zeros_like(u)
+        return -f, -np.where(np.isfinite(g[0]), g[0], 0.0)
+
+    return fun
 
 
 class BayesianOptimizer(Optimizer):
@@ -251,75 +281,12 @@ class BayesianOptimizer(Optimizer):
         return np.clip(X, self.bounds[:, 0], self.bounds[:, 1])
 
     # ------------------------------------------------------------------ GP
-    def _kernel(self, theta: FloatArray | None) -> Any:
-        from skopt.learning.gaussian_process.kernels import (
-            RBF,
-            ConstantKernel,
-            WhiteKernel,
-        )
-
-        k = ConstantKernel(1.0, (1e-3, 1e3)) * RBF(
-            length_scale=np.full(self.dim, 0.3), length_scale_bounds=(0.05, 20.0)
-        ) + WhiteKernel(1e-4, (1e-8, 1e-1))
-        if theta is not None:
-            k = k.clone_with_theta(theta)
-        return k
-
-    def _fit(
-        self, U: FloatArray, y: FloatArray, theta: FloatArray | None, optimise: bool, restarts: int, rs: int
-    ) -> tuple[Any, FloatArray]:
-        """Fit skopt's GP; return (gp, theta incl. the white-noise level).
-
-        With ``optimise`` the marginal likelihood is maximised from ``theta``
-        (warm start, at most ``hyper_maxiter`` L-BFGS-B iterations) and, when
-        a warm start is given, also from the default hyperparameters; the
-        better fit wins. ``restarts`` adds skopt/sklearn random restarts.
-        """
-        starts: list[FloatArray | None] = [theta]
-        if optimise and theta is not None:
-            starts.append(None)
-        maxiter = 15000 if theta is None else self.hyper_maxiter
-        best: tuple[float, Any] | None = None
-        for th0 in starts:
-            gp = self._fit_one(U, y, th0, optimise, restarts, rs, maxiter)
-            lml = float(getattr(gp, "log_marginal_likelihood_value_", 0.0))
-            if best is None or lml > best[0]:
-                best = (lml, gp)
-        assert best is not None
-        gp = best[1]
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            th = np.array(gp.kernel_.theta, dtype=float)
-        th[-1] = np.log(max(float(gp.noise_ or 1e-8), 1e-8))
-        return gp, th
-
-    def _fit_one(
-        self,
-        U: FloatArray,
-        y: FloatArray,
-        theta: FloatArray | None,
-        optimise: bool,
-        restarts: int,
-        rs: int,
-        maxiter: int,
-    ) -> Any:
-        from skopt.learning import GaussianProcessRegressor
-
-        optimizer: Any = None
-        if optimise:
-            optimizer = _LbfgsHyper(maxiter)
-        gp = GaussianProcessRegressor(
-            kernel=self._kernel(theta),
-            normalize_y=True,
-            noise="gaussian",
-            optimizer=optimizer,
-            n_restarts_optimizer=restarts if optimise else 0,
-            random_state=rs,
-        )
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            gp.fit(U, y)
-        return gp
+    def _fit(self, U: FloatArray, y: FloatArray, theta: FloatArray | None) -> Posterior:
+        """The posterior of a GP with hyperparameters ``theta`` on (U, y); without ``theta``
+        (fewer than two observations at the last checkpoint) they are fitted from the defaults."""
+        if theta is None:
+            theta = fit_hyperparameters(U, normalise(y)[0], [default_theta(self.dim)], _COLD_MAXITER)[0]
+        return Posterior(GaussianProcess(U, y, theta))
 
     def _training(self, m: int) -> _Training | None:
         """Training data from the first m told evaluations (virtual data for crashes)."""
@@ -360,33 +327,46 @@ class BayesianOptimizer(Optimizer):
             cps.append(nxt)
 
     def _theta(self, which: str, m: int) -> FloatArray | None:
-        """Hyperparameters for the model of `which` ("J" or "g") given m told points."""
+        """Hyperparameters for the model of `which` ("J" or "g") given m told points.
+
+        The chain of checkpoint fits restarts cold (from the defaults, to convergence) at every
+        ``_ANCHOR_EVERY``-th checkpoint; the checkpoints between are warm-started from the one
+        before. The value at a checkpoint is thus a function of the data at the segment's anchor
+        and the checkpoints after it only, and a resumed history recomputes at most
+        ``_ANCHOR_EVERY`` fits.
+        """
         key_id = 0 if which == "J" else 1
         checkpoints = self._checkpoints(m)
+        first = (len(checkpoints) - 1) // _ANCHOR_EVERY * _ANCHOR_EVERY
         prev: FloatArray | None = None
-        for c in checkpoints:
+        for j in range(first, len(checkpoints)):
+            c = checkpoints[j]
             key = (which, c)
             if key not in self._theta_cache:
                 data = self._training(c)
                 if data is None or c < 2:
                     self._theta_cache[key] = prev
                 else:
-                    y = data["yJ"] if which == "J" else data["yg"]
-                    cold = prev is None
-                    rs = int(np.random.SeedSequence([self.seed, c, key_id, 7]).generate_state(1)[0])
-                    _, th = self._fit(data["U"], y, prev, True, self.n_restarts if cold else 0, rs)
-                    self._theta_cache[key] = th
+                    y = normalise(data["yJ"] if which == "J" else data["yg"])[0]
+                    if prev is not None:
+                        starts, maxiter = [prev], self.hyper_maxiter
+                    else:
+                        starts, maxiter = [default_theta(self.dim)], _COLD_MAXITER
+                        if j == 0 or not np.any(~np.asarray(self._crashed[: checkpoints[j - 1]], dtype=bool)):
+                            # the first fit of the run: random restarts in the log bounds
+                            b = theta_bounds(self.dim)
+                            rng = child_rng(self.seed, c, key_id, 7)
+                            starts += list(rng.uniform(b[:, 0], b[:, 1], size=(self.n_restarts, len(b))))
+                    self._theta_cache[key] = fit_hyperparameters(data["U"], y, starts, maxiter)[0]
             prev = self._theta_cache[key]
         return prev
 
     # ------------------------------------------------------------------ ask
     def _ask(self, n: int) -> FloatArray:
-        from threadpoolctl import threadpool_limits
-
         # Small dense algebra (n <= a few hundred): multithreaded BLAS only adds
         # contention (50x slower on a loaded 2-core machine) and makes the
         # results depend on the thread count. One thread is fast and reproducible.
-        with threadpool_limits(limits=self.blas_threads, user_api="blas"):
+        with _blas_threads(self.blas_threads):
             return self._ask_impl(n)
 
     def _ask_impl(self, n: int) -> FloatArray:
@@ -415,19 +395,16 @@ class BayesianOptimizer(Optimizer):
         if self.g_max is not None:
             yg = data["yg"]
             if len(P):
-                gp_g0, _ = self._fit(U, yg, thg, thg is None, 0, 0)
-                lie_g = Posterior(gp_g0).predict(P)[0]
+                lie_g = self._fit(U, yg, thg).predict(P)[0]
                 yg = np.concatenate([yg, lie_g])
-            gp_g, _ = self._fit(np.vstack([U, P]), yg, thg, thg is None, 0, 0)
-            post_g = Posterior(gp_g)
+            post_g = self._fit(np.vstack([U, P]), yg, thg)
 
         if len(P):
             finite = yJ[data["ok"]]
             liar_value: dict[str, Callable[[FloatArray], Any]] = {"min": np.min, "mean": np.mean, "max": np.max}
             lie = liar_value[self.liar](finite)
             yJ = np.concatenate([yJ, np.full(len(P), lie)])
-        gp_J, _ = self._fit(np.vstack([U, P]), yJ, thJ, thJ is None, 0, 0)
-        post_J = Posterior(gp_J)
+        post_J = self._fit(np.vstack([U, P]), yJ, thJ)
 
         feas = data["feasible"]
         best = float(np.min(data["yJ"][feas])) if feas.any() else None
@@ -445,18 +422,16 @@ class BayesianOptimizer(Optimizer):
         C = np.vstack(cand)
 
         acq = self._make_acquisition(post_J, post_g, best, C, rng)
-        vals = acq(C)
+        vals = acq(C, False)[0]
         vals = np.where(np.isfinite(vals), vals, -np.inf)
         i_best = int(np.argmax(vals))
         u_best, v_best = C[i_best], vals[i_best]
         if self.n_polish > 0:
             starts = np.argsort(-vals, kind="stable")[: self.n_polish]
+            neg_acq = _negated(acq)
             for s in starts:
                 res = minimize(
-                    lambda u: -float(acq(u[None, :])[0]),
-                    C[s],
-                    method="L-BFGS-B",
-                    bounds=[(0.0, 1.0)] * self.dim,
+                    neg_acq, C[s], method="L-BFGS-B", jac=True, bounds=[(0.0, 1.0)] * self.dim,
                     options={"maxiter": self.polish_maxiter},
                 )
                 if np.isfinite(res.fun) and -res.fun > v_best:
@@ -473,45 +448,64 @@ class BayesianOptimizer(Optimizer):
     ) -> Acquisition:
         g_max = self.g_max  # not None whenever post_g is given (the constraint GP)
 
-        def log_pof(U: FloatArray) -> FloatArray | float:
+        def log_pof(U: FloatArray, grad: bool) -> tuple[FloatArray | float, FloatArray | float]:
             if post_g is None or g_max is None:
-                return 0.0
-            mg, sg = post_g.predict(U)
-            return log_prob_feasible(mg, sg, g_max)
+                return 0.0, 0.0
+            if not grad:
+                mg, sg = post_g.predict(U)
+                return log_prob_feasible(mg, sg, g_max), 0.0
+            mg, sg, dmg, dsg = post_g.predict_grad(U)
+            v, a, b = log_prob_feasible_grad(mg, sg, g_max)
+            return v, a[:, None] * dmg + b[:, None] * dsg
 
         if self.acquisition == "cei":
-            def acq_cei(U: FloatArray) -> FloatArray:
+            def acq_cei(U: FloatArray, grad: bool) -> tuple[FloatArray, FloatArray | None]:
+                pv, pg = log_pof(U, grad)
                 if best is None:
-                    return np.broadcast_to(log_pof(U), (len(U),)).astype(float)
-                mu, sd = post_J.predict(U)
-                return log_expected_improvement(mu, sd, best, self.xi) + log_pof(U)
+                    vals = np.broadcast_to(pv, (len(U),)).astype(float)
+                    return vals, (np.broadcast_to(pg, U.shape).astype(float) if grad else None)
+                if not grad:
+                    mu, sd = post_J.predict(U)
+                    return log_expected_improvement(mu, sd, best, self.xi) + pv, None
+                mu, sd, dmu, dsd = post_J.predict_grad(U)
+                v, a, b = log_expected_improvement_grad(mu, sd, best, self.xi)
+                return v + pv, a[:, None] * dmu + b[:, None] * dsd + pg
 
             return acq_cei
 
         # constrained max-value entropy search: samples of the feasible minimum
         n_s = min(self.cmes_candidates, len(C))
-        mu_all = post_J.predict(C)[0]
+        mu_all = post_J.mean(C)  # keeps cross(C) for the scoring of C
         n_low = n_s // 4
         low = np.argsort(mu_all, kind="stable")[:n_low]
         rest = np.setdiff1d(np.arange(len(C)), low)
         pick = np.concatenate([low, rng.choice(rest, size=n_s - n_low, replace=False)])
         S = C[pick]
-        f_s = post_J.sample(S, self.cmes_samples, rng)
+        f_s = post_J.sample(S, self.cmes_samples, rng, Ks=post_J.cross(C)[pick])
         if post_g is not None and g_max is not None:
-            g_s = post_g.sample(S, self.cmes_samples, rng)
+            g_s = post_g.sample(S, self.cmes_samples, rng, Ks=post_g.cross(C)[pick])
             f_s = np.where(g_s <= g_max, f_s, np.inf)
         y_star = f_s.min(axis=1)
-        big = float(np.max(post_J.predict(S)[0]) + 3.0 * post_J.y_std)
+        big = float(np.max(mu_all[pick]) + 3.0 * post_J.y_std)
         y_star = np.where(np.isfinite(y_star), y_star, big)
         if best is not None:
             y_star = np.minimum(y_star, best)
         y_star = y_star - 1e-9 * max(1.0, abs(post_J.y_std))
 
-        def acq_cmes(U: FloatArray) -> FloatArray:
-            mu, sd = post_J.predict(U)
+        def acq_cmes(U: FloatArray, grad: bool) -> tuple[FloatArray, FloatArray | None]:
+            if not grad:
+                mu, sd = post_J.predict(U)
+                if post_g is None:
+                    return cmes(mu, sd, y_star), None
+                mg, sg = post_g.predict(U)
+                return cmes(mu, sd, y_star, mg, sg, g_max), None
+            mu, sd, dmu, dsd = post_J.predict_grad(U)
             if post_g is None:
-                return cmes(mu, sd, y_star)
-            mg, sg = post_g.predict(U)
-            return cmes(mu, sd, y_star, mg, sg, g_max)
+                v, a, b, _, _ = cmes_grad(mu, sd, y_star)
+                return v, a[:, None] * dmu + b[:, None] * dsd
+            mg, sg, dmg, dsg = post_g.predict_grad(U)
+            v, a, b, e, f = cmes_grad(mu, sd, y_star, mg, sg, g_max)
+            assert e is not None and f is not None
+            return v, a[:, None] * dmu + b[:, None] * dsd + e[:, None] * dmg + f[:, None] * dsg
 
         return acq_cmes

@@ -300,9 +300,10 @@ class MultiObjectiveBO(MultiObjectiveOptimizer, BayesianOptimizer):
         T = post_J.Xs * post_J.ls  # the GP's inputs (told and pending points) in the unit cube
         r2 = self.min_distance**2
 
-        def guarded(U: FloatArray) -> FloatArray:
-            d2 = cdist(np.atleast_2d(U), T, "sqeuclidean").min(axis=1)
-            return np.where(d2 < r2, -np.inf, acq(U))
+        def guarded(U: FloatArray, grad: bool) -> tuple[FloatArray, FloatArray | None]:
+            near = cdist(np.atleast_2d(U), T, "sqeuclidean").min(axis=1) < r2
+            vals, g = acq(U, grad)
+            return np.where(near, -np.inf, vals), (None if g is None else np.where(near[:, None], 0.0, g))
 
         return guarded
 
