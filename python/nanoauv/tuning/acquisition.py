@@ -7,13 +7,15 @@ All functions work on the *normalised* input space (unit cube) and on the
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from scipy.linalg import blas, lapack
 from scipy.special import erfcx, log_ndtr, ndtr
 
 from .base import FloatArray
-from .gp import GaussianProcess, sq_dist
+from .gp import GaussianProcess, rbf, rbf_factors
 
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 _SQRT_HALF_PI = math.sqrt(0.5 * math.pi)
@@ -24,11 +26,14 @@ class Posterior:
 
     The kernel is ``ConstantKernel * RBF(ARD) + WhiteKernel``; the std is that of the latent
     function (without the white noise), as skopt's ``GaussianProcessRegressor`` reports it. The
-    cross-covariance with the last large point set is kept (the candidate set is scored, then
-    subsampled for the CMES samples).
+    variance is ``c - |L^-1 k|^2`` by a triangular solve with the Cholesky factor ``L``: the
+    explicit inverse of ``K`` (``c - k^T K^-1 k``) made it noisy near the data, by rounding
+    amplified by the condition number of ``K``, and the acquisition with it. For the last large
+    point set (the candidate set) the cross-covariance, its whitened form ``Ks L^-T`` and the
+    prediction are kept: the set is predicted, subsampled for the CMES samples and scored.
     """
 
-    #: Point sets of at least this many rows have their cross-covariance cached.
+    #: Point sets of at least this many rows are remembered (the last one).
     CACHE_ROWS = 64
 
     def __init__(self, gp: GaussianProcess) -> None:
@@ -39,19 +44,47 @@ class Posterior:
         self.L = gp.L
         self.y_mean = gp.y_mean
         self.y_std = gp.y_std
-        self._cached: tuple[FloatArray, FloatArray] | None = None
+        self._log_c = math.log(self.c)
+        self._right = rbf_factors(self.Xs, self._log_c)[1]
+        self._memo_of: FloatArray | None = None
+        self._memo: dict[str, Any] = {}
+
+    def _remembered(self, U: FloatArray) -> dict[str, Any] | None:
+        if self._memo_of is U:
+            return self._memo
+        if len(U) < self.CACHE_ROWS:
+            return None
+        self._memo_of, self._memo = U, {}
+        return self._memo
 
     def cross(self, U: FloatArray) -> FloatArray:
         """The kernel between the points ``U`` (rows, unit cube) and the training inputs."""
-        if self._cached is not None and self._cached[0] is U:
-            return self._cached[1]
-        Ks = sq_dist(np.atleast_2d(U) / self.ls, self.Xs)
-        Ks *= -0.5
-        np.exp(Ks, out=Ks)
-        Ks *= self.c
-        if len(Ks) >= self.CACHE_ROWS:
-            self._cached = (U, Ks)
+        U = np.atleast_2d(U)
+        if len(U) == 1:  # a polishing step
+            diff = U[0] / self.ls - self.Xs
+            e = np.einsum("ij,ij->i", diff, diff)
+            e *= -0.5
+            return np.exp(e)[None, :] * self.c
+        memo = self._remembered(U)
+        if memo is not None and "Ks" in memo:
+            return np.asarray(memo["Ks"])
+        Ks = rbf(rbf_factors(U / self.ls, self._log_c)[0], self._right, self._log_c)
+        if memo is not None:
+            memo["Ks"] = Ks
         return Ks
+
+    def _whitened(self, U: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``(Ks, Ks L^-T)``: the rows of the second are ``(L^-1 k)^T``."""
+        Ks = self.cross(U)
+        if len(Ks) == 1:  # dtrsv is five times faster than dtrsm on one row
+            return Ks, np.asarray(blas.dtrsv(self.L, Ks[0], lower=1))[None, :]
+        memo = self._remembered(U)
+        if memo is not None and "V" in memo:
+            return Ks, np.asarray(memo["V"])
+        V = np.asarray(blas.dtrsm(1.0, self.L, Ks, side=1, lower=1, trans_a=1))
+        if memo is not None:
+            memo["V"] = V
+        return Ks, V
 
     def mean(self, U: FloatArray) -> FloatArray:
         """The posterior mean at the points ``U``."""
@@ -59,7 +92,14 @@ class Posterior:
 
     def predict(self, U: FloatArray) -> tuple[FloatArray, FloatArray]:
         """The posterior mean and std at the points ``U``."""
-        mu, sd, _ = self._predict(np.atleast_2d(U), False)
+        U = np.atleast_2d(U)
+        memo = self._remembered(U)
+        if memo is not None and "pred" in memo:
+            mu, sd = memo["pred"]
+            return np.asarray(mu), np.asarray(sd)
+        mu, sd, _, _, _ = self._predict(U)
+        if memo is not None:
+            memo["pred"] = (mu, sd)
         return mu, sd
 
     def predict_grad(self, U: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -70,9 +110,7 @@ class Posterior:
         std's gradient is zero where the variance is clipped at its floor.
         """
         U = np.atleast_2d(U)
-        mu, sd, parts = self._predict(U, True)
-        assert parts is not None
-        Ks, V, floored = parts
+        mu, sd, Ks, V, floored = self._predict(U)
         # rows k^T K^-1 = (L^-1 k)^T L^-1
         if len(V) == 1:
             KK = blas.dtrsv(self.L, V[0], lower=1, trans=1)[None, :]
@@ -86,59 +124,45 @@ class Posterior:
         dsd = np.where(floored[:, None], 0.0, dvar * (0.5 * self.y_std**2 / sd)[:, None])
         return mu, sd, dmu * self.y_std, dsd
 
-    def _whiten(self, Ks: FloatArray) -> FloatArray:
-        """Rows ``(L^-1 k)^T`` of ``Ks L^-T``: the posterior variance is ``c - |L^-1 k|^2``, stabler
-        than ``c - k^T K^-1 k`` with an explicit inverse (whose rounding, amplified by the
-        condition number of ``K``, made the acquisition noisy near the data)."""
-        if len(Ks) == 1:  # a polishing step: dtrsv is five times faster than dtrsm on one row
-            return np.asarray(blas.dtrsv(self.L, Ks[0], lower=1))[None, :]
-        return np.asarray(blas.dtrsm(1.0, self.L, Ks, side=1, lower=1, trans_a=1))
-
-    def _predict(
-        self, U: FloatArray, keep: bool
-    ) -> tuple[FloatArray, FloatArray, tuple[FloatArray, FloatArray, FloatArray] | None]:
-        Ks = self.cross(U)
+    def _predict(self, U: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Mean, std, ``Ks``, ``Ks L^-T`` and where the variance was clipped at its floor."""
+        Ks, V = self._whitened(U)
         mean = Ks @ self.alpha
-        V = self._whiten(Ks)
         var = self.c - np.einsum("ij,ij->i", V, V)
         floor = 1e-12 * self.c
         floored = var < floor
         var = np.maximum(var, floor)
         sd = np.sqrt(var) * self.y_std
-        return mean * self.y_std + self.y_mean, sd, ((Ks, V, floored) if keep else None)
+        return mean * self.y_std + self.y_mean, sd, Ks, V, floored
 
     def sample(
-        self, U: FloatArray, n_samples: int, rng: np.random.Generator, Ks: FloatArray | None = None
+        self, U: FloatArray, n_samples: int, rng: np.random.Generator, rows: npt.NDArray[np.intp] | None = None
     ) -> FloatArray:
-        """Joint posterior samples at U, shape (n_samples, len(U)); ``Ks`` is ``cross(U)`` if known."""
+        """Joint posterior samples at ``U`` (or at ``U[rows]``), shape ``(n_samples, len(points))``.
+
+        Sampling at rows of a remembered point set reuses its cross-covariance and whitened form.
+        """
         U = np.atleast_2d(U)
+        Ks, V = self._whitened(U)
+        if rows is not None:
+            U, Ks, V = U[rows], Ks[rows], V[rows]
         m = len(U)
-        if Ks is None:
-            Ks = self.cross(U)
         mean = Ks @ self.alpha
-        Us = U / self.ls
-        prior = sq_dist(Us, Us)
-        prior *= -0.5
-        np.exp(prior, out=prior)
-        prior *= self.c
-        V = self._whiten(Ks)
-        # the lower triangle of the posterior covariance prior - V V^T (all that potrf reads)
-        cov = np.asfortranarray(prior) - blas.dsyrk(1.0, V, lower=1)
-        jitter = 1e-9 * self.c
-        diag = np.arange(m)
-        for _ in range(6):
-            A = cov.copy(order="F")
-            A[diag, diag] += jitter
-            L, info = lapack.dpotrf(A, lower=1, clean=1, overwrite_a=1)
-            if info == 0:
-                break
-            jitter *= 100.0
-        else:  # pragma: no cover - fall back to independent marginals
-            std = np.sqrt(np.maximum(np.diagonal(cov), 0.0))
-            z = rng.standard_normal((n_samples, m))
-            return (mean + z * std) * self.y_std + self.y_mean
+        left, right = rbf_factors(U / self.ls, self._log_c)
+        # posterior covariance prior - V V^T: its lower triangle (all that dpstrf reads) in Fortran order
+        cov = rbf(right, left, self._log_c).T  # F-contiguous view of a symmetric matrix
+        cov -= blas.dsyrk(1.0, V, lower=1)
+        # pivoted Cholesky P^T cov P = L L^T, stopped where the remaining variances fall below
+        # 1e-9 c (the jitter a plain Cholesky would need): the posterior covariance of 512
+        # candidates given a few hundred observations is numerically of low rank, and the
+        # factorisation ends after the first ~100-300 pivots
+        L, piv, rank, info = lapack.dpstrf(cov, tol=1e-9 * self.c, lower=1, overwrite_a=1)
         z = rng.standard_normal((m, n_samples))
-        f = mean[:, None] + L @ z
+        if info < 0:  # pragma: no cover - an argument error, not rank deficiency
+            raise np.linalg.LinAlgError(f"dpstrf failed (info={info})")
+        dev = np.empty((m, n_samples))
+        dev[piv - 1] = np.tril(L[:, :rank]) @ z[:rank]
+        f = mean[:, None] + dev
         return f.T * self.y_std + self.y_mean
 
 

@@ -83,6 +83,9 @@ _LIARS = ("min", "mean", "max")
 _Y_TRANSFORMS = (None, "log")
 #: Every this many checkpoints the hyperparameter chain restarts from the defaults (see ``_theta``).
 _ANCHOR_EVERY = 3
+#: Relative tolerance on the acquisition value that ends a polishing run (scipy's default 2.2e-9
+#: cost 40-70 % more evaluations for gains below 1e-6 of the value).
+_POLISH_FTOL = 1e-6
 #: L-BFGS-B iteration cap of a cold hyperparameter fit (in effect: to convergence).
 _COLD_MAXITER = 15000
 
@@ -432,7 +435,7 @@ class BayesianOptimizer(Optimizer):
             for s in starts:
                 res = minimize(
                     neg_acq, C[s], method="L-BFGS-B", jac=True, bounds=[(0.0, 1.0)] * self.dim,
-                    options={"maxiter": self.polish_maxiter},
+                    options={"maxiter": self.polish_maxiter, "ftol": _POLISH_FTOL},
                 )
                 if np.isfinite(res.fun) and -res.fun > v_best:
                     u_best, v_best = np.clip(res.x, 0.0, 1.0), -res.fun
@@ -475,15 +478,14 @@ class BayesianOptimizer(Optimizer):
 
         # constrained max-value entropy search: samples of the feasible minimum
         n_s = min(self.cmes_candidates, len(C))
-        mu_all = post_J.mean(C)  # keeps cross(C) for the scoring of C
+        mu_all = post_J.predict(C)[0]  # remembered for the scoring of C
         n_low = n_s // 4
         low = np.argsort(mu_all, kind="stable")[:n_low]
         rest = np.setdiff1d(np.arange(len(C)), low)
         pick = np.concatenate([low, rng.choice(rest, size=n_s - n_low, replace=False)])
-        S = C[pick]
-        f_s = post_J.sample(S, self.cmes_samples, rng, Ks=post_J.cross(C)[pick])
+        f_s = post_J.sample(C, self.cmes_samples, rng, rows=pick)
         if post_g is not None and g_max is not None:
-            g_s = post_g.sample(S, self.cmes_samples, rng, Ks=post_g.cross(C)[pick])
+            g_s = post_g.sample(C, self.cmes_samples, rng, rows=pick)
             f_s = np.where(g_s <= g_max, f_s, np.inf)
         y_star = f_s.min(axis=1)
         big = float(np.max(mu_all[pick]) + 3.0 * post_J.y_std)

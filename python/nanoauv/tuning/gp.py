@@ -37,6 +37,7 @@ _LOG_2PI = math.log(2.0 * math.pi)
 _C_BOUNDS = (1e-3, 1e3)
 _LS_BOUNDS = (0.05, 20.0)
 _NOISE_BOUNDS = (1e-8, 1e-1)
+_LOG_KERNEL_FLOOR = -200.0
 
 
 def default_theta(dim: int) -> FloatArray:
@@ -59,16 +60,25 @@ def normalise(y: FloatArray) -> tuple[FloatArray, float, float]:
     return (y - mean) / std, mean, std
 
 
-def sq_dist(A: FloatArray, B: FloatArray) -> FloatArray:
-    """Squared Euclidean distances between the rows of ``A`` and ``B`` (clipped at 0)."""
-    a2 = np.einsum("ij,ij->i", A, A)
-    b2 = np.einsum("ij,ij->i", B, B)
-    D = A @ B.T
-    D *= -2.0
-    D += a2[:, None]
-    D += b2[None, :]
-    np.maximum(D, 0.0, out=D)
-    return D
+def rbf_factors(S: FloatArray, log_c: float) -> tuple[FloatArray, FloatArray]:
+    """Both factors of ``c exp(-|s_i - s'_j|^2 / 2)`` as one matrix product, for :func:`rbf`.
+
+    ``log c - |s - s'|^2 / 2 = s.s' + (log c - |s|^2 / 2) + (-|s'|^2 / 2)``: rows ``[s, log c -
+    |s|^2 / 2, 1]`` times rows ``[s', 1, -|s'|^2 / 2]`` give the exponent in one GEMM, which leaves
+    two passes over the result (clip, exp) instead of six.
+    """
+    half = 0.5 * np.einsum("ij,ij->i", S, S)
+    ones = np.ones((len(S), 1))
+    return np.hstack([S, (log_c - half)[:, None], ones]), np.hstack([S, ones, -half[:, None]])
+
+
+def rbf(left: FloatArray, right: FloatArray, log_c: float) -> FloatArray:
+    """The kernel ``c exp(-D / 2)`` between the rows behind ``left`` and ``right`` (:func:`rbf_factors`)."""
+    E = left @ right.T
+    # D >= 0; below exp(-200) (< 1e-86 c) the kernel is set to c 1e-87: exp of a number below
+    # -708 takes numpy's slow underflow path, four times the cost of the whole product
+    np.clip(E, _LOG_KERNEL_FLOOR + log_c, log_c, out=E)
+    return np.exp(E, out=E)
 
 
 class MarginalLikelihood:
@@ -95,13 +105,11 @@ class MarginalLikelihood:
         c = math.exp(theta[0])
         noise = math.exp(theta[-1])
         S = U / np.exp(theta[1 : 1 + d])
-        s2 = np.einsum("ij,ij->i", S, S)
-        np.matmul(S, S.T, out=P)
-        P -= 0.5 * s2[:, None]
-        P -= 0.5 * s2[None, :]  # -D / 2
-        np.minimum(P, 0.0, out=P)
-        np.exp(P, out=P)
-        P *= c
+        log_c = float(theta[0])
+        left, right = rbf_factors(S, log_c)
+        np.matmul(left, right.T, out=P)
+        np.clip(P, _LOG_KERNEL_FLOOR + log_c, log_c, out=P)
+        np.exp(P, out=P)  # c R, as rbf() (symmetric up to rounding)
         np.copyto(A.T, P)  # P is symmetric
         A[diag, diag] += noise + JITTER
         L, info = lapack.dpotrf(A, lower=1, clean=1, overwrite_a=1)
@@ -181,10 +189,7 @@ class GaussianProcess:
         self.noise = math.exp(self.theta[-1])
         yn, self.y_mean, self.y_std = normalise(np.asarray(y, dtype=float))
         self.Xs = U / self.ls
-        K = sq_dist(self.Xs, self.Xs)
-        K *= -0.5
-        np.exp(K, out=K)
-        K *= self.c
+        K = rbf(*rbf_factors(self.Xs, float(self.theta[0])), float(self.theta[0]))
         jitter = JITTER
         for _ in range(8):
             A = np.asfortranarray(K)
