@@ -29,14 +29,15 @@ class Posterior:
     variance is ``c - |L^-1 k|^2`` by a triangular solve with the Cholesky factor ``L``: the
     explicit inverse of ``K`` (``c - k^T K^-1 k``) made it noisy near the data, by rounding
     amplified by the condition number of ``K``, and the acquisition with it. For the last large
-    point set (the candidate set) the cross-covariance, its whitened form ``Ks L^-T`` and the
+    point set (the candidate set) the mean, the whitened cross-covariance ``Ks L^-T`` and the
     prediction are kept: the set is predicted, subsampled for the CMES samples and scored.
+    ``scratch``, a flat float array, if large enough holds that set's ``Ks L^-T``.
     """
 
     #: Point sets of at least this many rows are remembered (the last one).
     CACHE_ROWS = 64
 
-    def __init__(self, gp: GaussianProcess) -> None:
+    def __init__(self, gp: GaussianProcess, scratch: FloatArray | None = None) -> None:
         self.c = gp.c
         self.ls = gp.ls
         self.Xs = gp.Xs
@@ -46,15 +47,31 @@ class Posterior:
         self.y_std = gp.y_std
         self._log_c = math.log(self.c)
         self._right = rbf_factors(self.Xs, self._log_c)[1]
+        self._scratch = scratch
         self._memo_of: FloatArray | None = None
         self._memo: dict[str, Any] = {}
 
-    def _remembered(self, U: FloatArray) -> dict[str, Any] | None:
+    def _big(self, U: FloatArray) -> dict[str, Any] | None:
+        """The normalised mean and whitened cross-covariance ``Ks L^-T`` of a large point set,
+        remembered for the last one; None for a small set.
+
+        ``Ks`` goes into the caller's ``scratch`` buffer when it is large enough (fresh pages for
+        two 2560 x 225 matrices per proposal cost more in page faults than the triangular solve
+        that then overwrites ``Ks`` in place).
+        """
         if self._memo_of is U:
             return self._memo
         if len(U) < self.CACHE_ROWS:
             return None
-        self._memo_of, self._memo = U, {}
+        m, n = len(U), len(self.Xs)
+        out = None
+        if self._scratch is not None and self._scratch.size >= m * n:
+            out = self._scratch[: m * n].reshape(m, n)
+        Ks = rbf(rbf_factors(U / self.ls, self._log_c)[0], self._right, self._log_c, out=out)
+        mean_n = Ks @ self.alpha
+        # L^-1 Ks^T on the Fortran-ordered view Ks^T, in place: 15 % faster than Ks L^-T on Ks
+        V = np.asarray(blas.dtrsm(1.0, self.L, Ks.T, side=0, lower=1, overwrite_b=1)).T
+        self._memo_of, self._memo = U, {"mean_n": mean_n, "V": V}
         return self._memo
 
     def cross(self, U: FloatArray) -> FloatArray:
@@ -65,42 +82,33 @@ class Posterior:
             e = np.einsum("ij,ij->i", diff, diff)
             e *= -0.5
             return np.exp(e)[None, :] * self.c
-        memo = self._remembered(U)
-        if memo is not None and "Ks" in memo:
-            return np.asarray(memo["Ks"])
-        Ks = rbf(rbf_factors(U / self.ls, self._log_c)[0], self._right, self._log_c)
-        if memo is not None:
-            memo["Ks"] = Ks
-        return Ks
+        return rbf(rbf_factors(U / self.ls, self._log_c)[0], self._right, self._log_c)
 
     def _whitened(self, U: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``(Ks, Ks L^-T)``: the rows of the second are ``(L^-1 k)^T``."""
         Ks = self.cross(U)
         if len(Ks) == 1:  # dtrsv is five times faster than dtrsm on one row
             return Ks, np.asarray(blas.dtrsv(self.L, Ks[0], lower=1))[None, :]
-        memo = self._remembered(U)
-        if memo is not None and "V" in memo:
-            return Ks, np.asarray(memo["V"])
-        V = np.asarray(blas.dtrsm(1.0, self.L, Ks, side=1, lower=1, trans_a=1))
-        if memo is not None:
-            memo["V"] = V
-        return Ks, V
+        return Ks, np.asarray(blas.dtrsm(1.0, self.L, Ks.T, side=0, lower=1)).T
 
     def mean(self, U: FloatArray) -> FloatArray:
         """The posterior mean at the points ``U``."""
-        return (self.cross(U) @ self.alpha) * self.y_std + self.y_mean
+        U = np.atleast_2d(U)
+        memo = self._big(U)
+        mean_n = self.cross(U) @ self.alpha if memo is None else memo["mean_n"]
+        return np.asarray(mean_n * self.y_std + self.y_mean)
 
     def predict(self, U: FloatArray) -> tuple[FloatArray, FloatArray]:
         """The posterior mean and std at the points ``U``."""
         U = np.atleast_2d(U)
-        memo = self._remembered(U)
-        if memo is not None and "pred" in memo:
-            mu, sd = memo["pred"]
-            return np.asarray(mu), np.asarray(sd)
-        mu, sd, _, _, _ = self._predict(U)
-        if memo is not None:
-            memo["pred"] = (mu, sd)
-        return mu, sd
+        memo = self._big(U)
+        if memo is None:
+            mu, sd, _, _, _ = self._predict(U)
+            return mu, sd
+        if "pred" not in memo:
+            memo["pred"] = self._mean_sd(memo["mean_n"], memo["V"])[:2]
+        mu, sd = memo["pred"]
+        return np.asarray(mu), np.asarray(sd)
 
     def predict_grad(self, U: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Mean, std and their gradients (shape ``(len(U), d)``) with respect to the points ``U``.
@@ -110,12 +118,10 @@ class Posterior:
         std's gradient is zero where the variance is clipped at its floor.
         """
         U = np.atleast_2d(U)
+        if len(U) == 1:
+            return self._predict_grad_one(U[0])
         mu, sd, Ks, V, floored = self._predict(U)
-        # rows k^T K^-1 = (L^-1 k)^T L^-1
-        if len(V) == 1:
-            KK = blas.dtrsv(self.L, V[0], lower=1, trans=1)[None, :]
-        else:
-            KK = blas.dtrsm(1.0, self.L, V, side=1, lower=1)
+        KK = blas.dtrsm(1.0, self.L, V, side=1, lower=1)  # rows k^T K^-1 = (L^-1 k)^T L^-1
         S = U / self.ls
         A = Ks * self.alpha
         dmu = (A @ self.Xs - A.sum(axis=1)[:, None] * S) / self.ls
@@ -124,34 +130,58 @@ class Posterior:
         dsd = np.where(floored[:, None], 0.0, dvar * (0.5 * self.y_std**2 / sd)[:, None])
         return mu, sd, dmu * self.y_std, dsd
 
+    def _predict_grad_one(self, u: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """:meth:`predict_grad` at one point (a polishing step), with a third of the numpy calls."""
+        diff = u / self.ls - self.Xs
+        e = np.einsum("ij,ij->i", diff, diff)
+        e *= -0.5
+        k = np.exp(e)
+        k *= self.c
+        v = blas.dtrsv(self.L, k, lower=1)
+        w = blas.dtrsv(self.L, v, lower=1, trans=1)  # K^-1 k
+        var = self.c - float(v @ v)
+        floor = 1e-12 * self.c
+        sd = math.sqrt(max(var, floor)) * self.y_std
+        kd = np.stack([self.alpha * k, w * k]) @ diff  # sum_i (alpha_i, (K^-1 k)_i) k_i (s - x_i / l)
+        dmu = -kd[0] / self.ls * self.y_std
+        dsd = np.zeros_like(dmu) if var < floor else kd[1] / self.ls * (self.y_std**2 / sd)
+        mu = float(k @ self.alpha) * self.y_std + self.y_mean
+        return np.array([mu]), np.array([sd]), dmu[None, :], dsd[None, :]
+
     def _predict(self, U: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         """Mean, std, ``Ks``, ``Ks L^-T`` and where the variance was clipped at its floor."""
         Ks, V = self._whitened(U)
-        mean = Ks @ self.alpha
+        mu, sd, floored = self._mean_sd(Ks @ self.alpha, V)
+        return mu, sd, Ks, V, floored
+
+    def _mean_sd(self, mean_n: FloatArray, V: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         var = self.c - np.einsum("ij,ij->i", V, V)
         floor = 1e-12 * self.c
         floored = var < floor
         var = np.maximum(var, floor)
-        sd = np.sqrt(var) * self.y_std
-        return mean * self.y_std + self.y_mean, sd, Ks, V, floored
+        return mean_n * self.y_std + self.y_mean, np.sqrt(var) * self.y_std, floored
 
     def sample(
         self, U: FloatArray, n_samples: int, rng: np.random.Generator, rows: npt.NDArray[np.intp] | None = None
     ) -> FloatArray:
         """Joint posterior samples at ``U`` (or at ``U[rows]``), shape ``(n_samples, len(points))``.
 
-        Sampling at rows of a remembered point set reuses its cross-covariance and whitened form.
+        Sampling at rows of a large point set reuses its remembered mean and whitened form.
         """
         U = np.atleast_2d(U)
-        Ks, V = self._whitened(U)
-        if rows is not None:
-            U, Ks, V = U[rows], Ks[rows], V[rows]
+        memo = self._big(U) if rows is not None else None
+        if memo is not None and rows is not None:
+            U, mean, V = U[rows], memo["mean_n"][rows], memo["V"][rows]
+        else:
+            if rows is not None:
+                U = U[rows]
+            Ks, V = self._whitened(U)
+            mean = Ks @ self.alpha
         m = len(U)
-        mean = Ks @ self.alpha
         left, right = rbf_factors(U / self.ls, self._log_c)
         # posterior covariance prior - V V^T: its lower triangle (all that dpstrf reads) in Fortran order
         cov = rbf(right, left, self._log_c).T  # F-contiguous view of a symmetric matrix
-        cov -= blas.dsyrk(1.0, V, lower=1)
+        cov -= blas.dsyrk(1.0, V.T, lower=1, trans=1)  # V V^T from the Fortran-ordered V^T
         # pivoted Cholesky P^T cov P = L L^T, stopped where the remaining variances fall below
         # 1e-9 c (the jitter a plain Cholesky would need): the posterior covariance of 512
         # candidates given a few hundred observations is numerically of low rank, and the
@@ -289,7 +319,6 @@ def _cmes(
     y_star = np.asarray(y_star, dtype=float).reshape(-1, 1)
     gam = (y_star - mu[None, :]) / sd[None, :]
     phi = np.exp(-0.5 * gam * gam - _LOG_SQRT_2PI)
-    cdf = ndtr(gam)
     tail = ndtr(-gam)
     constrained = not (g_max is None or mu_g is None or sd_g is None)
     if not constrained:
@@ -297,6 +326,7 @@ def _cmes(
         num = gam * phi
     else:
         assert mu_g is not None and sd_g is not None and g_max is not None
+        cdf = ndtr(gam)
         gc = ((g_max - mu_g) / sd_g)[None, :]
         pc = ndtr(gc)
         phic = np.exp(-0.5 * gc * gc - _LOG_SQRT_2PI)

@@ -1,10 +1,11 @@
 """Bayesian optimisation with crash constraints and an inequality constraint.
 
-Built from scikit-optimize's parts (``skopt.space.Space``, the initial point
-generators of ``skopt.sampler`` and ``skopt.learning.GaussianProcessRegressor``);
-``skopt.Optimizer`` itself can take neither a crashed evaluation nor a
-constraint, and it refits all GP hyperparameters from scratch on every tell
-(about 3 s at 225 observations in 5-D).
+Built from scikit-optimize's space (``skopt.space.Space``) and the initial point generators of
+``skopt.sampler``; the GP is :mod:`nanoauv.tuning.gp` (the model of skopt's
+``GaussianProcessRegressor``, in numpy). ``skopt.Optimizer`` itself can take neither a crashed
+evaluation nor a constraint, and it refits all GP hyperparameters from scratch on every tell
+(``benchmarks/bo_overhead.py`` times one ask+tell of both at 225 observations in 5-D;
+``docs/performance.md`` has the numbers).
 
 Model (inputs scaled to the unit cube):
 
@@ -16,11 +17,11 @@ Model (inputs scaled to the unit cube):
   the worst g. The acquisition thus avoids the crash region without a
   separate classifier.
 * Inequality constraint ``g <= g_max`` by a second, independent GP on g.
-* Acquisition ``"cei"`` (default): constrained expected improvement,
+* Acquisition ``"cei"``: constrained expected improvement,
   ``EI(x) * P(g(x) <= g_max)`` (Gardner et al. 2014), maximised in log space
   (LogEI) so it never becomes numerically flat; while no feasible point is
   known it maximises ``P(g <= g_max)``. ``"cmes"``: constrained max-value
-  entropy search (Perrone et al. 2019), the paper's choice, with samples of
+  entropy search (Perrone et al. 2019), the paper's choice and the default, with samples of
   the feasible minimum ``y*`` drawn from joint posterior samples of f and g on
   a candidate set.
 * Batches (``ask(n)`` with ``n > 1`` or asks before tells): constant liar;
@@ -28,18 +29,23 @@ Model (inputs scaled to the unit cube):
   ``"mean"`` or ``"max"`` of the observed J) and the constraint GP with its
   posterior mean (kriging believer).
 * Acquisition optimisation: a scrambled Sobol candidate set (default 2048
-  points) plus Gaussian perturbations of the best observations, then
-  L-BFGS-B (scipy) polishing of the best few candidates. All randomness is
-  drawn from generators seeded by ``(seed, n_told, n_pending)``.
-* Overhead: GP hyperparameters are optimised (marginal likelihood, L-BFGS-B)
-  only at checkpoints (every ``hyper_every`` = 5 tells while the data set is
-  small, then every ~7 % growth: every 15 tells at 225 observations), each
-  from two starts, the previous checkpoint's values (warm start) and the
-  defaults, at most ``hyper_maxiter`` iterations each (restarts and full
-  convergence only at the first checkpoint); between
-  checkpoints the GP is refitted with fixed hyperparameters (one Cholesky).
-  The checkpoint chain is a pure function of the told history, so a replayed
-  history yields exactly the same hyperparameters and proposals.
+  points) plus Gaussian perturbations of the best observations, scored in
+  one vectorised pass, then L-BFGS-B (scipy) polishing of the best few
+  candidates with the analytic gradient of the acquisition
+  (:meth:`~nanoauv.tuning.acquisition.Posterior.predict_grad`). All randomness
+  is drawn from generators seeded by ``(seed, n_told, n_pending)``.
+* Hyperparameters: optimised (marginal likelihood, L-BFGS-B with its analytic
+  gradient) only at checkpoints of the told count (every ``hyper_every`` = 5
+  tells while the data set is small, then every ~7 % growth: every 15 tells at
+  225 observations). Every third checkpoint is an *anchor*: a cold fit from
+  the default hyperparameters to convergence (the first checkpoint also from
+  ``n_restarts`` random starts); the checkpoints between are warm-started from
+  the one before, at most ``hyper_maxiter`` iterations. Between checkpoints
+  the GP is refitted with fixed hyperparameters (one Cholesky). The
+  hyperparameters at a checkpoint are thus a pure function of the told
+  history, so a replayed history yields exactly the same hyperparameters and
+  proposals, and a resumed study recomputes at most three fits (the last
+  anchor and the checkpoints after it), not the whole chain.
 
 Initial design: ``n_initial`` points (default ``2 * d + 1``, i.e. 11 in 5-D)
 from ``skopt.sampler.Sobol`` (``initial_design="sobol"``), ``Lhs`` (maximin)
@@ -86,8 +92,9 @@ _ANCHOR_EVERY = 3
 #: Relative tolerance on the acquisition value that ends a polishing run (scipy's default 2.2e-9
 #: cost 40-70 % more evaluations for gains below 1e-6 of the value).
 _POLISH_FTOL = 1e-6
-#: L-BFGS-B iteration cap of a cold hyperparameter fit (in effect: to convergence).
-_COLD_MAXITER = 15000
+#: L-BFGS-B iteration cap of a cold hyperparameter fit: in effect to convergence (the fits seen
+#: take 10-70 iterations); the cap bounds what a pathological marginal likelihood can cost.
+_COLD_MAXITER = 200
 
 #: An acquisition function: ``acq(U, grad)`` gives one value per row of a matrix of unit-cube
 #: points (larger is better) and, with ``grad``, their gradients (same shape as ``U``), else None.
@@ -243,6 +250,7 @@ class BayesianOptimizer(Optimizer):
         self.space = Space([Real(float(lo), float(hi)) for lo, hi in self.bounds])
         self._design = self._make_design()
         self._theta_cache: dict[tuple[str, int], FloatArray | None] = {}
+        self._scratch: dict[str, FloatArray] = {}
 
     def config(self) -> dict[str, Any]:
         cfg = super().config()
@@ -284,12 +292,23 @@ class BayesianOptimizer(Optimizer):
         return np.clip(X, self.bounds[:, 0], self.bounds[:, 1])
 
     # ------------------------------------------------------------------ GP
-    def _fit(self, U: FloatArray, y: FloatArray, theta: FloatArray | None) -> Posterior:
+    def _fit(self, U: FloatArray, y: FloatArray, theta: FloatArray | None, scratch: str | None = None) -> Posterior:
         """The posterior of a GP with hyperparameters ``theta`` on (U, y); without ``theta``
-        (fewer than two observations at the last checkpoint) they are fitted from the defaults."""
+        (fewer than two observations at the last checkpoint) they are fitted from the defaults.
+
+        ``scratch`` names a work buffer kept across proposals for the posterior's candidate-set
+        matrices (:class:`~nanoauv.tuning.acquisition.Posterior`): allocating them afresh every
+        time cost 3-8 ms of page faults per proposal.
+        """
         if theta is None:
             theta = fit_hyperparameters(U, normalise(y)[0], [default_theta(self.dim)], _COLD_MAXITER)[0]
-        return Posterior(GaussianProcess(U, y, theta))
+        buf = None
+        if scratch is not None:
+            size = (self.n_candidates + self.n_local) * len(U)
+            buf = self._scratch.get(scratch)
+            if buf is None or buf.size < size:
+                buf = self._scratch[scratch] = np.empty(size + size // 4)
+        return Posterior(GaussianProcess(U, y, theta), buf)
 
     def _training(self, m: int) -> _Training | None:
         """Training data from the first m told evaluations (virtual data for crashes)."""
@@ -400,14 +419,14 @@ class BayesianOptimizer(Optimizer):
             if len(P):
                 lie_g = self._fit(U, yg, thg).predict(P)[0]
                 yg = np.concatenate([yg, lie_g])
-            post_g = self._fit(np.vstack([U, P]), yg, thg)
+            post_g = self._fit(np.vstack([U, P]), yg, thg, "g")
 
         if len(P):
             finite = yJ[data["ok"]]
             liar_value: dict[str, Callable[[FloatArray], Any]] = {"min": np.min, "mean": np.mean, "max": np.max}
             lie = liar_value[self.liar](finite)
             yJ = np.concatenate([yJ, np.full(len(P), lie)])
-        post_J = self._fit(np.vstack([U, P]), yJ, thJ)
+        post_J = self._fit(np.vstack([U, P]), yJ, thJ, "J")
 
         feas = data["feasible"]
         best = float(np.min(data["yJ"][feas])) if feas.any() else None

@@ -72,9 +72,10 @@ def rbf_factors(S: FloatArray, log_c: float) -> tuple[FloatArray, FloatArray]:
     return np.hstack([S, (log_c - half)[:, None], ones]), np.hstack([S, ones, -half[:, None]])
 
 
-def rbf(left: FloatArray, right: FloatArray, log_c: float) -> FloatArray:
-    """The kernel ``c exp(-D / 2)`` between the rows behind ``left`` and ``right`` (:func:`rbf_factors`)."""
-    E = left @ right.T
+def rbf(left: FloatArray, right: FloatArray, log_c: float, out: FloatArray | None = None) -> FloatArray:
+    """The kernel ``c exp(-D / 2)`` between the rows behind ``left`` and ``right`` (:func:`rbf_factors`),
+    into ``out`` (C-contiguous, ``(len(left), len(right))``) if given."""
+    E = np.matmul(left, right.T, out=out)
     # D >= 0; below exp(-200) (< 1e-86 c) the kernel is set to c 1e-87: exp of a number below
     # -708 takes numpy's slow underflow path, four times the cost of the whole product
     np.clip(E, _LOG_KERNEL_FLOOR + log_c, log_c, out=E)
