@@ -185,7 +185,7 @@ class Posterior:
         # pivoted Cholesky P^T cov P = L L^T, stopped where the remaining variances fall below
         # 1e-9 c (the jitter a plain Cholesky would need): the posterior covariance of 512
         # candidates given a few hundred observations is numerically of low rank, and the
-        # factorisation ends after the first ~100-300 pivots
+        # factorisation ends early (after 120-500 of 512 pivots in the runs seen)
         L, piv, rank, info = lapack.dpstrf(cov, tol=1e-9 * self.c, lower=1, overwrite_a=1)
         z = rng.standard_normal((m, n_samples))
         if info < 0:  # pragma: no cover - an argument error, not rank deficiency
