@@ -91,7 +91,35 @@ pub struct Projection {
     pub path_angle: f64,
 }
 
+/// A pose on a segment with the sine and cosine of its heading, as [`advance_sc`] gives them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PoseSc {
+    pose: Pose2,
+    sin: f64,
+    cos: f64,
+}
+
+/// A candidate closest point of one segment: arc length `s`, squared distance `d2`, the segment
+/// `seg` it was evaluated on and the pose there.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    s: f64,
+    d2: f64,
+    seg: usize,
+    at: PoseSc,
+}
+
+/// Margin [m^2] by which a segment's lower bound on the squared distance must exceed a found
+/// candidate for [`DubinsPath::project`] to skip the segment (far above the 1e-12 tie tolerance
+/// of the comparisons, so a skipped segment could neither win nor tie).
+const PRUNE_D2: f64 = 1e-9;
+
 /// A Dubins path: three segments of curvature `sign_i / R` and length `len_i`.
+///
+/// Besides the segments it caches what every projection would otherwise recompute (the same
+/// operations on the same values, so the results are bitwise those of the direct evaluation):
+/// the sine and cosine of each segment's start heading, each segment's end pose, and each arc's
+/// centre.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DubinsPath {
     start: Pose2,
@@ -107,6 +135,14 @@ pub struct DubinsPath {
     /// Arc length at the start of each segment.
     seg_s0: [f64; 3],
     length: f64,
+    /// sin and cos of the start heading of each segment.
+    seg_sc: [(f64, f64); 3],
+    /// Offset `(s0 + len) - s0` of each segment's end from its start (as a window end at the
+    /// segment's end gives it) and the pose there.
+    seg_end_ds: [f64; 3],
+    seg_end: [PoseSc; 3],
+    /// Centre (n, e) of each arc segment (unused for a straight segment).
+    seg_centre: [(f64, f64); 3],
 }
 
 #[inline]
@@ -189,13 +225,32 @@ fn word_params(word: DubinsWord, d: f64, a: f64, b: f64) -> Option<[f64; 3]> {
 /// Propagate a pose along a constant-curvature segment of length `s` (exact; NED).
 #[inline]
 fn advance(p: &Pose2, kappa: f64, s: f64) -> Pose2 {
-    let (s0, c0) = p.psi.sin_cos();
+    advance_sc(p, p.psi.sin_cos(), kappa, s).pose
+}
+
+/// [`advance`] with `sc0 = p.psi.sin_cos()` given, also returning the sine and cosine of the
+/// end heading (`psi.sin_cos()` of the returned pose).
+#[inline]
+fn advance_sc(p: &Pose2, sc0: (f64, f64), kappa: f64, s: f64) -> PoseSc {
+    let (s0, c0) = sc0;
     if kappa == 0.0 {
-        Pose2::new(p.n + c0 * s, p.e + s0 * s, p.psi)
+        PoseSc {
+            pose: Pose2::new(p.n + c0 * s, p.e + s0 * s, p.psi),
+            sin: s0,
+            cos: c0,
+        }
     } else {
         let psi = p.psi + kappa * s;
-        let (s1, c1) = psi.sin_cos();
-        Pose2::new(p.n + (s1 - s0) / kappa, p.e - (c1 - c0) / kappa, psi)
+        let (s1, c1) = if psi.to_bits() == p.psi.to_bits() {
+            sc0
+        } else {
+            psi.sin_cos()
+        };
+        PoseSc {
+            pose: Pose2::new(p.n + (s1 - s0) / kappa, p.e - (c1 - c0) / kappa, psi),
+            sin: s1,
+            cos: c1,
+        }
     }
 }
 
@@ -271,6 +326,20 @@ impl DubinsPath {
         if !s.is_finite() {
             return None;
         }
+        let seg_sc = seg_start.map(|p| p.psi.sin_cos());
+        let seg_end_ds: [f64; 3] = std::array::from_fn(|i| (seg_s0[i] + seg_len[i]) - seg_s0[i]);
+        let seg_end =
+            std::array::from_fn(|i| advance_sc(&seg_start[i], seg_sc[i], kappa[i], seg_end_ds[i]));
+        let seg_centre = std::array::from_fn(|i| {
+            if kappa[i] == 0.0 {
+                return (0.0, 0.0);
+            }
+            // Centre: to starboard for k > 0, to port for k < 0; right normal = (-sin, cos).
+            let (sp, cp) = seg_sc[i];
+            let r = 1.0 / kappa[i].abs();
+            let sg = kappa[i].signum();
+            (seg_start[i].n - sg * r * sp, seg_start[i].e + sg * r * cp)
+        });
         Some(DubinsPath {
             start,
             goal,
@@ -281,6 +350,10 @@ impl DubinsPath {
             seg_start,
             seg_s0,
             length: s,
+            seg_sc,
+            seg_end_ds,
+            seg_end,
+            seg_centre,
         })
     }
 
@@ -320,11 +393,27 @@ impl DubinsPath {
         }
     }
 
-    /// Pose at arc length `s` (clamped to `[0, length]`); heading is not wrapped (continuous).
-    pub fn pose_at(&self, s: f64) -> Pose2 {
+    /// The pose `ds` along segment `i` from its start (`advance` from the segment's start pose,
+    /// with the cached sine and cosine and end pose).
+    #[inline]
+    fn pose_on(&self, i: usize, ds: f64) -> PoseSc {
+        if ds.to_bits() == self.seg_end_ds[i].to_bits() {
+            return self.seg_end[i];
+        }
+        advance_sc(&self.seg_start[i], self.seg_sc[i], self.kappa[i], ds)
+    }
+
+    /// [`DubinsPath::pose_at`] with the sine and cosine of the heading.
+    #[inline]
+    fn pose_sc_at(&self, s: f64) -> PoseSc {
         let s = s.clamp(0.0, self.length);
         let i = self.segment_of(s);
-        advance(&self.seg_start[i], self.kappa[i], s - self.seg_s0[i])
+        self.pose_on(i, s - self.seg_s0[i])
+    }
+
+    /// Pose at arc length `s` (clamped to `[0, length]`); heading is not wrapped (continuous).
+    pub fn pose_at(&self, s: f64) -> Pose2 {
+        self.pose_sc_at(s).pose
     }
 
     /// Curvature at arc length `s` [1/m] (+ = starboard turn, NED heading rate per metre).
@@ -333,7 +422,7 @@ impl DubinsPath {
     }
 
     /// Closest point on segment `i`, restricted to the arc-length window `[lo, hi]`:
-    /// returns (s, squared distance), or None if the window misses the segment.
+    /// the candidate with its squared distance, or None if the window misses the segment.
     fn closest_on_segment(
         &self,
         i: usize,
@@ -342,7 +431,7 @@ impl DubinsPath {
         lo: f64,
         hi: f64,
         hint: f64,
-    ) -> Option<(f64, f64)> {
+    ) -> Option<Candidate> {
         let a = self.seg_s0[i].max(lo);
         let b = (self.seg_s0[i] + self.seg_len[i]).min(hi);
         if a > b {
@@ -351,32 +440,29 @@ impl DubinsPath {
         let p0 = &self.seg_start[i];
         let k = self.kappa[i];
         let s0 = self.seg_s0[i];
-        let d2 = |s: f64| {
-            let p = advance(p0, k, s - s0);
-            (p.n - n).powi(2) + (p.e - e).powi(2)
+        let candidate = |s: f64| {
+            let at = self.pose_on(i, s - s0);
+            let d2 = (at.pose.n - n).powi(2) + (at.pose.e - e).powi(2);
+            Candidate { s, d2, seg: i, at }
         };
-        let mut best = (a, d2(a));
-        let consider = |s: f64, best: &mut (f64, f64)| {
-            let d = d2(s);
-            if d < best.1 - 1e-12
-                || (d <= best.1 + 1e-12 && (s - hint).abs() < (best.0 - hint).abs())
+        let mut best = candidate(a);
+        let consider = |c: Candidate, best: &mut Candidate| {
+            if c.d2 < best.d2 - 1e-12
+                || (c.d2 <= best.d2 + 1e-12 && (c.s - hint).abs() < (best.s - hint).abs())
             {
-                *best = (s, d);
+                *best = c;
             }
         };
-        consider(b, &mut best);
+        consider(candidate(b), &mut best);
+        let (sp, cp) = self.seg_sc[i];
         if k == 0.0 {
-            let (sp, cp) = p0.psi.sin_cos();
             let t = (n - p0.n) * cp + (e - p0.e) * sp;
             let s = (s0 + t).clamp(a, b);
-            consider(s, &mut best);
+            consider(candidate(s), &mut best);
         } else {
             let r = 1.0 / k.abs();
-            let (sp, cp) = p0.psi.sin_cos();
-            // Centre: to starboard for k > 0, to port for k < 0; right normal = (-sin, cos).
             let sg = k.signum();
-            let cn = p0.n - sg * r * sp;
-            let ce = p0.e + sg * r * cp;
+            let (cn, ce) = self.seg_centre[i];
             let wn = n - cn;
             let we = e - ce;
             if wn * wn + we * we > 1e-18 {
@@ -400,7 +486,7 @@ impl DubinsPath {
                 let mut c = s;
                 while c >= a - 1e-12 {
                     if c <= b {
-                        consider(c.clamp(a, b), &mut best);
+                        consider(candidate(c.clamp(a, b)), &mut best);
                     }
                     c -= period;
                 }
@@ -409,9 +495,28 @@ impl DubinsPath {
         Some(best)
     }
 
-    fn projection_at(&self, n: f64, e: f64, s: f64) -> Projection {
-        let p = self.pose_at(s);
-        let (sp, cp) = p.psi.sin_cos();
+    /// Whether every point of segment `i` is certainly farther from (n, e) than `d2_bound`
+    /// (squared): the distance to the segment's line or circle, less a margin far above the
+    /// rounding of the evaluated points, still exceeds it. False for non-finite input.
+    #[inline]
+    fn certainly_farther(&self, i: usize, n: f64, e: f64, d2_bound: f64) -> bool {
+        let p0 = &self.seg_start[i];
+        let dist = if self.kappa[i] == 0.0 {
+            let (sp, cp) = self.seg_sc[i];
+            (-(n - p0.n) * sp + (e - p0.e) * cp).abs()
+        } else {
+            let (cn, ce) = self.seg_centre[i];
+            let (wn, we) = (n - cn, e - ce);
+            ((wn * wn + we * we).sqrt() - 1.0 / self.kappa[i].abs()).abs()
+        };
+        let margin = 1e-6 + 1e-9 * (n.abs() + e.abs() + p0.n.abs() + p0.e.abs() + self.radius);
+        let lb = dist - margin;
+        lb > 0.0 && lb * lb > d2_bound
+    }
+
+    fn projection_at(&self, n: f64, e: f64, s: f64, at: &PoseSc) -> Projection {
+        let p = &at.pose;
+        let (sp, cp) = (at.sin, at.cos);
         let cross = -(n - p.n) * sp + (e - p.e) * cp;
         Projection {
             s,
@@ -424,6 +529,12 @@ impl DubinsPath {
     /// `[s_hint - pi R / 2, s_hint + pi R / 2]` (analytic per segment, O(1), continuous while the
     /// point moves less than the window per call). Cross-track `+` = right of the path.
     pub fn project(&self, n: f64, e: f64, s_hint: f64) -> Projection {
+        self.project_pose(n, e, s_hint).0
+    }
+
+    /// [`DubinsPath::project`] and the path pose at the projection ([`DubinsPath::pose_at`] of
+    /// its `s`).
+    pub(crate) fn project_pose(&self, n: f64, e: f64, s_hint: f64) -> (Projection, Pose2) {
         let w = 0.5 * PI * self.radius;
         let hint = if s_hint.is_finite() {
             s_hint.clamp(0.0, self.length)
@@ -435,6 +546,11 @@ impl DubinsPath {
 
     /// Global projection (closest point over the whole path, ties broken towards `s_hint`).
     pub fn project_global(&self, n: f64, e: f64, s_hint: f64) -> Projection {
+        self.project_global_pose(n, e, s_hint).0
+    }
+
+    /// [`DubinsPath::project_global`] and the path pose at the projection.
+    pub(crate) fn project_global_pose(&self, n: f64, e: f64, s_hint: f64) -> (Projection, Pose2) {
         let hint = if s_hint.is_finite() {
             s_hint.clamp(0.0, self.length)
         } else {
@@ -443,17 +559,32 @@ impl DubinsPath {
         self.project_window(n, e, hint, f64::NEG_INFINITY, f64::INFINITY)
     }
 
-    fn project_window(&self, n: f64, e: f64, hint: f64, lo: f64, hi: f64) -> Projection {
+    /// The closest point of the segments in the window `[lo, hi]`, ties (within 1e-12 m^2)
+    /// broken towards `hint`, taken over the segments in order. The hint's segment is evaluated
+    /// first; a segment whose line or circle is certainly farther than that candidate
+    /// ([`DubinsPath::certainly_farther`], by more than [`PRUNE_D2`]) can neither win nor tie
+    /// in that comparison and is skipped, which leaves the result bitwise unchanged.
+    fn project_window(&self, n: f64, e: f64, hint: f64, lo: f64, hi: f64) -> (Projection, Pose2) {
         let lo = lo.max(0.0);
         let hi = hi.min(self.length);
-        let mut best: Option<(f64, f64)> = None;
+        let h = self.segment_of(hint);
+        let first = self.closest_on_segment(h, n, e, lo, hi, hint);
+        let bound = first.map(|c| c.d2 + PRUNE_D2);
+        let mut best: Option<Candidate> = None;
         for i in 0..3 {
-            if let Some(c) = self.closest_on_segment(i, n, e, lo, hi, hint) {
+            let cand = if i == h {
+                first
+            } else if bound.is_some_and(|u| self.certainly_farther(i, n, e, u)) {
+                continue;
+            } else {
+                self.closest_on_segment(i, n, e, lo, hi, hint)
+            };
+            if let Some(c) = cand {
                 let better = match best {
                     None => true,
                     Some(b) => {
-                        c.1 < b.1 - 1e-12
-                            || (c.1 <= b.1 + 1e-12 && (c.0 - hint).abs() < (b.0 - hint).abs())
+                        c.d2 < b.d2 - 1e-12
+                            || (c.d2 <= b.d2 + 1e-12 && (c.s - hint).abs() < (b.s - hint).abs())
                     }
                 };
                 if better {
@@ -461,8 +592,16 @@ impl DubinsPath {
                 }
             }
         }
-        let s = best.map_or(hint, |b| b.0);
-        self.projection_at(n, e, s)
+        let s = best.map_or(hint, |b| b.s);
+        // The pose at s as `pose_at` evaluates it: the candidate's when it was evaluated on the
+        // segment `pose_at` picks.
+        let sc = s.clamp(0.0, self.length);
+        let j = self.segment_of(sc);
+        let at = match best {
+            Some(b) if b.seg == j && b.s.to_bits() == sc.to_bits() => b.at,
+            _ => self.pose_on(j, sc - self.seg_s0[j]),
+        };
+        (self.projection_at(n, e, s, &at), at.pose)
     }
 
     /// [`DubinsPath::sample`] with `step` checked (finite and > 0 m; the error names `step`).
@@ -652,6 +791,136 @@ mod tests {
                 prop_assert!((pr.s - hint).abs() < 0.5, "jump {} -> {}", hint, pr.s);
                 hint = pr.s;
                 s += 0.05;
+            }
+        }
+    }
+
+    /// The projection as it was before the caches and the pruning: every segment evaluated
+    /// with fresh trigonometry (`advance`), then `pose_at` of the result.
+    fn direct_projection(
+        p: &DubinsPath,
+        n: f64,
+        e: f64,
+        hint: f64,
+        lo: f64,
+        hi: f64,
+    ) -> Projection {
+        let (lo, hi) = (lo.max(0.0), hi.min(p.length));
+        let closest = |i: usize| -> Option<(f64, f64)> {
+            let a = p.seg_s0[i].max(lo);
+            let b = (p.seg_s0[i] + p.seg_len[i]).min(hi);
+            if a > b {
+                return None;
+            }
+            let (p0, k, s0) = (&p.seg_start[i], p.kappa[i], p.seg_s0[i]);
+            let d2 = |s: f64| {
+                let q = advance(p0, k, s - s0);
+                (q.n - n).powi(2) + (q.e - e).powi(2)
+            };
+            let mut best = (a, d2(a));
+            let consider = |s: f64, best: &mut (f64, f64)| {
+                let d = d2(s);
+                if d < best.1 - 1e-12
+                    || (d <= best.1 + 1e-12 && (s - hint).abs() < (best.0 - hint).abs())
+                {
+                    *best = (s, d);
+                }
+            };
+            consider(b, &mut best);
+            let (sp, cp) = p0.psi.sin_cos();
+            if k == 0.0 {
+                let t = (n - p0.n) * cp + (e - p0.e) * sp;
+                consider((s0 + t).clamp(a, b), &mut best);
+            } else {
+                let (r, sg) = (1.0 / k.abs(), k.signum());
+                let (wn, we) = (n - (p0.n - sg * r * sp), e - (p0.e + sg * r * cp));
+                if wn * wn + we * we > 1e-18 {
+                    let psi = if sg > 0.0 {
+                        wn.atan2(-we)
+                    } else {
+                        (-wn).atan2(we)
+                    };
+                    let mut s = s0 + (sg * (psi - p0.psi)).rem_euclid(TAU) * r;
+                    let period = TAU * r;
+                    while s > b {
+                        s -= period;
+                    }
+                    while s + period <= b {
+                        s += period;
+                    }
+                    let mut c = s;
+                    while c >= a - 1e-12 {
+                        if c <= b {
+                            consider(c.clamp(a, b), &mut best);
+                        }
+                        c -= period;
+                    }
+                }
+            }
+            Some(best)
+        };
+        let mut best: Option<(f64, f64)> = None;
+        for i in 0..3 {
+            if let Some(c) = closest(i) {
+                let better = best.is_none_or(|b| {
+                    c.1 < b.1 - 1e-12
+                        || (c.1 <= b.1 + 1e-12 && (c.0 - hint).abs() < (b.0 - hint).abs())
+                });
+                if better {
+                    best = Some(c);
+                }
+            }
+        }
+        let s = best.map_or(hint, |b| b.0);
+        let q = {
+            let sc = s.clamp(0.0, p.length);
+            let i = p.segment_of(sc);
+            advance(&p.seg_start[i], p.kappa[i], sc - p.seg_s0[i])
+        };
+        let (sp, cp) = q.psi.sin_cos();
+        Projection {
+            s,
+            cross_track: -(n - q.n) * sp + (e - q.e) * cp,
+            path_angle: wrap_pi(q.psi),
+        }
+    }
+
+    fn same_bits(a: &Projection, b: &Projection) -> bool {
+        a.s.to_bits() == b.s.to_bits()
+            && a.cross_track.to_bits() == b.cross_track.to_bits()
+            && a.path_angle.to_bits() == b.path_angle.to_bits()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(300))]
+
+        /// The cached, pruned projection is bitwise the direct one, at points near the path
+        /// (where segments compete) and far from it, with hints anywhere along it, including the
+        /// segment ends; `pose_at` agrees with `advance` from the segment start.
+        #[test]
+        fn cached_projection_is_the_direct_projection_bitwise(
+            a in pose_strategy(), b in pose_strategy(), r in 0.5f64..10.0,
+            fracs in proptest::collection::vec((0.0f64..1.0, -3.0f64..3.0, -1.2f64..1.2), 8),
+        ) {
+            let p = DubinsPath::shortest(a, b, r).unwrap();
+            let ends = [p.seg_s0[1], p.seg_s0[2], p.length, 0.0];
+            for (k, (fs, off, fh)) in fracs.iter().enumerate() {
+                let q = p.pose_at(fs * p.length);
+                let (n, e) = (q.n - off * r * q.psi.sin(), q.e + off * r * q.psi.cos());
+                let hint = if k < 4 { ends[k] } else { (fs + 0.3 * fh) * p.length };
+                let w = 0.5 * PI * r;
+                let h = hint.clamp(0.0, p.length);
+                let (loc, pl) = p.project_pose(n, e, hint);
+                prop_assert!(same_bits(&loc, &direct_projection(&p, n, e, h, h - w, h + w)));
+                prop_assert_eq!(pl, p.pose_at(loc.s));
+                let (glo, pg) = p.project_global_pose(n, e, hint);
+                let direct = direct_projection(&p, n, e, h, f64::NEG_INFINITY, f64::INFINITY);
+                prop_assert!(same_bits(&glo, &direct), "{glo:?} vs {direct:?}");
+                prop_assert_eq!(pg, p.pose_at(glo.s));
+                let sc = (fs * 1.2 - 0.1) * p.length;
+                let sc_c = sc.clamp(0.0, p.length);
+                let i = p.segment_of(sc_c);
+                prop_assert_eq!(p.pose_at(sc), advance(&p.seg_start[i], p.kappa[i], sc_c - p.seg_s0[i]));
             }
         }
     }

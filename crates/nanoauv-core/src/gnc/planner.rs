@@ -251,8 +251,10 @@ impl WaypointPlanner {
         Ok(())
     }
 
-    fn reference(&self, leg: &Leg, pr: &Projection, pos_n: &Vec3) -> PathReference {
-        let p = leg.path.pose_at(pr.s);
+    /// The reference at the projection `pr` onto the current leg whose path pose
+    /// (`pose_at(pr.s)`) is `p`.
+    fn reference(&self, pr: &Projection, p: &Pose2, pos_n: &Vec3) -> PathReference {
+        let leg = self.leg.as_ref().expect("a leg is planned");
         let d_ref = leg.depth_at(pr.s);
         PathReference {
             pos_n: Vec3::new(p.n, p.e, d_ref),
@@ -323,17 +325,18 @@ impl WaypointPlanner {
             self.plan(est_pos_n, est_psi)?;
         }
         loop {
-            let leg = self.leg.expect("planned above");
-            let pr = leg.path.project(est_pos_n.x, est_pos_n.y, self.s);
+            let path = &self.leg.as_ref().expect("planned above").path;
+            let (pr, p) = path.project_pose(est_pos_n.x, est_pos_n.y, self.s);
+            let length = path.length();
             self.s = pr.s;
-            if self.finished || pr.s < leg.path.length() - END_TOL {
-                return Ok(self.reference(&leg, &pr, est_pos_n));
+            if self.finished || pr.s < length - END_TOL {
+                return Ok(self.reference(&pr, &p, est_pos_n));
             }
             // End of the current path reached.
             if self.leg_index + 1 >= self.waypoints.len() {
                 self.finished = true;
                 self.leg_index = self.waypoints.len();
-                return Ok(self.reference(&leg, &pr, est_pos_n));
+                return Ok(self.reference(&pr, &p, est_pos_n));
             }
             self.leg_index += 1;
             self.plan(est_pos_n, est_psi)?;
@@ -362,9 +365,10 @@ impl WaypointPlanner {
         match &self.leg {
             None => (0.0, *true_pos_n, 0.0),
             Some(leg) => {
-                let pr = leg.path.project_global(true_pos_n.x, true_pos_n.y, *s_hint);
+                let (pr, p) = leg
+                    .path
+                    .project_global_pose(true_pos_n.x, true_pos_n.y, *s_hint);
                 *s_hint = pr.s;
-                let p = leg.path.pose_at(pr.s);
                 let c = Vec3::new(p.n, p.e, leg.depth_at(pr.s));
                 ((true_pos_n - c).norm(), c, pr.path_angle)
             }
@@ -376,9 +380,9 @@ impl WaypointPlanner {
     /// `update`.
     pub fn reference_for(&self, pos_n: &Vec3, hint: &mut f64) -> Option<PathReference> {
         let leg = self.leg.as_ref()?;
-        let pr = leg.path.project(pos_n.x, pos_n.y, *hint);
+        let (pr, p) = leg.path.project_pose(pos_n.x, pos_n.y, *hint);
         *hint = pr.s;
-        Some(self.reference(leg, &pr, pos_n))
+        Some(self.reference(&pr, &p, pos_n))
     }
 }
 
