@@ -91,14 +91,39 @@ impl Sensors {
     }
 }
 
-/// The estimate's errors against the truth: the true Euler angles, |position error|^2 (m^2)
-/// and the squared wrapped Euler-angle errors (deg^2); zero for truth navigation.
+/// The Euler angles of a step and the estimate's errors against the truth.
+struct StepErrors {
+    /// Euler angles of the truth (rad).
+    true_euler: Vec3,
+    /// Euler angles of the estimate (rad); the truth's for truth navigation.
+    est_euler: Vec3,
+    /// |position error|^2 (m^2).
+    pos_err_sq: f64,
+    /// Squared wrapped Euler-angle errors (deg^2).
+    euler_err_sq_deg: Vec3,
+}
+
+/// The step's Euler angles (each computed once) and the estimate's errors against the truth;
+/// zero errors for truth navigation, whose estimate is the truth.
 #[inline]
-fn estimate_errors(truth_nav: bool, est: &NavEstimate, s: &RigidBodyState) -> (Vec3, f64, Vec3) {
+fn estimate_errors(truth_nav: bool, est: &NavEstimate, s: &RigidBodyState) -> StepErrors {
+    let true_euler = euler_from_quat(&s.q);
     if truth_nav {
-        return (euler_from_quat(&s.q), 0.0, Vec3::zeros());
+        return StepErrors {
+            true_euler,
+            est_euler: true_euler,
+            pos_err_sq: 0.0,
+            euler_err_sq_deg: Vec3::zeros(),
+        };
     }
-    errors_against(est, &s.pos_n, &s.q)
+    let est_euler = euler_from_quat(&est.q);
+    let (pos_err_sq, euler_err_sq_deg) = errors_of(est, &est_euler, &s.pos_n, &true_euler);
+    StepErrors {
+        true_euler,
+        est_euler,
+        pos_err_sq,
+        euler_err_sq_deg,
+    }
 }
 
 /// The true Euler angles of `q_true`, |position error|^2 (m^2) and the squared wrapped
@@ -112,16 +137,25 @@ pub(crate) fn errors_against(
 ) -> (Vec3, f64, Vec3) {
     let true_euler = euler_from_quat(q_true);
     let est_euler = euler_from_quat(&est.q);
+    let (pos_sq, euler_sq) = errors_of(est, &est_euler, pos_true, &true_euler);
+    (true_euler, pos_sq, euler_sq)
+}
+
+/// |position error|^2 (m^2) and the squared wrapped Euler-angle errors (deg^2) of `est`, whose
+/// Euler angles are `est_euler`, against the true position and Euler angles.
+#[inline]
+fn errors_of(
+    est: &NavEstimate,
+    est_euler: &Vec3,
+    pos_true: &Vec3,
+    true_euler: &Vec3,
+) -> (f64, Vec3) {
     let de = Vec3::new(
         wrap_pi(est_euler.x - true_euler.x),
         wrap_pi(est_euler.y - true_euler.y),
         wrap_pi(est_euler.z - true_euler.z),
     ) * (180.0 / std::f64::consts::PI);
-    (
-        true_euler,
-        (est.pos_n - pos_true).norm_squared(),
-        de.component_mul(&de),
-    )
+    ((est.pos_n - pos_true).norm_squared(), de.component_mul(&de))
 }
 
 impl RunState<'_> {
@@ -203,12 +237,13 @@ impl RunState<'_> {
         }
 
         // Metrics of the estimate.
-        let (true_euler, pos_err_sq, euler_err_sq_deg) =
-            estimate_errors(self.nav.is_truth(), &self.est, &self.state);
+        let errors = estimate_errors(self.nav.is_truth(), &self.est, &self.state);
+        let true_euler = errors.true_euler;
 
         // 4. Planning, guidance, control.
-        let (tracking_error, ref_point, ref_psi) = self.control(&true_euler);
-        self.acc.add(tracking_error, pos_err_sq, euler_err_sq_deg);
+        let (tracking_error, ref_point, ref_psi) = self.control(&errors);
+        self.acc
+            .add(tracking_error, errors.pos_err_sq, errors.euler_err_sq_deg);
         self.acc.add_blocks(&block_errors);
 
         // Logging.
@@ -323,19 +358,19 @@ impl RunState<'_> {
     /// closed loop, the truth in open loop), the feed-forward of buoyancy engine and movable
     /// mass, and the actuator step. Returns the tracking error (distance of the truth from the
     /// planned path) and the reference point and heading of the step (the truth itself without
-    /// a planner).
-    fn control(&mut self, true_euler: &Vec3) -> (f64, Vec3, f64) {
+    /// a planner). `errors` has the step's Euler angles of the truth and of the estimate.
+    fn control(&mut self, errors: &StepErrors) -> (f64, Vec3, f64) {
         let cfg = self.cfg();
         let dt = cfg.sim.dt;
         let t = self.t;
         let Some(planner) = self.planner.as_mut() else {
-            return (0.0, self.state.pos_n, true_euler.z);
+            return (0.0, self.state.pos_n, errors.true_euler.z);
         };
-        let ctrl = match self.opts.loop_mode {
-            LoopMode::Closed => self.est,
-            LoopMode::Open => truth_estimate(&self.state),
+        // The controller's solution and its Euler angles (those of `estimate_errors`).
+        let (ctrl, ctrl_euler) = match self.opts.loop_mode {
+            LoopMode::Closed => (self.est, errors.est_euler),
+            LoopMode::Open => (truth_estimate(&self.state), errors.true_euler),
         };
-        let ctrl_euler = euler_from_quat(&ctrl.q);
         let r = planner.update(&ctrl.pos_n, ctrl_euler.z);
         if r.leg != self.last_leg {
             self.last_leg = r.leg;
