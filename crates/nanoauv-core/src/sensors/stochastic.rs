@@ -253,13 +253,40 @@ pub(crate) fn de_rm3100<'de, D: serde::Deserializer<'de>>(
     Ok(p.over(StochasticErrorParams::rm3100()))
 }
 
+/// `x.round()` (to the nearest integer, ties away from zero, the sign of `x` kept on a zero
+/// result), bitwise, without the library call: for `|x| < 2^52` the integer part fits an `i64`
+/// and the fraction `x - trunc(x)` is exact; larger magnitudes (already integers), infinities
+/// and NaN go to `f64::round`.
+#[inline]
+fn round_ties_away(x: f64) -> f64 {
+    const TWO_52: f64 = 4_503_599_627_370_496.0;
+    if x.abs() < TWO_52 {
+        let t = x as i64 as f64;
+        let d = x - t;
+        let r = if d >= 0.5 {
+            t + 1.0
+        } else if d <= -0.5 {
+            t - 1.0
+        } else {
+            t
+        };
+        if r == 0.0 {
+            0.0f64.copysign(x)
+        } else {
+            r
+        }
+    } else {
+        x.round()
+    }
+}
+
 /// Saturate `x` to `[lo, hi]` (if `lo < hi`), then quantise to multiples of `res` (if `res > 0`),
 /// keeping the result inside the limits (steps one quantum inwards if rounding left them).
 #[inline]
 pub(crate) fn saturate_quantise(x: f64, lo: f64, hi: f64, saturate: bool, res: f64) -> f64 {
     let mut y = if saturate { x.clamp(lo, hi) } else { x };
     if res > 0.0 {
-        y = (y / res).round() * res;
+        y = round_ties_away(y / res) * res;
         if saturate {
             if y > hi {
                 y -= res;
@@ -287,10 +314,13 @@ pub struct StochasticError {
     turn_on: Vec3,
     gm: Vec3,
     rrw: Vec3,
-    /// Discretisation cache: last dt, exp(-dt/T_c) and the std of the GM driving sample.
+    /// Discretisation cache: last dt, exp(-dt/T_c), the std of the GM driving sample, the
+    /// white-noise std `N / sqrt(dt)` and the random-walk step std `K sqrt(dt)`.
     cached_dt: f64,
     phi: [f64; 3],
     gm_step_std: [f64; 3],
+    white_std: [f64; 3],
+    rrw_step_std: [f64; 3],
     rng: ChaCha8Rng,
 }
 
@@ -337,6 +367,8 @@ impl StochasticError {
             cached_dt: f64::NAN,
             phi: [0.0; 3],
             gm_step_std: [0.0; 3],
+            white_std: [0.0; 3],
+            rrw_step_std: [0.0; 3],
             rng,
         }
     }
@@ -377,22 +409,24 @@ impl StochasticError {
             };
         }
         if dt != self.cached_dt {
+            let sqrt_dt = dt.sqrt();
             for i in 0..3 {
                 let phi = (-dt / self.t_c[i]).exp();
                 self.phi[i] = phi;
                 self.gm_step_std[i] = self.gm_std[i] * (1.0 - phi * phi).max(0.0).sqrt();
+                self.white_std[i] = self.n[i] / sqrt_dt;
+                self.rrw_step_std[i] = self.k[i] * sqrt_dt;
             }
             self.cached_dt = dt;
         }
-        let sqrt_dt = dt.sqrt();
         let mut white = Vec3::zeros();
         for i in 0..3 {
             let a: f64 = self.rng.sample(StandardNormal);
             let b: f64 = self.rng.sample(StandardNormal);
             let c: f64 = self.rng.sample(StandardNormal);
-            white[i] = self.n[i] / sqrt_dt * a;
+            white[i] = self.white_std[i] * a;
             self.gm[i] = self.phi[i] * self.gm[i] + self.gm_step_std[i] * b;
-            self.rrw[i] += self.k[i] * sqrt_dt * c;
+            self.rrw[i] += self.rrw_step_std[i] * c;
         }
         white + self.bias()
     }
@@ -410,7 +444,57 @@ impl StochasticError {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
     use rand::SeedableRng;
+
+    proptest! {
+        /// The inline rounding is `f64::round` bitwise: any bit pattern, and values near
+        /// half-integers and integers of every magnitude up to past 2^53.
+        #[test]
+        fn round_ties_away_is_f64_round_bitwise(bits in any::<u64>(), m in -60i32..60, k in any::<i32>()) {
+            let x = f64::from_bits(bits);
+            prop_assert_eq!(round_ties_away(x).to_bits(), x.round().to_bits(), "{}", x);
+            let base = (k as f64) * 2f64.powi(m.min(30));
+            for y in [base, base + 0.5, base - 0.5, base + 0.25, -base - 0.5] {
+                for z in [y, f64::from_bits(y.to_bits().wrapping_add(1)), f64::from_bits(y.to_bits().wrapping_sub(1))] {
+                    prop_assert_eq!(round_ties_away(z).to_bits(), z.round().to_bits(), "{}", z);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn round_ties_away_edge_cases() {
+        let two52 = 4_503_599_627_370_496.0f64;
+        for x in [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            0.49999999999999994,
+            -0.49999999999999994,
+            1.5,
+            -1.5,
+            2.5,
+            -2.5,
+            -0.3,
+            0.3,
+            two52 - 0.5,
+            -(two52 - 0.5),
+            two52,
+            -two52,
+            two52 + 1.0,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+        ] {
+            assert_eq!(round_ties_away(x).to_bits(), x.round().to_bits(), "{x}");
+        }
+    }
 
     fn only_gm(t_c: f64, b: f64) -> StochasticErrorParams {
         StochasticErrorParams {
