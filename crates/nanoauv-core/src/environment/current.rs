@@ -95,6 +95,11 @@ pub struct WaterCurrent {
     enabled: bool,
     v: Vec3,
     last_rate: Vec3,
+    /// Discretisation cache: the last dt, `phi = exp(-mu dt)` and the driving-noise scale
+    /// `sqrt((1 - phi^2) / (2 mu))` for it.
+    cached_dt: f64,
+    phi: f64,
+    q: f64,
     rng: ChaCha8Rng,
 }
 
@@ -139,6 +144,9 @@ impl WaterCurrent {
             enabled,
             v,
             last_rate: Vec3::zeros(),
+            cached_dt: f64::NAN,
+            phi: 0.0,
+            q: 0.0,
             rng,
         }
     }
@@ -148,8 +156,13 @@ impl WaterCurrent {
         if !self.enabled || !dt.is_finite() || dt <= 0.0 {
             return;
         }
-        let phi = (-self.mu * dt).exp();
-        let q = ((1.0 - phi * phi) / (2.0 * self.mu)).sqrt();
+        if dt != self.cached_dt {
+            let phi = (-self.mu * dt).exp();
+            self.phi = phi;
+            self.q = ((1.0 - phi * phi) / (2.0 * self.mu)).sqrt();
+            self.cached_dt = dt;
+        }
+        let (phi, q) = (self.phi, self.q);
         let old = self.v;
         for i in 0..3 {
             let n: f64 = self.rng.sample(StandardNormal);

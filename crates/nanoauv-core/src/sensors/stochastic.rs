@@ -261,20 +261,13 @@ pub(crate) fn de_rm3100<'de, D: serde::Deserializer<'de>>(
 fn round_ties_away(x: f64) -> f64 {
     const TWO_52: f64 = 4_503_599_627_370_496.0;
     if x.abs() < TWO_52 {
+        // Branch-free (the rounding direction of noisy samples is unpredictable): the
+        // truncation moved one step away from zero when the fraction is at least 1/2, then the
+        // sign of x (only a zero result can have lost it).
         let t = x as i64 as f64;
         let d = x - t;
-        let r = if d >= 0.5 {
-            t + 1.0
-        } else if d <= -0.5 {
-            t - 1.0
-        } else {
-            t
-        };
-        if r == 0.0 {
-            0.0f64.copysign(x)
-        } else {
-            r
-        }
+        let step = (d >= 0.5) as i64 - (d <= -0.5) as i64;
+        (t + step as f64).copysign(x)
     } else {
         x.round()
     }

@@ -314,10 +314,25 @@ impl Hydrodynamics {
         current_n: &Vec3,
         current_dot_n: &Vec3,
     ) -> Vec6 {
+        self.nu_dot_trimmed(nu, q, tau, &self.trim_terms(trim), current_n, current_dot_n)
+    }
+
+    /// [`Hydrodynamics::nu_dot`] with the trim's constants given ([`Hydrodynamics::trim_terms`]),
+    /// for a trim held over several evaluations (the RK4 stages): the same operations.
+    #[inline]
+    fn nu_dot_trimmed(
+        &self,
+        nu: &Vec6,
+        q: &Quat,
+        tau: &Vec6,
+        tt: &TrimTerms,
+        current_n: &Vec3,
+        current_dot_n: &Vec3,
+    ) -> Vec6 {
         let vc_b = q.inverse_transform_vector(current_n);
         let vcd_b = q.inverse_transform_vector(current_dot_n);
         let k_b = q.inverse_transform_vector(&Vec3::z());
-        self.nu_dot_body(nu, &k_b, tau, &self.trim_terms(trim), &vc_b, &vcd_b)
+        self.nu_dot_body(nu, &k_b, tau, tt, &vc_b, &vcd_b)
     }
 
     /// [`Hydrodynamics::nu_dot`] with the rotation given as the matrix `r_bn = C_b^n` (body to
@@ -445,7 +460,7 @@ fn derivative(
     q_raw: &Quaternion<f64>,
     nu: &Vec6,
     tau: &Vec6,
-    trim: &Trim,
+    tt: &TrimTerms,
     current_n: &Vec3,
     current_dot_n: &Vec3,
 ) -> (Vec3, Quaternion<f64>, Vec6) {
@@ -453,7 +468,7 @@ fn derivative(
     let v = Vec3::new(nu[0], nu[1], nu[2]);
     let pos_dot = qu * v;
     let q_dot = q_raw * Quaternion::new(0.0, nu[3], nu[4], nu[5]) * 0.5;
-    let nu_dot = h.nu_dot(nu, &qu, tau, trim, current_n, current_dot_n);
+    let nu_dot = h.nu_dot_trimmed(nu, &qu, tau, tt, current_n, current_dot_n);
     (pos_dot, q_dot, nu_dot)
 }
 
@@ -475,6 +490,9 @@ pub fn step_rk4(
     let half = 0.5 * dt;
     let c_mid = current_n + half * current_dot_n;
     let c_end = current_n + dt * current_dot_n;
+    // The trim is held over the step: its constants once (the same values `nu_dot` computes).
+    let tt = h.trim_terms(trim);
+    let trim = &tt;
     let (p1, q1, n1) = derivative(h, &q0, &s.nu, tau, trim, current_n, current_dot_n);
     let (p2, q2, n2) = derivative(
         h,
