@@ -22,16 +22,47 @@ use crate::sim::options::{Mission, RunOptions};
 use crate::sim::prepared::Prepared;
 use crate::vehicle::{Actuators, Hydrodynamics, Mismatch, RigidBodyState};
 
+/// A sample period of `every` steps: due at the steps `k` with `k mod every = 0` (k = 0, 1,
+/// 2, ...), tracked by a countdown instead of an integer division per step. [`Period::due`] is
+/// asked exactly once per step.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Period {
+    every: u64,
+    left: u64,
+}
+
+impl Period {
+    /// A period of `every >= 1` steps, due at step 0.
+    pub(super) fn new(every: u64) -> Self {
+        debug_assert!(every >= 1);
+        Period { every, left: 0 }
+    }
+
+    /// The period in steps.
+    #[inline]
+    pub(super) fn every(&self) -> u64 {
+        self.every
+    }
+
+    /// Whether the current step is due; advances to the next step.
+    #[inline]
+    pub(super) fn due(&mut self) -> bool {
+        let now = self.left == 0;
+        self.left = if now { self.every - 1 } else { self.left - 1 };
+        now
+    }
+}
+
 /// The sensors of a run, their sample periods in steps and their latest samples.
 pub(super) struct Sensors {
     pub imu: Imu,
     pub mag: Magnetometer,
     pub depth: DepthSensor,
     pub usbl: UsblModel,
-    pub every_imu: u64,
-    pub every_mag: u64,
-    pub every_depth: u64,
-    pub every_usbl: u64,
+    pub every_imu: Period,
+    pub every_mag: Period,
+    pub every_depth: Period,
+    pub every_usbl: Period,
     /// IMU sample period, s (the filters' time step).
     pub dt_imu: f64,
     /// Latest IMU specific force, m/s^2, and angular rate, rad/s (held between samples).
@@ -70,7 +101,7 @@ pub(crate) struct RunState<'a> {
     // Progress and metrics.
     pub(super) acc: MetricAccumulator,
     /// Steps between two NEES samples ([`crate::sim::metrics::NEES_RATE_HZ`]).
-    pub(super) every_nees: u64,
+    pub(super) every_nees: Period,
     pub(super) crash: Option<CrashReason>,
     pub(super) finished: bool,
     /// Step counter; the step's time is `t = k dt`.
@@ -190,7 +221,7 @@ impl<'a> RunState<'a> {
             metric_hint: 0.0,
             command: ControlRecord::default(),
             acc: MetricAccumulator::default(),
-            every_nees: cfg.steps_every(crate::sim::metrics::NEES_RATE_HZ),
+            every_nees: Period::new(cfg.steps_every(crate::sim::metrics::NEES_RATE_HZ)),
             crash: None,
             finished: false,
             k: 0,
@@ -225,10 +256,10 @@ impl Sensors {
             mag,
             depth,
             usbl,
-            every_imu,
-            every_mag: cfg.steps_every(cfg.magnetometer.rate_hz),
-            every_depth: cfg.steps_every(cfg.depth.rate_hz),
-            every_usbl: cfg.steps_every(cfg.usbl.rate_hz),
+            every_imu: Period::new(every_imu),
+            every_mag: Period::new(cfg.steps_every(cfg.magnetometer.rate_hz)),
+            every_depth: Period::new(cfg.steps_every(cfg.depth.rate_hz)),
+            every_usbl: Period::new(cfg.steps_every(cfg.usbl.rate_hz)),
             dt_imu: cfg.sim.dt * every_imu as f64,
             imu_f: Vec3::zeros(),
             imu_w: Vec3::zeros(),
@@ -261,4 +292,20 @@ fn initial_actuators(prep: &Prepared, is_static: bool, speed0: f64) -> Actuators
         );
     }
     actuators
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Period;
+
+    #[test]
+    fn a_period_is_due_at_the_multiples_of_its_steps() {
+        for every in [1u64, 2, 3, 10, 100] {
+            let mut p = Period::new(every);
+            let due: Vec<bool> = (0..1000).map(|_| p.due()).collect();
+            let expected: Vec<bool> = (0..1000u64).map(|k| k.is_multiple_of(every)).collect();
+            assert_eq!(due, expected, "every {every}");
+            assert_eq!(p.every(), every);
+        }
+    }
 }

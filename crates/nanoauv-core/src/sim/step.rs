@@ -44,13 +44,12 @@ struct Samples {
 }
 
 impl Sensors {
-    /// Sample the truth `s` at step `k` (time `t`) with truth accelerations `nu_dot`; USBL
-    /// fixes are skipped inside `outages`.
+    /// Sample the truth `s` at the step's time `t` with truth accelerations `nu_dot` (called
+    /// once per step: the sample periods count the steps); USBL fixes are skipped inside
+    /// `outages`.
     #[inline]
-    #[allow(clippy::too_many_arguments)]
     fn sample(
         &mut self,
-        k: u64,
         t: f64,
         dt: f64,
         s: &RigidBodyState,
@@ -61,23 +60,23 @@ impl Sensors {
         let v_b = Vec3::new(s.nu[0], s.nu[1], s.nu[2]);
         let w_b = Vec3::new(s.nu[3], s.nu[4], s.nu[5]);
         let c_nb = c_b_n(&s.q).transpose();
-        let imu_now = k.is_multiple_of(self.every_imu);
+        let imu_now = self.every_imu.due();
         if imu_now {
             let f_b = Vec3::new(nu_dot[0], nu_dot[1], nu_dot[2]) + w_b.cross(&v_b) - c_nb * g_n;
             let (f, w) = self.imu.measure(&f_b, &w_b, self.dt_imu);
             self.imu_f = f;
             self.imu_w = w;
         }
-        let mag_now = k.is_multiple_of(self.every_mag);
+        let mag_now = self.every_mag.due();
         if mag_now {
-            self.mag_m = self.mag.measure(&s.q, dt * self.every_mag as f64);
+            self.mag_m = self.mag.measure(&s.q, dt * self.every_mag.every() as f64);
         }
-        let pressure = if k.is_multiple_of(self.every_depth) {
+        let pressure = if self.every_depth.due() {
             Some(self.depth.measure(s.pos_n.z))
         } else {
             None
         };
-        let fix = if k.is_multiple_of(self.every_usbl) && !in_outage(outages, t) {
+        let fix = if self.every_usbl.due() && !in_outage(outages, t) {
             self.usbl.measure(&s.pos_n, &s.q)
         } else {
             None
@@ -185,15 +184,9 @@ impl RunState<'_> {
             self.truth_model
                 .nu_dot(&s.nu, &s.q, &tau, &trim, &cur_n, &cur_dot_n)
         };
-        let m = self.sensors.sample(
-            self.k,
-            t,
-            dt,
-            &self.state,
-            &nu_dot,
-            &self.g_n,
-            &self.opts.outages,
-        );
+        let m = self
+            .sensors
+            .sample(t, dt, &self.state, &nu_dot, &self.g_n, &self.opts.outages);
 
         // 3a. Navigation, measurement updates at t (the filter state has been predicted to t).
         let mut nis: StepNis = [f64::NAN; NIS_SENSORS.len()];
@@ -222,7 +215,8 @@ impl RunState<'_> {
         };
         let block_errors = self.nav.block_errors(&self.est, &truth);
         // Consistency: NEES at 1 Hz.
-        let nees = if divergence.is_none() && self.k.is_multiple_of(self.every_nees) {
+        let nees_due = self.every_nees.due();
+        let nees = if divergence.is_none() && nees_due {
             self.nav.nees(&truth)
         } else {
             None
