@@ -44,13 +44,12 @@ struct Samples {
 }
 
 impl Sensors {
-    /// Sample the truth `s` at step `k` (time `t`) with truth accelerations `nu_dot`; USBL
-    /// fixes are skipped inside `outages`.
+    /// Sample the truth `s` at the step's time `t` with truth accelerations `nu_dot` (called
+    /// once per step: the sample periods count the steps); USBL fixes are skipped inside
+    /// `outages`.
     #[inline]
-    #[allow(clippy::too_many_arguments)]
     fn sample(
         &mut self,
-        k: u64,
         t: f64,
         dt: f64,
         s: &RigidBodyState,
@@ -61,23 +60,23 @@ impl Sensors {
         let v_b = Vec3::new(s.nu[0], s.nu[1], s.nu[2]);
         let w_b = Vec3::new(s.nu[3], s.nu[4], s.nu[5]);
         let c_nb = c_b_n(&s.q).transpose();
-        let imu_now = k.is_multiple_of(self.every_imu);
+        let imu_now = self.every_imu.due();
         if imu_now {
             let f_b = Vec3::new(nu_dot[0], nu_dot[1], nu_dot[2]) + w_b.cross(&v_b) - c_nb * g_n;
             let (f, w) = self.imu.measure(&f_b, &w_b, self.dt_imu);
             self.imu_f = f;
             self.imu_w = w;
         }
-        let mag_now = k.is_multiple_of(self.every_mag);
+        let mag_now = self.every_mag.due();
         if mag_now {
-            self.mag_m = self.mag.measure(&s.q, dt * self.every_mag as f64);
+            self.mag_m = self.mag.measure(&s.q, dt * self.every_mag.every() as f64);
         }
-        let pressure = if k.is_multiple_of(self.every_depth) {
+        let pressure = if self.every_depth.due() {
             Some(self.depth.measure(s.pos_n.z))
         } else {
             None
         };
-        let fix = if k.is_multiple_of(self.every_usbl) && !in_outage(outages, t) {
+        let fix = if self.every_usbl.due() && !in_outage(outages, t) {
             self.usbl.measure(&s.pos_n, &s.q)
         } else {
             None
@@ -91,14 +90,39 @@ impl Sensors {
     }
 }
 
-/// The estimate's errors against the truth: the true Euler angles, |position error|^2 (m^2)
-/// and the squared wrapped Euler-angle errors (deg^2); zero for truth navigation.
+/// The Euler angles of a step and the estimate's errors against the truth.
+struct StepErrors {
+    /// Euler angles of the truth (rad).
+    true_euler: Vec3,
+    /// Euler angles of the estimate (rad); the truth's for truth navigation.
+    est_euler: Vec3,
+    /// |position error|^2 (m^2).
+    pos_err_sq: f64,
+    /// Squared wrapped Euler-angle errors (deg^2).
+    euler_err_sq_deg: Vec3,
+}
+
+/// The step's Euler angles (each computed once) and the estimate's errors against the truth;
+/// zero errors for truth navigation, whose estimate is the truth.
 #[inline]
-fn estimate_errors(truth_nav: bool, est: &NavEstimate, s: &RigidBodyState) -> (Vec3, f64, Vec3) {
+fn estimate_errors(truth_nav: bool, est: &NavEstimate, s: &RigidBodyState) -> StepErrors {
+    let true_euler = euler_from_quat(&s.q);
     if truth_nav {
-        return (euler_from_quat(&s.q), 0.0, Vec3::zeros());
+        return StepErrors {
+            true_euler,
+            est_euler: true_euler,
+            pos_err_sq: 0.0,
+            euler_err_sq_deg: Vec3::zeros(),
+        };
     }
-    errors_against(est, &s.pos_n, &s.q)
+    let est_euler = euler_from_quat(&est.q);
+    let (pos_err_sq, euler_err_sq_deg) = errors_of(est, &est_euler, &s.pos_n, &true_euler);
+    StepErrors {
+        true_euler,
+        est_euler,
+        pos_err_sq,
+        euler_err_sq_deg,
+    }
 }
 
 /// The true Euler angles of `q_true`, |position error|^2 (m^2) and the squared wrapped
@@ -112,16 +136,25 @@ pub(crate) fn errors_against(
 ) -> (Vec3, f64, Vec3) {
     let true_euler = euler_from_quat(q_true);
     let est_euler = euler_from_quat(&est.q);
+    let (pos_sq, euler_sq) = errors_of(est, &est_euler, pos_true, &true_euler);
+    (true_euler, pos_sq, euler_sq)
+}
+
+/// |position error|^2 (m^2) and the squared wrapped Euler-angle errors (deg^2) of `est`, whose
+/// Euler angles are `est_euler`, against the true position and Euler angles.
+#[inline]
+fn errors_of(
+    est: &NavEstimate,
+    est_euler: &Vec3,
+    pos_true: &Vec3,
+    true_euler: &Vec3,
+) -> (f64, Vec3) {
     let de = Vec3::new(
         wrap_pi(est_euler.x - true_euler.x),
         wrap_pi(est_euler.y - true_euler.y),
         wrap_pi(est_euler.z - true_euler.z),
     ) * (180.0 / std::f64::consts::PI);
-    (
-        true_euler,
-        (est.pos_n - pos_true).norm_squared(),
-        de.component_mul(&de),
-    )
+    ((est.pos_n - pos_true).norm_squared(), de.component_mul(&de))
 }
 
 impl RunState<'_> {
@@ -151,15 +184,9 @@ impl RunState<'_> {
             self.truth_model
                 .nu_dot(&s.nu, &s.q, &tau, &trim, &cur_n, &cur_dot_n)
         };
-        let m = self.sensors.sample(
-            self.k,
-            t,
-            dt,
-            &self.state,
-            &nu_dot,
-            &self.g_n,
-            &self.opts.outages,
-        );
+        let m = self
+            .sensors
+            .sample(t, dt, &self.state, &nu_dot, &self.g_n, &self.opts.outages);
 
         // 3a. Navigation, measurement updates at t (the filter state has been predicted to t).
         let mut nis: StepNis = [f64::NAN; NIS_SENSORS.len()];
@@ -188,7 +215,8 @@ impl RunState<'_> {
         };
         let block_errors = self.nav.block_errors(&self.est, &truth);
         // Consistency: NEES at 1 Hz.
-        let nees = if divergence.is_none() && self.k.is_multiple_of(self.every_nees) {
+        let nees_due = self.every_nees.due();
+        let nees = if divergence.is_none() && nees_due {
             self.nav.nees(&truth)
         } else {
             None
@@ -203,12 +231,13 @@ impl RunState<'_> {
         }
 
         // Metrics of the estimate.
-        let (true_euler, pos_err_sq, euler_err_sq_deg) =
-            estimate_errors(self.nav.is_truth(), &self.est, &self.state);
+        let errors = estimate_errors(self.nav.is_truth(), &self.est, &self.state);
+        let true_euler = errors.true_euler;
 
         // 4. Planning, guidance, control.
-        let (tracking_error, ref_point, ref_psi) = self.control(&true_euler);
-        self.acc.add(tracking_error, pos_err_sq, euler_err_sq_deg);
+        let (tracking_error, ref_point, ref_psi) = self.control(&errors);
+        self.acc
+            .add(tracking_error, errors.pos_err_sq, errors.euler_err_sq_deg);
         self.acc.add_blocks(&block_errors);
 
         // Logging.
@@ -323,19 +352,19 @@ impl RunState<'_> {
     /// closed loop, the truth in open loop), the feed-forward of buoyancy engine and movable
     /// mass, and the actuator step. Returns the tracking error (distance of the truth from the
     /// planned path) and the reference point and heading of the step (the truth itself without
-    /// a planner).
-    fn control(&mut self, true_euler: &Vec3) -> (f64, Vec3, f64) {
+    /// a planner). `errors` has the step's Euler angles of the truth and of the estimate.
+    fn control(&mut self, errors: &StepErrors) -> (f64, Vec3, f64) {
         let cfg = self.cfg();
         let dt = cfg.sim.dt;
         let t = self.t;
         let Some(planner) = self.planner.as_mut() else {
-            return (0.0, self.state.pos_n, true_euler.z);
+            return (0.0, self.state.pos_n, errors.true_euler.z);
         };
-        let ctrl = match self.opts.loop_mode {
-            LoopMode::Closed => self.est,
-            LoopMode::Open => truth_estimate(&self.state),
+        // The controller's solution and its Euler angles (those of `estimate_errors`).
+        let (ctrl, ctrl_euler) = match self.opts.loop_mode {
+            LoopMode::Closed => (self.est, errors.est_euler),
+            LoopMode::Open => (truth_estimate(&self.state), errors.true_euler),
         };
-        let ctrl_euler = euler_from_quat(&ctrl.q);
         let r = planner.update(&ctrl.pos_n, ctrl_euler.z);
         if r.leg != self.last_leg {
             self.last_leg = r.leg;
