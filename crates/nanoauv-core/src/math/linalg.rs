@@ -11,7 +11,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use super::lanes::wide_dispatch;
+use super::lanes::{wide_dispatch, F64x4};
 
 /// True if every entry is finite. Branch-free over the contiguous storage (vectorises):
 /// `v - v` is exactly 0 for finite `v` and NaN for +-inf / NaN, so the sum is 0 iff all are finite.
@@ -84,16 +84,19 @@ wide_dispatch! {
     /// depend only on the first `ncols` columns of `P` and are bitwise the same as those of the
     /// full factorisation.
     ///
-    /// Left-looking column loop (whole fixed-length column updates, which unroll and vectorise)
-    /// in the square-root-free `L D L^T` arrangement: with `c_k = L_k sqrt(d_k)` the unscaled
-    /// column `k` and `t_k = c_k / d_k`, column `j` is `c_j = a_j - sum_{k<j} c_k t_k[j]`, so the
-    /// elimination chain from one column to the next holds one division (`1 / d_j`) and no square
-    /// root; the square roots `L_j = c_j / sqrt(d_j)` are taken at the end, off that chain.
+    /// Square-root-free `L D L^T` arrangement: with `c_k = L_k sqrt(d_k)` the unscaled column
+    /// `k` and `t_k = c_k / d_k`, column `j` is `c_j = a_j - sum_{k<j} c_k t_k[j]` (the
+    /// subtractions in the order `k = 0, 1, ...`), so the elimination chain from one column to
+    /// the next holds one division (`1 / d_j`) and no square root; the square roots
+    /// `L_j = c_j / sqrt(d_j)` are taken at the end, off that chain. Evaluated right-looking on
+    /// row chunks of 4 ([`chol_padded`]; the left-looking loop [`chol_left_looking`] for
+    /// states of more than 24 dimensions): bitwise the same factor.
     pub fn chol_lower_scaled_cols<const N: usize>(p: &SMatrix<f64, N, N>, s: f64, ncols: usize)
         -> Option<SMatrix<f64, N, N>> = chol_lower_scaled_cols_generic;
 }
 
-/// Portable kernel of [`chol_lower_scaled_cols`].
+/// Portable kernel of [`chol_lower_scaled_cols`]: [`chol_padded`] with the columns padded to
+/// a multiple of 4 rows (up to 24; larger states use [`chol_left_looking`]).
 #[inline(always)]
 fn chol_lower_scaled_cols_generic<const N: usize>(
     p: &SMatrix<f64, N, N>,
@@ -101,6 +104,88 @@ fn chol_lower_scaled_cols_generic<const N: usize>(
     ncols: usize,
 ) -> Option<SMatrix<f64, N, N>> {
     let ncols = ncols.min(N);
+    if N <= 4 {
+        chol_padded::<N, 4>(p, s, ncols)
+    } else if N <= 8 {
+        chol_padded::<N, 8>(p, s, ncols)
+    } else if N <= 12 {
+        chol_padded::<N, 12>(p, s, ncols)
+    } else if N <= 16 {
+        chol_padded::<N, 16>(p, s, ncols)
+    } else if N <= 20 {
+        chol_padded::<N, 20>(p, s, ncols)
+    } else if N <= 24 {
+        chol_padded::<N, 24>(p, s, ncols)
+    } else {
+        chol_left_looking(p, s, ncols)
+    }
+}
+
+/// Lanes of the row chunks of [`chol_padded`].
+const CHOL_LANES: usize = 4;
+
+/// [`chol_lower_scaled_cols_generic`] on columns zero-padded to `R` rows (`R >= N` a multiple
+/// of [`CHOL_LANES`]), right-looking: when column `j` is final, `t = c_j[i] / d_j` is formed
+/// once per later column `i` and `c_i[r] -= c_j[r] t` is applied to the row chunks of column
+/// `i` that reach its diagonal (rows `>= 4 floor(i / 4)`). Every entry on and below the
+/// diagonal receives the same subtractions, in the same order (`k = 0, 1, ...`), as in the
+/// left-looking column loop ([`chol_left_looking`]), so the factor is bitwise that loop's (the
+/// rows above the diagonal, computed only where they share a chunk with it, are never read and
+/// are returned as zeros); the updates of the later columns by one finished column are
+/// independent of each other.
+#[inline(always)]
+fn chol_padded<const N: usize, const R: usize>(
+    p: &SMatrix<f64, N, N>,
+    s: f64,
+    ncols: usize,
+) -> Option<SMatrix<f64, N, N>> {
+    let mut a: [[f64; R]; N] =
+        std::array::from_fn(|j| std::array::from_fn(|i| if i < N { p[(i, j)] * s } else { 0.0 }));
+    let mut piv = [0.0f64; N];
+    for j in 0..ncols {
+        let (done, rest) = a.split_at_mut(j + 1);
+        let cj = &done[j];
+        let d = cj[j];
+        #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN is not positive definite either
+        if !(d > 0.0) {
+            return None;
+        }
+        piv[j] = d;
+        let inv_d = 1.0 / d;
+        for (ci, i) in rest.iter_mut().zip(j + 1..ncols) {
+            let t = cj[i] * inv_d;
+            let first = i / CHOL_LANES * CHOL_LANES;
+            for (x, y) in ci[first..]
+                .chunks_exact_mut(CHOL_LANES)
+                .zip(cj[first..].chunks_exact(CHOL_LANES))
+            {
+                for l in 0..CHOL_LANES {
+                    x[l] -= y[l] * t;
+                }
+            }
+        }
+    }
+    let mut out = SMatrix::<f64, N, N>::zeros();
+    for j in 0..ncols {
+        let ljj = piv[j].sqrt();
+        let inv = 1.0 / ljj;
+        let o = &mut out.as_mut_slice()[j * N..(j + 1) * N];
+        o[j] = ljj;
+        for i in (j + 1)..N {
+            o[i] = a[j][i] * inv;
+        }
+    }
+    Some(out)
+}
+
+/// Left-looking column loop of [`chol_lower_scaled_cols`] (states of more than 24
+/// dimensions).
+#[inline(always)]
+fn chol_left_looking<const N: usize>(
+    p: &SMatrix<f64, N, N>,
+    s: f64,
+    ncols: usize,
+) -> Option<SMatrix<f64, N, N>> {
     let mut c = [[0.0f64; N]; N];
     let mut t = [[0.0f64; N]; N];
     let mut piv = [0.0f64; N];
@@ -345,6 +430,143 @@ fn syrk_lower_padded_generic<const N: usize>(
     }
 }
 
+/// Start of the `b`-th block of `w` consecutive indices covering `0..n` (`n >= w`): blocks
+/// `0, w, 2w, ...` while they fit, then (if `w` does not divide `n`) one last block `n - w`
+/// that overlaps the one before it. With the index from which the block holds new entries
+/// (`(start, first_new)`), or `None` past the last block.
+#[inline(always)]
+fn overlapped_block(n: usize, w: usize, b: usize) -> Option<(usize, usize)> {
+    let full = n / w;
+    if b < full {
+        Some((b * w, b * w))
+    } else if b == full && full * w < n && n >= w {
+        Some((n - w, full * w))
+    } else {
+        None
+    }
+}
+
+/// The 8x4 tile of `sum_c c c^T` at rows `ib..ib + 8`, columns `jb..jb + 4` (`ib + 8 <= N`,
+/// `jb + 4 <= N`) over the columns `pairs[k][s]`, `k = 0, 1, ...`, `s` in `signs` (in that
+/// order), each entry one sum started from `+0`: four columns of two 4-lane accumulators, held
+/// in registers over the whole column loop (8 independent chains).
+#[inline(always)]
+fn tile_8x4<const N: usize>(
+    pairs: &[[SVector<f64, N>; 2]],
+    signs: std::ops::Range<usize>,
+    ib: usize,
+    jb: usize,
+) -> [[F64x4; 2]; TILE_COLS] {
+    let zero = F64x4([0.0; 4]);
+    let mut s = [[zero; 2]; TILE_COLS];
+    let cols = pairs.as_flattened();
+    let (first, step) = if signs.len() == 2 {
+        (0, 1)
+    } else {
+        (signs.start, 2)
+    };
+    for v in cols.iter().skip(first).step_by(step) {
+        {
+            // (the column's array itself: through `as_slice` the tile does not vectorise)
+            let c: &[f64; N] = &v.data.0[0];
+            let x: &[f64; TILE_ROWS] = c[ib..ib + TILE_ROWS]
+                .try_into()
+                .unwrap_or(&[0.0; TILE_ROWS]);
+            let y: &[f64; TILE_COLS] = c[jb..jb + TILE_COLS]
+                .try_into()
+                .unwrap_or(&[0.0; TILE_COLS]);
+            let x0 = F64x4([x[0], x[1], x[2], x[3]]);
+            let x1 = F64x4([x[4], x[5], x[6], x[7]]);
+            for (sc, &yc) in s.iter_mut().zip(y) {
+                let yv = F64x4([yc; 4]);
+                sc[0] = sc[0] + x0 * yv;
+                sc[1] = sc[1] + x1 * yv;
+            }
+        }
+    }
+    s
+}
+
+/// `acc += s` for the lower-triangle entries of the 8x4 tile `s` at rows `ib..ib + 8`, columns
+/// `jb..jb + 4` that are new to it (rows `>= inew`, columns `>= jnew`, see
+/// [`overlapped_block`]): in column `j`, the contiguous rows from `max(j, inew)`.
+#[inline(always)]
+fn add_tile<const N: usize>(
+    acc: &mut SMatrix<f64, N, N>,
+    s: &[[F64x4; 2]; TILE_COLS],
+    (ib, inew): (usize, usize),
+    (jb, jnew): (usize, usize),
+) {
+    for (cc, sc) in s.iter().enumerate() {
+        let j = jb + cc;
+        if j < jnew {
+            continue;
+        }
+        let v = [sc[0].0, sc[1].0];
+        let v = v.as_flattened();
+        let lo = j.max(inew).max(ib) - ib;
+        let dst = &mut acc.as_mut_slice()[j * N + ib..j * N + ib + TILE_ROWS];
+        if lo == 0 {
+            for r in 0..TILE_ROWS {
+                dst[r] += v[r];
+            }
+        } else {
+            for r in lo..TILE_ROWS {
+                dst[r] += v[r];
+            }
+        }
+    }
+}
+
+wide_dispatch! {
+    /// `acc += sum_k (a_k a_k^T + b_k b_k^T)` (lower triangle) over the sigma-point deviation
+    /// pairs `pairs[k] = [a_k, b_k]`, read in place: the widest build of
+    /// [`syrk_lower_pairs_generic`] the CPU runs (bitwise the same results). Each entry is one
+    /// sum over the columns `a_0, b_0, a_1, b_1, ...` in that order, started from zero and then
+    /// added to `acc`: bitwise [`syrk_lower_padded`] on those columns.
+    pub(crate) fn syrk_lower_pairs<const N: usize>(acc: &mut SMatrix<f64, N, N>, pairs: &[[SVector<f64, N>; 2]]) -> ()
+        = syrk_lower_pairs_generic;
+}
+
+/// Portable kernel of [`syrk_lower_pairs`]: for `N >= 8`, 8x4 tiles ([`tile_8x4`]) that reach
+/// the lower triangle, on row blocks of 8 and column blocks of 4 of which the last overlaps
+/// the one before when the block does not divide `N` (no padding, every load inside the
+/// column; an entry of an overlap is written by its first tile only). Smaller `N`: one entry
+/// at a time.
+#[inline(always)]
+fn syrk_lower_pairs_generic<const N: usize>(
+    acc: &mut SMatrix<f64, N, N>,
+    pairs: &[[SVector<f64, N>; 2]],
+) {
+    if N < TILE_ROWS {
+        for j in 0..N {
+            for i in j..N {
+                let mut v = 0.0;
+                for pair in pairs {
+                    for c in pair {
+                        v += c[i] * c[j];
+                    }
+                }
+                acc[(i, j)] += v;
+            }
+        }
+        return;
+    }
+    let mut jblk = 0;
+    while let Some((jb, jnew)) = overlapped_block(N, TILE_COLS, jblk) {
+        let mut iblk = jb / TILE_ROWS;
+        while let Some((ib, inew)) = overlapped_block(N, TILE_ROWS, iblk) {
+            iblk += 1;
+            if ib + TILE_ROWS <= jb {
+                continue;
+            }
+            let s = tile_8x4(pairs, 0..2, ib, jb);
+            add_tile(acc, &s, (ib, inew), (jb, jnew));
+        }
+        jblk += 1;
+    }
+}
+
 wide_dispatch! {
     /// `acc += sum_k c_k c_k^T` (lower triangle) over every other column of `cols`, starting at
     /// `first` (`cols[first], cols[first + 2], ...`: one sign of the interleaved `+-` sigma-point
@@ -501,6 +723,76 @@ mod tests {
             assert_eq!(bits(&a), bits(&b), "N = {N}, K = {K}");
             // (both write the lower triangle only)
             assert_eq!(bits(&a), bits(&c), "N = {N}, K = {K}");
+        }
+    }
+
+    fn padded_equals_left_looking<const N: usize>(rng: &mut ChaCha8Rng) {
+        let p = random_spd::<N>(rng);
+        for ncols in [1, N / 2, N] {
+            let a = chol_lower_scaled_cols_generic(&p, 2.5, ncols).unwrap();
+            let b = chol_left_looking(&p, 2.5, ncols).unwrap();
+            let bits = |m: &SMatrix<f64, N, N>| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a), bits(&b), "N = {N}, ncols = {ncols}");
+        }
+        // an indefinite matrix is refused by both
+        let mut bad = p;
+        bad[(N - 1, N - 1)] = -1.0;
+        assert!(chol_lower_scaled_cols_generic(&bad, 2.5, N).is_none());
+        assert!(chol_left_looking(&bad, 2.5, N).is_none());
+    }
+
+    #[test]
+    fn padded_cholesky_is_the_left_looking_loop_bitwise() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for _ in 0..10 {
+            padded_equals_left_looking::<1>(&mut rng);
+            padded_equals_left_looking::<3>(&mut rng);
+            padded_equals_left_looking::<5>(&mut rng);
+            padded_equals_left_looking::<8>(&mut rng);
+            padded_equals_left_looking::<14>(&mut rng);
+            padded_equals_left_looking::<15>(&mut rng);
+            padded_equals_left_looking::<17>(&mut rng);
+            padded_equals_left_looking::<24>(&mut rng);
+        }
+    }
+
+    /// [`syrk_lower_pairs`] (portable and run-time selected) on `K` column pairs of `N` rows
+    /// against [`syrk_lower_padded`] on the same columns (interleaved, zero-padded), bitwise.
+    fn pairs_equal_padded_kernel<const N: usize, const K: usize>(rng: &mut ChaCha8Rng) {
+        let mut pairs = vec![[SVector::<f64, N>::zeros(); 2]; K];
+        let mut cols = vec![[0.0f64; TILE_MAX]; 2 * K];
+        for (k, c) in pairs.as_flattened_mut().iter_mut().enumerate() {
+            for (i, v) in c.iter_mut().enumerate() {
+                *v = match (i * 3 + k) % 5 {
+                    0 => 0.0,
+                    1 => -0.0,
+                    _ => randn(rng),
+                };
+                cols[k][i] = *v;
+            }
+        }
+        let start = SMatrix::<f64, N, N>::from_fn(|_, _| randn(rng));
+        let (mut a, mut b, mut c) = (start, start, start);
+        syrk_lower_pairs(&mut a, &pairs);
+        syrk_lower_pairs_generic(&mut b, &pairs);
+        syrk_lower_padded_generic(&mut c, &cols);
+        let bits = |m: &SMatrix<f64, N, N>| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&a), bits(&b), "N = {N}, K = {K}");
+        assert_eq!(bits(&a), bits(&c), "N = {N}, K = {K}");
+    }
+
+    #[test]
+    fn pair_kernel_is_the_padded_kernel_bitwise() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..5 {
+            pairs_equal_padded_kernel::<3, 2>(&mut rng);
+            pairs_equal_padded_kernel::<7, 5>(&mut rng);
+            pairs_equal_padded_kernel::<8, 8>(&mut rng);
+            pairs_equal_padded_kernel::<9, 6>(&mut rng);
+            pairs_equal_padded_kernel::<11, 1>(&mut rng);
+            pairs_equal_padded_kernel::<14, 10>(&mut rng);
+            pairs_equal_padded_kernel::<15, 12>(&mut rng);
+            pairs_equal_padded_kernel::<16, 16>(&mut rng);
         }
     }
 

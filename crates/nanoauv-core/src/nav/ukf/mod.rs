@@ -44,7 +44,7 @@ use nalgebra::{Cholesky, SMatrix, SVector};
 use crate::error::Result;
 use crate::math::linalg::{
     all_finite, back_substitute_lt, chol_lower_scaled, chol_solve_transpose, column, mirror_lower,
-    sub_product, symmetrise, syrk_lower_every_other, syrk_lower_padded, syrk_lower_pair, TILE_MAX,
+    sub_product, symmetrise, syrk_lower_every_other, syrk_lower_pair, syrk_lower_pairs, TILE_MAX,
 };
 
 pub use super::estimate::Divergence;
@@ -199,16 +199,14 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
             // mean and the matching diagonal entry of the covariance non-finite, which the
             // final check catches); the passive-tail pairs +-c sum to exactly zero.
             let mut d_bar = SVector::<f64, N>::zeros();
-            let mut cols = [[0.0f64; TILE_MAX]; 2 * TILE_MAX];
-            for (j, [a, b]) in devs.iter().enumerate().take(active) {
+            for [a, b] in devs.iter().take(active) {
                 d_bar += a + b;
-                cols[2 * j][..N].copy_from_slice(a.as_slice());
-                cols[2 * j + 1][..N].copy_from_slice(b.as_slice());
             }
             d_bar *= wi;
             let mean = y0.retract(&d_bar);
             let mut p = SMatrix::<f64, N, N>::zeros();
-            syrk_lower_padded(&mut p, &cols[..2 * active]);
+            // (the columns +d_0, -d_0, +d_1, ... in place)
+            syrk_lower_pairs(&mut p, &devs[..active]);
             // passive tail: (+c)(+c)^T + (-c)(-c)^T = 2 c c^T, nonzero in the trailing block
             for j in active..N {
                 for k in active..N {
