@@ -13,24 +13,48 @@ use nalgebra::{SMatrix, SVector};
 
 use super::lanes::{wide_dispatch, F64x4};
 
-/// True if every entry is finite. Branch-free over the contiguous storage (vectorises):
-/// `v - v` is exactly 0 for finite `v` and NaN for +-inf / NaN, so the sum is 0 iff all are finite.
+/// Calls `$generic::<$M, $N>(args)` compiled for AVX2 where the CPU has it (checked at run time)
+/// and the portable build otherwise: [`wide_dispatch`] for kernels with two const parameters
+/// (the same IEEE operations in the same order, so bitwise the same results).
+macro_rules! wide_call {
+    ($generic:ident::<$M:ident, $N:ident>($($arg:ident),*) -> $ret:ty; $($a:ident: $ty:ty),*) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx2")]
+            fn wide256<const $M: usize, const $N: usize>($($a: $ty),*) -> $ret {
+                $generic::<$M, $N>($($a),*)
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                return unsafe { wide256::<$M, $N>($($arg),*) };
+            }
+        }
+        $generic::<$M, $N>($($arg),*)
+    }};
+}
+
+/// True if every entry is finite. Branch-free over the contiguous storage, in 64-bit integer
+/// operations that vectorise on every x86-64 build (SSE2): an `f64` is infinite or NaN exactly
+/// when all its exponent bits are set, i.e. when adding one to the exponent field carries into
+/// the sign bit, `((bits & EXP) + 2^52) >= 2^63`.
 #[inline]
-#[allow(clippy::eq_op)] // v - v is the branch-free finiteness test
 pub fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
-    let mut acc = [0.0f64; 4];
+    const EXP: u64 = 0x7ff0_0000_0000_0000;
+    const EXP_ONE: u64 = 1 << 52;
+    let carry = |v: &f64| (v.to_bits() & EXP) + EXP_ONE;
+    let mut acc = [0u64; 4];
     let s = m.as_slice();
     let mut chunks = s.chunks_exact(4);
     for c in &mut chunks {
         for k in 0..4 {
-            acc[k] += c[k] - c[k];
+            acc[k] |= carry(&c[k]);
         }
     }
-    let mut t = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    let mut any = (acc[0] | acc[1]) | (acc[2] | acc[3]);
     for v in chunks.remainder() {
-        t += v - v;
+        any |= carry(v);
     }
-    t == 0.0
+    any >> 63 == 0
 }
 
 /// Replace both off-diagonal triangles by their mean, `(P + P^T) / 2` entry by entry.
@@ -226,40 +250,60 @@ fn chol_left_looking<const N: usize>(
     Some(out)
 }
 
-/// `S^-1 B^T` for `S = L L^T` (`L` lower triangular with positive diagonal, from
-/// [`chol_lower_scaled`]) and `B` given as `N x M`: forward then back substitution per column of
-/// `B^T`, on stack arrays.
+/// `B S^-1` (`= (S^-1 B^T)^T`) for `S = L L^T` (`L` lower triangular `M x M` with positive
+/// diagonal, from [`chol_lower_scaled`]) and `B` given as `N x M`: forward then back
+/// substitution on whole columns, the `N` right-hand sides at once (vectorised): column `i` of
+/// `Y = B L^-T` is `(b_i - sum_{k<i} l_ik y_k) / l_ii`, column `i` of `X = Y L^-1` is
+/// `(y_i - sum_{k>i} l_ki x_k) / l_ii` (`i` descending), the sums in increasing `k` and the
+/// divisions as multiplications by `1 / l_ii`. Runs its AVX2 build where the CPU has it.
 #[inline]
-pub fn chol_solve_transpose<const M: usize, const N: usize>(
+pub fn chol_solve_right<const M: usize, const N: usize>(
     l: &SMatrix<f64, M, M>,
     b: &SMatrix<f64, N, M>,
-) -> SMatrix<f64, M, N> {
+) -> SMatrix<f64, N, M> {
+    wide_call!(chol_solve_right_generic::<M, N>(l, b) -> SMatrix<f64, N, M>;
+        l: &SMatrix<f64, M, M>, b: &SMatrix<f64, N, M>)
+}
+
+/// Portable kernel of [`chol_solve_right`].
+#[inline(always)]
+fn chol_solve_right_generic<const M: usize, const N: usize>(
+    l: &SMatrix<f64, M, M>,
+    b: &SMatrix<f64, N, M>,
+) -> SMatrix<f64, N, M> {
     let mut inv_d = [0.0f64; M];
     for (i, d) in inv_d.iter_mut().enumerate() {
         *d = 1.0 / l[(i, i)];
     }
-    let mut out = SMatrix::<f64, M, N>::zeros();
-    for c in 0..N {
-        let mut y = [0.0f64; M];
-        for i in 0..M {
-            let mut v = b[(c, i)];
-            for k in 0..i {
-                v -= l[(i, k)] * y[k];
+    let mut x = *b;
+    let cols = &mut x.data.0;
+    for i in 0..M {
+        let (done, rest) = cols.split_at_mut(i);
+        let ci = &mut rest[0];
+        for (k, ck) in done.iter().enumerate() {
+            let lik = l[(i, k)];
+            for c in 0..N {
+                ci[c] -= lik * ck[c];
             }
-            y[i] = v * inv_d[i];
         }
-        for i in (0..M).rev() {
-            let mut v = y[i];
-            for k in (i + 1)..M {
-                v -= l[(k, i)] * y[k];
-            }
-            y[i] = v * inv_d[i];
-        }
-        for i in 0..M {
-            out[(i, c)] = y[i];
+        for v in ci.iter_mut() {
+            *v *= inv_d[i];
         }
     }
-    out
+    for i in (0..M).rev() {
+        let (head, tail) = cols.split_at_mut(i + 1);
+        let ci = &mut head[i];
+        for (k, ck) in tail.iter().enumerate() {
+            let lki = l[(i + 1 + k, i)];
+            for c in 0..N {
+                ci[c] -= lki * ck[c];
+            }
+        }
+        for v in ci.iter_mut() {
+            *v *= inv_d[i];
+        }
+    }
+    x
 }
 
 /// `L^-T D` for a lower-triangular `L` (positive diagonal): back substitution with the
@@ -282,27 +326,66 @@ pub fn back_substitute_lt<const B: usize, const M: usize>(
     t
 }
 
-/// `P -= A B` for `A` (`N x M`) and `B` (`M x N`), by whole columns (vectorised): column `j`
-/// of `A B` is accumulated as `sum_m A[:, m] B[m, j]` and then subtracted.
+/// `P -= A K^T` for `A` and `K` (both `N x M`), by whole columns (vectorised): column `j` of
+/// `A K^T` is accumulated as `sum_m A[:, m] K[j, m]` (from zero, in increasing `m`) and then
+/// subtracted. Runs its AVX2 build where the CPU has it.
 #[inline]
-pub fn sub_product<const N: usize, const M: usize>(
+pub fn sub_product_nt<const N: usize, const M: usize>(
     p: &mut SMatrix<f64, N, N>,
     a: &SMatrix<f64, N, M>,
-    b: &SMatrix<f64, M, N>,
+    k: &SMatrix<f64, N, M>,
+) {
+    wide_call!(sub_product_nt_generic::<N, M>(p, a, k) -> ();
+        p: &mut SMatrix<f64, N, N>, a: &SMatrix<f64, N, M>, k: &SMatrix<f64, N, M>)
+}
+
+/// Portable kernel of [`sub_product_nt`].
+#[inline(always)]
+fn sub_product_nt_generic<const N: usize, const M: usize>(
+    p: &mut SMatrix<f64, N, N>,
+    a: &SMatrix<f64, N, M>,
+    k: &SMatrix<f64, N, M>,
 ) {
     let (ps, xs) = (p.as_mut_slice(), a.as_slice());
     for j in 0..N {
         let mut col = [0.0f64; N];
         for m in 0..M {
-            let k = b[(m, j)];
+            let kjm = k[(j, m)];
             let xm = &xs[m * N..(m + 1) * N];
             for i in 0..N {
-                col[i] += xm[i] * k;
+                col[i] += xm[i] * kjm;
             }
         }
         let pj = &mut ps[j * N..(j + 1) * N];
         for i in 0..N {
             pj[i] -= col[i];
+        }
+    }
+}
+
+wide_dispatch! {
+    /// `P = w P + d (c d)^T + Q` entry by entry, `P[i, j] = (P[i, j] w + d[i] (d[j] c)) + Q[i, j]`,
+    /// by whole columns (vectorised; the upper triangle is computed from whatever it holds, for
+    /// [`mirror_lower`] to overwrite): the widest build of [`scale_add_outer_generic`] the CPU
+    /// runs (bitwise the same results).
+    pub fn scale_add_outer<const N: usize>(p: &mut SMatrix<f64, N, N>, w: f64, d: &SVector<f64, N>, c: f64, q: &SMatrix<f64, N, N>) -> ()
+        = scale_add_outer_generic;
+}
+
+/// Portable kernel of [`scale_add_outer`].
+#[inline(always)]
+fn scale_add_outer_generic<const N: usize>(
+    p: &mut SMatrix<f64, N, N>,
+    w: f64,
+    d: &SVector<f64, N>,
+    c: f64,
+    q: &SMatrix<f64, N, N>,
+) {
+    let d: &[f64; N] = &d.data.0[0];
+    for ((pj, qj), dj) in p.data.0.iter_mut().zip(&q.data.0).zip(d) {
+        let dj = dj * c;
+        for i in 0..N {
+            pj[i] = pj[i] * w + d[i] * dj + qj[i];
         }
     }
 }
@@ -647,6 +730,61 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
     use rand_distr::StandardNormal;
 
+    /// Reference: `S^-1 B^T` for `S = L L^T` (`L` lower triangular with positive diagonal, from
+    /// [`chol_lower_scaled`]) and `B` given as `N x M`: forward then back substitution per column of
+    /// `B^T`, on stack arrays.
+    fn chol_solve_transpose<const M: usize, const N: usize>(
+        l: &SMatrix<f64, M, M>,
+        b: &SMatrix<f64, N, M>,
+    ) -> SMatrix<f64, M, N> {
+        let mut inv_d = [0.0f64; M];
+        for (i, d) in inv_d.iter_mut().enumerate() {
+            *d = 1.0 / l[(i, i)];
+        }
+        let mut out = SMatrix::<f64, M, N>::zeros();
+        for c in 0..N {
+            let mut y = [0.0f64; M];
+            for i in 0..M {
+                let mut v = b[(c, i)];
+                for k in 0..i {
+                    v -= l[(i, k)] * y[k];
+                }
+                y[i] = v * inv_d[i];
+            }
+            for i in (0..M).rev() {
+                let mut v = y[i];
+                for k in (i + 1)..M {
+                    v -= l[(k, i)] * y[k];
+                }
+                y[i] = v * inv_d[i];
+            }
+            for i in 0..M {
+                out[(i, c)] = y[i];
+            }
+        }
+        out
+    }
+
+    /// Reference: `P -= A B` for `A` (`N x M`) and `B` (`M x N`), column `j` of `A B`
+    /// accumulated as `sum_m A[:, m] B[m, j]` and then subtracted.
+    fn sub_product_reference<const N: usize, const M: usize>(
+        p: &mut SMatrix<f64, N, N>,
+        a: &SMatrix<f64, N, M>,
+        b: &SMatrix<f64, M, N>,
+    ) {
+        for j in 0..N {
+            let mut col = [0.0f64; N];
+            for m in 0..M {
+                for i in 0..N {
+                    col[i] += a[(i, m)] * b[(m, j)];
+                }
+            }
+            for i in 0..N {
+                p[(i, j)] -= col[i];
+            }
+        }
+    }
+
     fn randn(rng: &mut ChaCha8Rng) -> f64 {
         rng.sample(StandardNormal)
     }
@@ -683,6 +821,29 @@ mod tests {
             syrk_lower_padded(&mut a, &cols);
             syrk_lower_padded_generic(&mut b, &cols);
             assert_eq!(a.as_slice(), b.as_slice());
+            let x = SMatrix::<f64, 14, 3>::from_fn(|_, _| randn(&mut rng));
+            let k = SMatrix::<f64, 14, 3>::from_fn(|_, _| randn(&mut rng));
+            let (mut c, mut d, mut e) = (p, p, p);
+            sub_product_nt(&mut c, &x, &k);
+            sub_product_nt_generic(&mut d, &x, &k);
+            assert_eq!(c.as_slice(), d.as_slice());
+            // (and it is P - X K^T)
+            sub_product_reference(&mut e, &x, &k.transpose());
+            assert_eq!(c.as_slice(), e.as_slice());
+            let s = random_spd::<3>(&mut rng);
+            let l = chol_lower_scaled(&s, 1.0).unwrap();
+            let c = chol_solve_right(&l, &x);
+            assert_eq!(c.as_slice(), chol_solve_right_generic(&l, &x).as_slice());
+            assert_eq!(
+                c.as_slice(),
+                chol_solve_transpose(&l, &x).transpose().as_slice()
+            );
+            let d = SVector::<f64, 14>::from_fn(|_, _| randn(&mut rng));
+            let (mut c, mut e) = (a, a);
+            scale_add_outer(&mut c, 0.3, &d, -2.0, &p);
+            scale_add_outer_generic(&mut e, 0.3, &d, -2.0, &p);
+            assert_eq!(c.as_slice(), e.as_slice());
+            assert!((c - (a * 0.3 + d * d.transpose() * -2.0 + p)).norm() < 1e-12 * c.norm());
             // and it is the lower triangle of sum c c^T
             let mut want = SMatrix::<f64, 14, 14>::zeros();
             for c in &cols {
@@ -832,6 +993,7 @@ mod tests {
         let x = SMatrix::<f64, 5, 3>::from_fn(|_, _| randn(&mut rng));
         let want = s.try_inverse().unwrap() * x.transpose();
         assert!((chol_solve_transpose(&l, &x) - want).norm() < 1e-10 * want.norm());
+        assert!((chol_solve_right(&l, &x) - want.transpose()).norm() < 1e-10 * want.norm());
         let d = SMatrix::<f64, 3, 2>::from_fn(|_, _| randn(&mut rng));
         let want = l.transpose().try_inverse().unwrap() * d;
         assert!((back_substitute_lt(&l, &d) - want).norm() < 1e-12 * want.norm());
@@ -839,7 +1001,7 @@ mod tests {
         let c = SMatrix::<f64, 5, 3>::from_fn(|_, _| randn(&mut rng));
         let e = SMatrix::<f64, 3, 5>::from_fn(|_, _| randn(&mut rng));
         let mut p2 = p;
-        sub_product(&mut p2, &c, &e);
+        sub_product_nt(&mut p2, &c, &e.transpose());
         assert!((p2 - (p - c * e)).norm() < 1e-12 * p.norm());
         // symmetrise, column, finiteness, indefiniteness
         let mut m = a;

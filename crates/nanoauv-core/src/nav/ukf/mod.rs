@@ -43,8 +43,9 @@ use nalgebra::{Cholesky, SMatrix, SVector};
 
 use crate::error::Result;
 use crate::math::linalg::{
-    all_finite, back_substitute_lt, chol_lower_scaled, chol_solve_transpose, column, mirror_lower,
-    sub_product, symmetrise, syrk_lower_every_other, syrk_lower_pair, syrk_lower_pairs, TILE_MAX,
+    all_finite, back_substitute_lt, chol_lower_scaled, chol_solve_right, column, mirror_lower,
+    scale_add_outer, sub_product_nt, symmetrise, syrk_lower_every_other, syrk_lower_pair,
+    syrk_lower_pairs, TILE_MAX,
 };
 
 pub use super::estimate::Divergence;
@@ -359,13 +360,8 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         d_bar: &SVector<f64, N>,
         q: &SMatrix<f64, N, N>,
     ) -> std::result::Result<(), Divergence> {
-        let (wi, c0) = (self.w.wi, self.w.c0);
-        for j in 0..N {
-            let dj = d_bar[j] * c0;
-            for i in j..N {
-                p[(i, j)] = p[(i, j)] * wi + d_bar[i] * dj + q[(i, j)];
-            }
-        }
+        // (whole columns; the upper triangle is then overwritten by the mirrored lower one)
+        scale_add_outer(&mut p, self.w.wi, d_bar, self.w.c0, q);
         mirror_lower(&mut p);
         if !mean.is_finite() || !all_finite(&p) {
             return Err(Divergence::NonFinite);
@@ -494,14 +490,14 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         szz: &SMatrix<f64, M, M>,
         nu: &SVector<f64, M>,
     ) -> std::result::Result<(), Divergence> {
-        // K^T = S^-1 Pxz^T = L^-T L^-1 Pxz^T with S = L L^T
+        // K = Pxz S^-1 = Pxz L^-T L^-1 with S = L L^T
         let ls = chol_lower_scaled(szz, 1.0).ok_or(Divergence::NotPositiveDefinite)?;
-        let kt = chol_solve_transpose(&ls, pxz);
-        let x_new = self.x.retract(&(kt.transpose() * nu));
+        let k = chol_solve_right(&ls, pxz);
+        let x_new = self.x.retract(&(k * nu));
         // P - Pxz K^T by whole columns (vectorised; the upper triangle is then overwritten
         // by the mirrored lower one)
         let mut p_new = self.p;
-        sub_product(&mut p_new, pxz, &kt);
+        sub_product_nt(&mut p_new, pxz, &k);
         mirror_lower(&mut p_new);
         if !x_new.is_finite() || !all_finite(&p_new) {
             return Err(Divergence::NonFinite);
