@@ -91,7 +91,7 @@ pub fn column<const N: usize>(m: &SMatrix<f64, N, N>, j: usize) -> SVector<f64, 
 
 /// Lower Cholesky factor `L` of `s P` (so `L L^T = s P`) for a symmetric `P`, computed from its
 /// lower triangle only (LAPACK's `uplo = 'L'`), or `None` if that matrix is not positive
-/// definite. See [`chol_lower_scaled_cols`].
+/// definite. See [`chol_lower_scaled_into`].
 #[inline]
 pub fn chol_lower_scaled<const N: usize>(
     p: &SMatrix<f64, N, N>,
@@ -100,13 +100,27 @@ pub fn chol_lower_scaled<const N: usize>(
     chol_lower_scaled_cols(p, s, N)
 }
 
+/// The first `ncols` columns of the lower Cholesky factor of `s P` (the others zero), or
+/// `None`: [`chol_lower_scaled_into`] into a new matrix.
+#[inline]
+pub fn chol_lower_scaled_cols<const N: usize>(
+    p: &SMatrix<f64, N, N>,
+    s: f64,
+    ncols: usize,
+) -> Option<SMatrix<f64, N, N>> {
+    let mut out = SMatrix::<f64, N, N>::zeros();
+    chol_lower_scaled_into(p, s, ncols, &mut out).then_some(out)
+}
+
 wide_dispatch! {
-    /// The first `ncols` columns of the lower Cholesky factor `L` of `s P` for a symmetric `P`
-    /// (the result depends on its lower triangle only; the remaining columns are returned as
-    /// zeros), or `None` if the leading `ncols x ncols` block is not positive definite (for
-    /// `ncols = N`: if the matrix is not positive definite). The first `ncols` columns of `L`
-    /// depend only on the first `ncols` columns of `P` and are bitwise the same as those of the
-    /// full factorisation.
+    /// Writes into `out` the first `ncols` columns of the lower Cholesky factor `L` of `s P`
+    /// for a symmetric `P` (the result depends on its lower triangle only; the entries above
+    /// the diagonal and the remaining columns are set to zero) and returns true, or returns
+    /// false (`out` then unspecified) if the leading `ncols x ncols` block is not positive
+    /// definite (for `ncols = N`: if the matrix is not positive definite). The first `ncols`
+    /// columns of `L` depend only on the first `ncols` columns of `P` and are bitwise the same
+    /// as those of the full factorisation. (An output parameter: returning the factor by value
+    /// through an `Option` costs a copy of the whole matrix.)
     ///
     /// Square-root-free `L D L^T` arrangement: with `c_k = L_k sqrt(d_k)` the unscaled column
     /// `k` and `t_k = c_k / d_k`, column `j` is `c_j = a_j - sum_{k<j} c_k t_k[j]` (the
@@ -115,40 +129,41 @@ wide_dispatch! {
     /// `L_j = c_j / sqrt(d_j)` are taken at the end, off that chain. Evaluated right-looking on
     /// row chunks of 4 ([`chol_padded`]; the left-looking loop [`chol_left_looking`] for
     /// states of more than 24 dimensions): bitwise the same factor.
-    pub fn chol_lower_scaled_cols<const N: usize>(p: &SMatrix<f64, N, N>, s: f64, ncols: usize)
-        -> Option<SMatrix<f64, N, N>> = chol_lower_scaled_cols_generic;
+    pub fn chol_lower_scaled_into<const N: usize>(p: &SMatrix<f64, N, N>, s: f64, ncols: usize, out: &mut SMatrix<f64, N, N>)
+        -> bool = chol_lower_scaled_into_generic;
 }
 
-/// Portable kernel of [`chol_lower_scaled_cols`]: [`chol_padded`] with the columns padded to
+/// Portable kernel of [`chol_lower_scaled_into`]: [`chol_padded`] with the columns padded to
 /// a multiple of 4 rows (up to 24; larger states use [`chol_left_looking`]).
 #[inline(always)]
-fn chol_lower_scaled_cols_generic<const N: usize>(
+fn chol_lower_scaled_into_generic<const N: usize>(
     p: &SMatrix<f64, N, N>,
     s: f64,
     ncols: usize,
-) -> Option<SMatrix<f64, N, N>> {
+    out: &mut SMatrix<f64, N, N>,
+) -> bool {
     let ncols = ncols.min(N);
     if N <= 4 {
-        chol_padded::<N, 4>(p, s, ncols)
+        chol_padded::<N, 4>(p, s, ncols, out)
     } else if N <= 8 {
-        chol_padded::<N, 8>(p, s, ncols)
+        chol_padded::<N, 8>(p, s, ncols, out)
     } else if N <= 12 {
-        chol_padded::<N, 12>(p, s, ncols)
+        chol_padded::<N, 12>(p, s, ncols, out)
     } else if N <= 16 {
-        chol_padded::<N, 16>(p, s, ncols)
+        chol_padded::<N, 16>(p, s, ncols, out)
     } else if N <= 20 {
-        chol_padded::<N, 20>(p, s, ncols)
+        chol_padded::<N, 20>(p, s, ncols, out)
     } else if N <= 24 {
-        chol_padded::<N, 24>(p, s, ncols)
+        chol_padded::<N, 24>(p, s, ncols, out)
     } else {
-        chol_left_looking(p, s, ncols)
+        chol_left_looking(p, s, ncols, out)
     }
 }
 
 /// Lanes of the row chunks of [`chol_padded`].
 const CHOL_LANES: usize = 4;
 
-/// [`chol_lower_scaled_cols_generic`] on columns zero-padded to `R` rows (`R >= N` a multiple
+/// [`chol_lower_scaled_into_generic`] on columns zero-padded to `R` rows (`R >= N` a multiple
 /// of [`CHOL_LANES`]), right-looking: when column `j` is final, `t = c_j[i] / d_j` is formed
 /// once per later column `i` and `c_i[r] -= c_j[r] t` is applied to the row chunks of column
 /// `i` that reach its diagonal (rows `>= 4 floor(i / 4)`). Every entry on and below the
@@ -162,7 +177,8 @@ fn chol_padded<const N: usize, const R: usize>(
     p: &SMatrix<f64, N, N>,
     s: f64,
     ncols: usize,
-) -> Option<SMatrix<f64, N, N>> {
+    out: &mut SMatrix<f64, N, N>,
+) -> bool {
     let mut a: [[f64; R]; N] =
         std::array::from_fn(|j| std::array::from_fn(|i| if i < N { p[(i, j)] * s } else { 0.0 }));
     let mut piv = [0.0f64; N];
@@ -172,7 +188,7 @@ fn chol_padded<const N: usize, const R: usize>(
         let d = cj[j];
         #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN is not positive definite either
         if !(d > 0.0) {
-            return None;
+            return false;
         }
         piv[j] = d;
         let inv_d = 1.0 / d;
@@ -189,17 +205,19 @@ fn chol_padded<const N: usize, const R: usize>(
             }
         }
     }
-    let mut out = SMatrix::<f64, N, N>::zeros();
-    for j in 0..ncols {
-        let ljj = piv[j].sqrt();
-        let inv = 1.0 / ljj;
-        let o = &mut out.as_mut_slice()[j * N..(j + 1) * N];
-        o[j] = ljj;
-        for i in (j + 1)..N {
-            o[i] = a[j][i] * inv;
+    for (j, o) in out.data.0.iter_mut().enumerate() {
+        if j < ncols {
+            let ljj = piv[j].sqrt();
+            let inv = 1.0 / ljj;
+            for (i, (o, v)) in o.iter_mut().zip(&a[j]).enumerate() {
+                *o = if i > j { v * inv } else { 0.0 };
+            }
+            o[j] = ljj;
+        } else {
+            *o = [0.0; N];
         }
     }
-    Some(out)
+    true
 }
 
 /// Left-looking column loop of [`chol_lower_scaled_cols`] (states of more than 24
@@ -209,7 +227,8 @@ fn chol_left_looking<const N: usize>(
     p: &SMatrix<f64, N, N>,
     s: f64,
     ncols: usize,
-) -> Option<SMatrix<f64, N, N>> {
+    out: &mut SMatrix<f64, N, N>,
+) -> bool {
     let mut c = [[0.0f64; N]; N];
     let mut t = [[0.0f64; N]; N];
     let mut piv = [0.0f64; N];
@@ -227,7 +246,7 @@ fn chol_left_looking<const N: usize>(
         let d = col[j];
         #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN is not positive definite either
         if !(d > 0.0) {
-            return None;
+            return false;
         }
         piv[j] = d;
         let inv_d = 1.0 / d;
@@ -237,7 +256,7 @@ fn chol_left_looking<const N: usize>(
         }
         c[j] = col;
     }
-    let mut out = SMatrix::<f64, N, N>::zeros();
+    out.fill(0.0);
     for j in 0..ncols {
         let ljj = piv[j].sqrt();
         let inv = 1.0 / ljj;
@@ -247,7 +266,7 @@ fn chol_left_looking<const N: usize>(
             o[i] = c[j][i] * inv;
         }
     }
-    Some(out)
+    true
 }
 
 /// `B S^-1` (`= (S^-1 B^T)^T`) for `S = L L^T` (`L` lower triangular `M x M` with positive
@@ -803,7 +822,8 @@ mod tests {
             let p = random_spd::<14>(&mut rng);
             for ncols in [3, 9, 14] {
                 let a = chol_lower_scaled_cols(&p, 2.5, ncols).unwrap();
-                let b = chol_lower_scaled_cols_generic(&p, 2.5, ncols).unwrap();
+                let mut b = SMatrix::<f64, 14, 14>::from_element(f64::NAN);
+                assert!(chol_lower_scaled_into_generic(&p, 2.5, ncols, &mut b));
                 assert_eq!(a.as_slice(), b.as_slice());
             }
             let l = chol_lower_scaled(&p, 1.0).unwrap();
@@ -890,16 +910,20 @@ mod tests {
     fn padded_equals_left_looking<const N: usize>(rng: &mut ChaCha8Rng) {
         let p = random_spd::<N>(rng);
         for ncols in [1, N / 2, N] {
-            let a = chol_lower_scaled_cols_generic(&p, 2.5, ncols).unwrap();
-            let b = chol_left_looking(&p, 2.5, ncols).unwrap();
+            // (the output is written whole, whatever it held)
+            let mut a = SMatrix::<f64, N, N>::from_element(f64::NAN);
+            let mut b = SMatrix::<f64, N, N>::from_element(1.0);
+            assert!(chol_lower_scaled_into_generic(&p, 2.5, ncols, &mut a));
+            assert!(chol_left_looking(&p, 2.5, ncols, &mut b));
             let bits = |m: &SMatrix<f64, N, N>| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&a), bits(&b), "N = {N}, ncols = {ncols}");
         }
         // an indefinite matrix is refused by both
         let mut bad = p;
         bad[(N - 1, N - 1)] = -1.0;
-        assert!(chol_lower_scaled_cols_generic(&bad, 2.5, N).is_none());
-        assert!(chol_left_looking(&bad, 2.5, N).is_none());
+        let mut out = SMatrix::<f64, N, N>::zeros();
+        assert!(!chol_lower_scaled_into_generic(&bad, 2.5, N, &mut out));
+        assert!(!chol_left_looking(&bad, 2.5, N, &mut out));
     }
 
     #[test]

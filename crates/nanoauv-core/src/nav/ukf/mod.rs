@@ -35,7 +35,9 @@
 //!
 //! ## Rooms
 //! `weights.rs` (UT parameters and weights, weighted mean), `manifold.rs` (the state space and
-//! the attitude chart), this file (the filter steps: new, status, predict, update), `tests.rs`;
+//! the attitude chart), `moments.rs` (the time update's mean and outer-product sums for the
+//! states its fast path does not take), this file (the filter steps: new, status, predict,
+//! update), `tests.rs`;
 //! the dense kernels (Cholesky factor, solves, rank-k updates) are in [`crate::math::linalg`],
 //! the quaternion exponential / logarithm maps in [`crate::math::quat`].
 
@@ -43,9 +45,8 @@ use nalgebra::{Cholesky, SMatrix, SVector};
 
 use crate::error::Result;
 use crate::math::linalg::{
-    all_finite, back_substitute_lt, chol_lower_scaled, chol_solve_right, column, mirror_lower,
-    scale_add_outer, sub_product_nt, symmetrise, syrk_lower_every_other, syrk_lower_pair,
-    syrk_lower_pairs, TILE_MAX,
+    all_finite, back_substitute_lt, chol_lower_scaled, chol_lower_scaled_into, chol_solve_right,
+    column, mirror_lower, scale_add_outer, sub_product_nt, symmetrise, syrk_lower_pairs, TILE_MAX,
 };
 
 pub use super::estimate::Divergence;
@@ -53,7 +54,10 @@ pub use manifold::{quat_local, quat_retract, ManifoldState};
 pub use weights::{weighted_mean, UkfParams, UtWeights};
 
 mod manifold;
+mod moments;
 mod weights;
+
+use moments::{moments_general, moments_wide};
 
 /// Scaled unscented Kalman filter with state `S` on an N-dimensional manifold.
 #[derive(Debug, Clone)]
@@ -69,6 +73,21 @@ pub struct Ukf<S: ManifoldState<N>, const N: usize> {
     /// Normalised innovation squared `nu^T S^-1 nu` of the last successful measurement update
     /// (NaN before the first); see [`Ukf::last_nis`].
     nis: f64,
+    /// Work space of the time update (no meaning between steps).
+    work: Work<N>,
+}
+
+/// Work space of [`Ukf::predict_with_deviations`]: every entry it reads is written earlier in
+/// the same step. Held in the filter so that a step neither zero-fills nor copies these
+/// arrays (a few kilobytes: the calls to `memset` / `memcpy` were a visible share of the step).
+#[derive(Debug, Clone)]
+struct Work<const N: usize> {
+    /// Sigma-offset factor `L = chol((N + lambda) P)`.
+    l: SMatrix<f64, N, N>,
+    /// Sigma offsets `+c_j`, `-c_j` of the active (non-passive) columns of `L`.
+    offsets: [[SVector<f64, N>; 2]; N],
+    /// Their propagated deviations from the propagated centre.
+    devs: [[SVector<f64, N>; 2]; N],
 }
 
 impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
@@ -94,6 +113,11 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
             p: p0,
             w,
             nis: f64::NAN,
+            work: Work {
+                l: SMatrix::zeros(),
+                offsets: [[SVector::zeros(); 2]; N],
+                devs: [[SVector::zeros(); 2]; N],
+            },
         })
     }
 
@@ -174,40 +198,46 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         deviations: impl FnOnce(&S, &S, &[SVector<f64, N>], &mut [SVector<f64, N>]),
         q: &SMatrix<f64, N, N>,
     ) -> std::result::Result<(), Divergence> {
-        let l = self.sigma_offsets()?;
+        // (sigma_offsets into the work space)
+        if !all_finite(&self.p) || !self.x.is_finite() {
+            return Err(Divergence::NonFinite);
+        }
+        let Work { l, offsets, devs } = &mut self.work;
+        if !chol_lower_scaled_into(&self.p, self.w.gamma * self.w.gamma, N, l) {
+            return Err(Divergence::NotPositiveDefinite);
+        }
         let y0 = f(&self.x);
         if !y0.is_finite() {
             return Err(Divergence::NonFinite);
         }
         let active = N - K.min(N);
         // sigma offsets +c_j, -c_j and their propagated deviations from the propagated centre
-        let mut offsets = [[SVector::<f64, N>::zeros(); 2]; N];
         for (j, pair) in offsets.iter_mut().enumerate().take(active) {
-            let c = column(&l, j);
+            let c = column(l, j);
             *pair = [c, -c];
         }
-        let mut devs = [[SVector::<f64, N>::zeros(); 2]; N];
         deviations(
             &self.x,
             &y0,
             offsets[..active].as_flattened(),
             devs[..active].as_flattened_mut(),
         );
+        let (l, devs) = (&*l, &devs[..active]);
         let exact = S::MEAN_ITERATIONS <= 1;
         let wi = self.w.wi;
-        if exact && N <= TILE_MAX {
+        let (mean, mut p, d_bar) = if exact && N <= TILE_MAX {
             // Single-step mean straight from the deviations (a non-finite deviation makes the
             // mean and the matching diagonal entry of the covariance non-finite, which the
             // final check catches); the passive-tail pairs +-c sum to exactly zero.
             let mut d_bar = SVector::<f64, N>::zeros();
-            for [a, b] in devs.iter().take(active) {
+            for [a, b] in devs {
                 d_bar += a + b;
             }
             d_bar *= wi;
             let mean = y0.retract(&d_bar);
             let mut p = SMatrix::<f64, N, N>::zeros();
             // (the columns +d_0, -d_0, +d_1, ... in place)
-            syrk_lower_pairs(&mut p, &devs[..active]);
+            syrk_lower_pairs(&mut p, devs);
             // passive tail: (+c)(+c)^T + (-c)(-c)^T = 2 c c^T, nonzero in the trailing block
             for j in active..N {
                 for k in active..N {
@@ -216,137 +246,13 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
                     }
                 }
             }
-            return self.finish_predict(mean, p, &d_bar, q);
-        }
-        if exact {
-            return self.finish_predict_wide(&devs[..active], &l, &y0, q);
-        }
-        self.finish_predict_general(&devs[..active], &l, &y0, q)
-    }
-
-    /// The rest of the time update from the deviations `devs` of the active columns, the
-    /// sigma-offset factor `l` and the propagated centre `y0`, for every state: the passive
-    /// columns `+-c_j` are stacked after the deviations into `D+` and `D-`, the (Gauss-Newton)
-    /// mean is taken and `P` sums `D+ D+^T + D- D-^T` ([`syrk_lower_pair`]).
-    fn finish_predict_general(
-        &mut self,
-        devs: &[[SVector<f64, N>; 2]],
-        l: &SMatrix<f64, N, N>,
-        y0: &S,
-        q: &SMatrix<f64, N, N>,
-    ) -> std::result::Result<(), Divergence> {
-        let active = devs.len();
-        let exact = S::MEAN_ITERATIONS <= 1;
-        let wi = self.w.wi;
-        let mut dp = SMatrix::<f64, N, N>::zeros();
-        let mut dm = SMatrix::<f64, N, N>::zeros();
-        for (j, [a, b]) in devs.iter().enumerate() {
-            dp.set_column(j, a);
-            dm.set_column(j, b);
-        }
-        // passive tail: the deviations are the offsets themselves
-        for j in active..N {
-            let c = column(l, j);
-            dp.set_column(j, &c);
-            dm.set_column(j, &(-c));
-        }
-        // Single-step mean: a non-finite deviation makes the matching diagonal entry of the
-        // new covariance (a sum of its square with finite or equally non-finite terms) and the
-        // mean non-finite, which the final check catches; the Gauss-Newton path retracts the
-        // deviations first and checks them here.
-        if !exact && (!all_finite(&dp) || !all_finite(&dm)) {
-            return Err(Divergence::NonFinite);
-        }
-        // first mean estimate in the tangent space of y0
-        let mut d_bar = SVector::<f64, N>::zeros();
-        // (the passive-tail pairs +-c sum to exactly zero)
-        for j in 0..active {
-            d_bar += dp.column(j) + dm.column(j);
-        }
-        d_bar *= wi;
-        let mut mean = y0.retract(&d_bar);
-        if !exact {
-            // Gauss-Newton iterations about the current mean (Cheon 2007 renormalised mean)
-            for _ in 1..S::MEAN_ITERATIONS {
-                let e0 = mean.local(y0);
-                let mut acc = SVector::<f64, N>::zeros();
-                for j in 0..N {
-                    acc += mean.local(&y0.retract(&column(&dp, j))) - e0;
-                    acc += mean.local(&y0.retract(&column(&dm, j))) - e0;
-                }
-                let delta = e0 + acc * wi;
-                mean = mean.retract(&delta);
-                if delta.norm() < 1e-15 {
-                    break;
-                }
-            }
-        }
-        // covariance in the tangent space of the mean, relative to point 0 (lower triangle)
-        let mut p = SMatrix::<f64, N, N>::zeros();
-        let d_bar2 = if exact {
-            syrk_lower_pair(&mut p, &dp, &dm);
-            d_bar
+            (mean, p, d_bar)
+        } else if exact {
+            moments_wide(devs, l, &y0, wi)
         } else {
-            let e0 = mean.local(y0);
-            let mut d_bar2 = SVector::<f64, N>::zeros();
-            for j in 0..N {
-                let a = mean.local(&y0.retract(&column(&dp, j))) - e0;
-                let b = mean.local(&y0.retract(&column(&dm, j))) - e0;
-                dp.set_column(j, &a);
-                dm.set_column(j, &b);
-                d_bar2 += a + b;
-            }
-            syrk_lower_pair(&mut p, &dp, &dm);
-            d_bar2 * wi
+            moments_general(devs, l, &y0, wi)?
         };
-        self.finish_predict(mean, p, &d_bar2, q)
-    }
-
-    /// The single-step time update of a state of more than `TILE_MAX` dimensions (the MAINS
-    /// filter's 17) from the deviations `devs` of the active columns, the sigma-offset factor
-    /// `l` and the propagated centre `y0`: bitwise [`Ukf::finish_predict_general`] (which
-    /// stacks the `+` deviations with the passive columns `+c_j` into `D+`, the `-` ones with
-    /// `-c_j` into `D-`, and sums `P = D+ D+^T + D- D-^T` as two column-ordered sums,
-    /// [`syrk_lower_pair`]), without the copies and with the register-tiled kernel
-    /// ([`syrk_lower_every_other`], which reads the deviations in place). The same sums in the
-    /// same order: each of the two is accumulated from zero over the active columns and then
-    /// over the passive columns `j` in increasing order, whose products are taken only where
-    /// they can be non-zero, at rows and columns `>= j` (`c_j` is a column of the
-    /// lower-triangular `l`, exactly zero above row `j`; adding a zero product leaves a sum that
-    /// started from `+0` unchanged, and `(-a)(-b) = a b` exactly), and the two are added last.
-    #[inline]
-    fn finish_predict_wide(
-        &mut self,
-        devs: &[[SVector<f64, N>; 2]],
-        l: &SMatrix<f64, N, N>,
-        y0: &S,
-        q: &SMatrix<f64, N, N>,
-    ) -> std::result::Result<(), Divergence> {
-        let active = devs.len();
-        let mut d_bar = SVector::<f64, N>::zeros();
-        for [a, b] in devs {
-            d_bar += a + b;
-        }
-        d_bar *= self.w.wi;
-        let mean = y0.retract(&d_bar);
-        let mut sums = [SMatrix::<f64, N, N>::zeros(); 2];
-        for (sign, s) in sums.iter_mut().enumerate() {
-            syrk_lower_every_other(s, devs, sign);
-            for j in active..N {
-                for k in j..N {
-                    for i in k..N {
-                        s[(i, k)] += l[(i, j)] * l[(k, j)];
-                    }
-                }
-            }
-        }
-        let [mut p, minus] = sums;
-        for k in 0..N {
-            for i in k..N {
-                p[(i, k)] += minus[(i, k)];
-            }
-        }
-        self.finish_predict(mean, p, &d_bar, q)
+        self.finish_predict(mean, &mut p, &d_bar, q)
     }
 
     /// Last step of the time update: `P = W_i sum (outer products) + c0 d_bar d_bar^T + Q` from
@@ -356,18 +262,18 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
     fn finish_predict(
         &mut self,
         mean: S,
-        mut p: SMatrix<f64, N, N>,
+        p: &mut SMatrix<f64, N, N>,
         d_bar: &SVector<f64, N>,
         q: &SMatrix<f64, N, N>,
     ) -> std::result::Result<(), Divergence> {
         // (whole columns; the upper triangle is then overwritten by the mirrored lower one)
-        scale_add_outer(&mut p, self.w.wi, d_bar, self.w.c0, q);
-        mirror_lower(&mut p);
-        if !mean.is_finite() || !all_finite(&p) {
+        scale_add_outer(p, self.w.wi, d_bar, self.w.c0, q);
+        mirror_lower(p);
+        if !mean.is_finite() || !all_finite(p) {
             return Err(Divergence::NonFinite);
         }
         self.x = mean;
-        self.p = p;
+        self.p = *p;
         Ok(())
     }
 

@@ -369,8 +369,8 @@ fn invalid_params_rejected() {
     assert!(Ukf::new(x0, SMatrix::identity(), &p).is_err());
 }
 
-/// `finish_predict_wide` (the tiled time update of states with N > 16, the MAINS filter's
-/// 17) against the general path it replaces, from the same deviations, factor and
+/// `moments_wide` (the tiled time update of states with N > 16, the MAINS filter's
+/// 17) against the general path it replaces (`moments_general`), from the same deviations, factor and
 /// centre, with `k` passive coordinates: bitwise equal state and covariance.
 fn wide_equals_general<const N: usize>(rng: &mut ChaCha8Rng, k: usize) {
     let p0 = random_spd::<N>(rng);
@@ -394,8 +394,10 @@ fn wide_equals_general<const N: usize>(rng: &mut ChaCha8Rng, k: usize) {
         }
     }
     let (mut a, mut b) = (ukf.clone(), ukf.clone());
-    a.finish_predict_wide(&devs, &l, &y0, &q).unwrap();
-    b.finish_predict_general(&devs, &l, &y0, &q).unwrap();
+    let (mean, mut p, d_bar) = moments_wide(&devs, &l, &y0, ukf.w.wi);
+    a.finish_predict(mean, &mut p, &d_bar, &q).unwrap();
+    let (mean, mut p, d_bar) = moments_general(&devs, &l, &y0, ukf.w.wi).unwrap();
+    b.finish_predict(mean, &mut p, &d_bar, &q).unwrap();
     let differ = |u: &[f64], v: &[f64]| {
         u.iter()
             .zip(v)
