@@ -13,24 +13,52 @@ use nalgebra::{SMatrix, SVector};
 
 use super::lanes::wide_dispatch;
 
-/// True if every entry is finite. Branch-free over the contiguous storage (vectorises):
-/// `v - v` is exactly 0 for finite `v` and NaN for +-inf / NaN, so the sum is 0 iff all are finite.
+mod syrk;
+pub use syrk::{syrk_lower, syrk_lower_pair};
+pub(crate) use syrk::{syrk_lower_every_other, syrk_lower_pairs, TILE_MAX};
+
+/// Calls `$generic::<$M, $N>(args)` compiled for AVX2 where the CPU has it (checked at run time)
+/// and the portable build otherwise: [`wide_dispatch`] for kernels with two const parameters
+/// (the same IEEE operations in the same order, so bitwise the same results).
+macro_rules! wide_call {
+    ($generic:ident::<$M:ident, $N:ident>($($arg:ident),*) -> $ret:ty; $($a:ident: $ty:ty),*) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx2")]
+            fn wide256<const $M: usize, const $N: usize>($($a: $ty),*) -> $ret {
+                $generic::<$M, $N>($($a),*)
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                return unsafe { wide256::<$M, $N>($($arg),*) };
+            }
+        }
+        $generic::<$M, $N>($($arg),*)
+    }};
+}
+
+/// True if every entry is finite. Branch-free over the contiguous storage, in 64-bit integer
+/// operations that vectorise on every x86-64 build (SSE2): an `f64` is infinite or NaN exactly
+/// when all its exponent bits are set, i.e. when adding one to the exponent field carries into
+/// the sign bit, `((bits & EXP) + 2^52) >= 2^63`.
 #[inline]
-#[allow(clippy::eq_op)] // v - v is the branch-free finiteness test
 pub fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
-    let mut acc = [0.0f64; 4];
+    const EXP: u64 = 0x7ff0_0000_0000_0000;
+    const EXP_ONE: u64 = 1 << 52;
+    let carry = |v: &f64| (v.to_bits() & EXP) + EXP_ONE;
+    let mut acc = [0u64; 4];
     let s = m.as_slice();
     let mut chunks = s.chunks_exact(4);
     for c in &mut chunks {
         for k in 0..4 {
-            acc[k] += c[k] - c[k];
+            acc[k] |= carry(&c[k]);
         }
     }
-    let mut t = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    let mut any = (acc[0] | acc[1]) | (acc[2] | acc[3]);
     for v in chunks.remainder() {
-        t += v - v;
+        any |= carry(v);
     }
-    t == 0.0
+    any >> 63 == 0
 }
 
 /// Replace both off-diagonal triangles by their mean, `(P + P^T) / 2` entry by entry.
@@ -67,7 +95,7 @@ pub fn column<const N: usize>(m: &SMatrix<f64, N, N>, j: usize) -> SVector<f64, 
 
 /// Lower Cholesky factor `L` of `s P` (so `L L^T = s P`) for a symmetric `P`, computed from its
 /// lower triangle only (LAPACK's `uplo = 'L'`), or `None` if that matrix is not positive
-/// definite. See [`chol_lower_scaled_cols`].
+/// definite. See [`chol_lower_scaled_into`].
 #[inline]
 pub fn chol_lower_scaled<const N: usize>(
     p: &SMatrix<f64, N, N>,
@@ -76,31 +104,135 @@ pub fn chol_lower_scaled<const N: usize>(
     chol_lower_scaled_cols(p, s, N)
 }
 
-wide_dispatch! {
-    /// The first `ncols` columns of the lower Cholesky factor `L` of `s P` for a symmetric `P`
-    /// (the result depends on its lower triangle only; the remaining columns are returned as
-    /// zeros), or `None` if the leading `ncols x ncols` block is not positive definite (for
-    /// `ncols = N`: if the matrix is not positive definite). The first `ncols` columns of `L`
-    /// depend only on the first `ncols` columns of `P` and are bitwise the same as those of the
-    /// full factorisation.
-    ///
-    /// Left-looking column loop (whole fixed-length column updates, which unroll and vectorise)
-    /// in the square-root-free `L D L^T` arrangement: with `c_k = L_k sqrt(d_k)` the unscaled
-    /// column `k` and `t_k = c_k / d_k`, column `j` is `c_j = a_j - sum_{k<j} c_k t_k[j]`, so the
-    /// elimination chain from one column to the next holds one division (`1 / d_j`) and no square
-    /// root; the square roots `L_j = c_j / sqrt(d_j)` are taken at the end, off that chain.
-    pub fn chol_lower_scaled_cols<const N: usize>(p: &SMatrix<f64, N, N>, s: f64, ncols: usize)
-        -> Option<SMatrix<f64, N, N>> = chol_lower_scaled_cols_generic;
-}
-
-/// Portable kernel of [`chol_lower_scaled_cols`].
-#[inline(always)]
-fn chol_lower_scaled_cols_generic<const N: usize>(
+/// The first `ncols` columns of the lower Cholesky factor of `s P` (the others zero), or
+/// `None`: [`chol_lower_scaled_into`] into a new matrix.
+#[inline]
+pub fn chol_lower_scaled_cols<const N: usize>(
     p: &SMatrix<f64, N, N>,
     s: f64,
     ncols: usize,
 ) -> Option<SMatrix<f64, N, N>> {
+    let mut out = SMatrix::<f64, N, N>::zeros();
+    chol_lower_scaled_into(p, s, ncols, &mut out).then_some(out)
+}
+
+wide_dispatch! {
+    /// Writes into `out` the first `ncols` columns of the lower Cholesky factor `L` of `s P`
+    /// for a symmetric `P` (the result depends on its lower triangle only; the entries above
+    /// the diagonal and the remaining columns are set to zero) and returns true, or returns
+    /// false (`out` then unspecified) if the leading `ncols x ncols` block is not positive
+    /// definite (for `ncols = N`: if the matrix is not positive definite). The first `ncols`
+    /// columns of `L` depend only on the first `ncols` columns of `P` and are bitwise the same
+    /// as those of the full factorisation. (An output parameter: returning the factor by value
+    /// through an `Option` costs a copy of the whole matrix.)
+    ///
+    /// Square-root-free `L D L^T` arrangement: with `c_k = L_k sqrt(d_k)` the unscaled column
+    /// `k` and `t_k = c_k / d_k`, column `j` is `c_j = a_j - sum_{k<j} c_k t_k[j]` (the
+    /// subtractions in the order `k = 0, 1, ...`), so the elimination chain from one column to
+    /// the next holds one division (`1 / d_j`) and no square root; the square roots
+    /// `L_j = c_j / sqrt(d_j)` are taken at the end, off that chain. Evaluated right-looking on
+    /// row chunks of 4 ([`chol_padded`]; the left-looking loop [`chol_left_looking`] for
+    /// states of more than 24 dimensions): bitwise the same factor.
+    pub fn chol_lower_scaled_into<const N: usize>(p: &SMatrix<f64, N, N>, s: f64, ncols: usize, out: &mut SMatrix<f64, N, N>)
+        -> bool = chol_lower_scaled_into_generic;
+}
+
+/// Portable kernel of [`chol_lower_scaled_into`]: [`chol_padded`] with the columns padded to
+/// a multiple of 4 rows (up to 24; larger states use [`chol_left_looking`]).
+#[inline(always)]
+fn chol_lower_scaled_into_generic<const N: usize>(
+    p: &SMatrix<f64, N, N>,
+    s: f64,
+    ncols: usize,
+    out: &mut SMatrix<f64, N, N>,
+) -> bool {
     let ncols = ncols.min(N);
+    if N <= 4 {
+        chol_padded::<N, 4>(p, s, ncols, out)
+    } else if N <= 8 {
+        chol_padded::<N, 8>(p, s, ncols, out)
+    } else if N <= 12 {
+        chol_padded::<N, 12>(p, s, ncols, out)
+    } else if N <= 16 {
+        chol_padded::<N, 16>(p, s, ncols, out)
+    } else if N <= 20 {
+        chol_padded::<N, 20>(p, s, ncols, out)
+    } else if N <= 24 {
+        chol_padded::<N, 24>(p, s, ncols, out)
+    } else {
+        chol_left_looking(p, s, ncols, out)
+    }
+}
+
+/// Lanes of the row chunks of [`chol_padded`].
+const CHOL_LANES: usize = 4;
+
+/// [`chol_lower_scaled_into_generic`] on columns zero-padded to `R` rows (`R >= N` a multiple
+/// of [`CHOL_LANES`]), right-looking: when column `j` is final, `t = c_j[i] / d_j` is formed
+/// once per later column `i` and `c_i[r] -= c_j[r] t` is applied to the row chunks of column
+/// `i` that reach its diagonal (rows `>= 4 floor(i / 4)`). Every entry on and below the
+/// diagonal receives the same subtractions, in the same order (`k = 0, 1, ...`), as in the
+/// left-looking column loop ([`chol_left_looking`]), so the factor is bitwise that loop's (the
+/// rows above the diagonal, computed only where they share a chunk with it, are never read and
+/// are returned as zeros); the updates of the later columns by one finished column are
+/// independent of each other.
+#[inline(always)]
+fn chol_padded<const N: usize, const R: usize>(
+    p: &SMatrix<f64, N, N>,
+    s: f64,
+    ncols: usize,
+    out: &mut SMatrix<f64, N, N>,
+) -> bool {
+    let mut a: [[f64; R]; N] =
+        std::array::from_fn(|j| std::array::from_fn(|i| if i < N { p[(i, j)] * s } else { 0.0 }));
+    let mut piv = [0.0f64; N];
+    for j in 0..ncols {
+        let (done, rest) = a.split_at_mut(j + 1);
+        let cj = &done[j];
+        let d = cj[j];
+        #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN is not positive definite either
+        if !(d > 0.0) {
+            return false;
+        }
+        piv[j] = d;
+        let inv_d = 1.0 / d;
+        for (ci, i) in rest.iter_mut().zip(j + 1..ncols) {
+            let t = cj[i] * inv_d;
+            let first = i / CHOL_LANES * CHOL_LANES;
+            for (x, y) in ci[first..]
+                .chunks_exact_mut(CHOL_LANES)
+                .zip(cj[first..].chunks_exact(CHOL_LANES))
+            {
+                for l in 0..CHOL_LANES {
+                    x[l] -= y[l] * t;
+                }
+            }
+        }
+    }
+    for (j, o) in out.data.0.iter_mut().enumerate() {
+        if j < ncols {
+            let ljj = piv[j].sqrt();
+            let inv = 1.0 / ljj;
+            for (i, (o, v)) in o.iter_mut().zip(&a[j]).enumerate() {
+                *o = if i > j { v * inv } else { 0.0 };
+            }
+            o[j] = ljj;
+        } else {
+            *o = [0.0; N];
+        }
+    }
+    true
+}
+
+/// Left-looking column loop of [`chol_lower_scaled_cols`] (states of more than 24
+/// dimensions).
+#[inline(always)]
+fn chol_left_looking<const N: usize>(
+    p: &SMatrix<f64, N, N>,
+    s: f64,
+    ncols: usize,
+    out: &mut SMatrix<f64, N, N>,
+) -> bool {
     let mut c = [[0.0f64; N]; N];
     let mut t = [[0.0f64; N]; N];
     let mut piv = [0.0f64; N];
@@ -118,7 +250,7 @@ fn chol_lower_scaled_cols_generic<const N: usize>(
         let d = col[j];
         #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN is not positive definite either
         if !(d > 0.0) {
-            return None;
+            return false;
         }
         piv[j] = d;
         let inv_d = 1.0 / d;
@@ -128,7 +260,7 @@ fn chol_lower_scaled_cols_generic<const N: usize>(
         }
         c[j] = col;
     }
-    let mut out = SMatrix::<f64, N, N>::zeros();
+    out.fill(0.0);
     for j in 0..ncols {
         let ljj = piv[j].sqrt();
         let inv = 1.0 / ljj;
@@ -138,43 +270,63 @@ fn chol_lower_scaled_cols_generic<const N: usize>(
             o[i] = c[j][i] * inv;
         }
     }
-    Some(out)
+    true
 }
 
-/// `S^-1 B^T` for `S = L L^T` (`L` lower triangular with positive diagonal, from
-/// [`chol_lower_scaled`]) and `B` given as `N x M`: forward then back substitution per column of
-/// `B^T`, on stack arrays.
+/// `B S^-1` (`= (S^-1 B^T)^T`) for `S = L L^T` (`L` lower triangular `M x M` with positive
+/// diagonal, from [`chol_lower_scaled`]) and `B` given as `N x M`: forward then back
+/// substitution on whole columns, the `N` right-hand sides at once (vectorised): column `i` of
+/// `Y = B L^-T` is `(b_i - sum_{k<i} l_ik y_k) / l_ii`, column `i` of `X = Y L^-1` is
+/// `(y_i - sum_{k>i} l_ki x_k) / l_ii` (`i` descending), the sums in increasing `k` and the
+/// divisions as multiplications by `1 / l_ii`. Runs its AVX2 build where the CPU has it.
 #[inline]
-pub fn chol_solve_transpose<const M: usize, const N: usize>(
+pub fn chol_solve_right<const M: usize, const N: usize>(
     l: &SMatrix<f64, M, M>,
     b: &SMatrix<f64, N, M>,
-) -> SMatrix<f64, M, N> {
+) -> SMatrix<f64, N, M> {
+    wide_call!(chol_solve_right_generic::<M, N>(l, b) -> SMatrix<f64, N, M>;
+        l: &SMatrix<f64, M, M>, b: &SMatrix<f64, N, M>)
+}
+
+/// Portable kernel of [`chol_solve_right`].
+#[inline(always)]
+fn chol_solve_right_generic<const M: usize, const N: usize>(
+    l: &SMatrix<f64, M, M>,
+    b: &SMatrix<f64, N, M>,
+) -> SMatrix<f64, N, M> {
     let mut inv_d = [0.0f64; M];
     for (i, d) in inv_d.iter_mut().enumerate() {
         *d = 1.0 / l[(i, i)];
     }
-    let mut out = SMatrix::<f64, M, N>::zeros();
-    for c in 0..N {
-        let mut y = [0.0f64; M];
-        for i in 0..M {
-            let mut v = b[(c, i)];
-            for k in 0..i {
-                v -= l[(i, k)] * y[k];
+    let mut x = *b;
+    let cols = &mut x.data.0;
+    for i in 0..M {
+        let (done, rest) = cols.split_at_mut(i);
+        let ci = &mut rest[0];
+        for (k, ck) in done.iter().enumerate() {
+            let lik = l[(i, k)];
+            for c in 0..N {
+                ci[c] -= lik * ck[c];
             }
-            y[i] = v * inv_d[i];
         }
-        for i in (0..M).rev() {
-            let mut v = y[i];
-            for k in (i + 1)..M {
-                v -= l[(k, i)] * y[k];
-            }
-            y[i] = v * inv_d[i];
-        }
-        for i in 0..M {
-            out[(i, c)] = y[i];
+        for v in ci.iter_mut() {
+            *v *= inv_d[i];
         }
     }
-    out
+    for i in (0..M).rev() {
+        let (head, tail) = cols.split_at_mut(i + 1);
+        let ci = &mut head[i];
+        for (k, ck) in tail.iter().enumerate() {
+            let lki = l[(i + 1 + k, i)];
+            for c in 0..N {
+                ci[c] -= lki * ck[c];
+            }
+        }
+        for v in ci.iter_mut() {
+            *v *= inv_d[i];
+        }
+    }
+    x
 }
 
 /// `L^-T D` for a lower-triangular `L` (positive diagonal): back substitution with the
@@ -197,22 +349,34 @@ pub fn back_substitute_lt<const B: usize, const M: usize>(
     t
 }
 
-/// `P -= A B` for `A` (`N x M`) and `B` (`M x N`), by whole columns (vectorised): column `j`
-/// of `A B` is accumulated as `sum_m A[:, m] B[m, j]` and then subtracted.
+/// `P -= A K^T` for `A` and `K` (both `N x M`), by whole columns (vectorised): column `j` of
+/// `A K^T` is accumulated as `sum_m A[:, m] K[j, m]` (from zero, in increasing `m`) and then
+/// subtracted. Runs its AVX2 build where the CPU has it.
 #[inline]
-pub fn sub_product<const N: usize, const M: usize>(
+pub fn sub_product_nt<const N: usize, const M: usize>(
     p: &mut SMatrix<f64, N, N>,
     a: &SMatrix<f64, N, M>,
-    b: &SMatrix<f64, M, N>,
+    k: &SMatrix<f64, N, M>,
+) {
+    wide_call!(sub_product_nt_generic::<N, M>(p, a, k) -> ();
+        p: &mut SMatrix<f64, N, N>, a: &SMatrix<f64, N, M>, k: &SMatrix<f64, N, M>)
+}
+
+/// Portable kernel of [`sub_product_nt`].
+#[inline(always)]
+fn sub_product_nt_generic<const N: usize, const M: usize>(
+    p: &mut SMatrix<f64, N, N>,
+    a: &SMatrix<f64, N, M>,
+    k: &SMatrix<f64, N, M>,
 ) {
     let (ps, xs) = (p.as_mut_slice(), a.as_slice());
     for j in 0..N {
         let mut col = [0.0f64; N];
         for m in 0..M {
-            let k = b[(m, j)];
+            let kjm = k[(j, m)];
             let xm = &xs[m * N..(m + 1) * N];
             for i in 0..N {
-                col[i] += xm[i] * k;
+                col[i] += xm[i] * kjm;
             }
         }
         let pj = &mut ps[j * N..(j + 1) * N];
@@ -222,208 +386,98 @@ pub fn sub_product<const N: usize, const M: usize>(
     }
 }
 
-/// `acc += D D^T = sum_k d_k d_k^T` over the columns `d_k` of `d` (lower triangle written; the
-/// upper triangle of `acc` is left for [`mirror_lower`]). Two result columns at a time are
-/// accumulated in registers, from the even row at or above the diagonal (so ~half the
-/// multiply-adds of the full product) with contiguous column loads.
-#[inline]
-pub fn syrk_lower<const N: usize, const K: usize>(
-    acc: &mut SMatrix<f64, N, N>,
-    d: &SMatrix<f64, N, K>,
-) {
-    let ds = d.as_slice();
-    let mut j = 0;
-    while j < N {
-        let two = j + 1 < N;
-        let mut c0 = [0.0f64; N];
-        let mut c1 = [0.0f64; N];
-        for k in 0..K {
-            let dk = &ds[k * N..(k + 1) * N];
-            let a0 = dk[j];
-            let a1 = if two { dk[j + 1] } else { 0.0 };
-            for i in j..N {
-                c0[i] += dk[i] * a0;
-                c1[i] += dk[i] * a1;
-            }
-        }
-        for i in j..N {
-            acc[(i, j)] += c0[i];
-        }
-        if two {
-            for i in (j + 1)..N {
-                acc[(i, j + 1)] += c1[i];
-            }
-        }
-        j += 2;
-    }
-}
-
-/// Largest dimension handled by the register-tiled [`syrk_lower_pair`] kernel (and the row
-/// count of the zero-padded columns of [`syrk_lower_padded`]).
-pub(crate) const TILE_MAX: usize = 16;
-
-/// `acc += A A^T + B B^T = sum_k (a_k a_k^T + b_k b_k^T)` over the columns of `a` and `b` (lower
-/// triangle; the upper triangle is left for [`mirror_lower`]).
-///
-/// For `N <= 16` the columns are copied into zero-padded 16-row arrays and the lower triangle
-/// is covered by 8x4 tiles (6 tiles for N = 14): the 32 sums of a tile live in registers
-/// across the whole k loop as four independent accumulation chains (no load/store traffic,
-/// and enough independent chains to hide the add latency). Where the CPU has AVX2 the same
-/// code is compiled for it and selected at run time (`wide_dispatch!`; bitwise the same
-/// results).
-#[inline]
-pub fn syrk_lower_pair<const N: usize>(
-    acc: &mut SMatrix<f64, N, N>,
-    a: &SMatrix<f64, N, N>,
-    b: &SMatrix<f64, N, N>,
-) {
-    if N > TILE_MAX {
-        // (large states: column axpy kernel)
-        syrk_lower(acc, a);
-        syrk_lower(acc, b);
-        return;
-    }
-    let mut cols = [[0.0f64; TILE_MAX]; TILE_MAX * 2];
-    let (sa, sb) = (a.as_slice(), b.as_slice());
-    for k in 0..N {
-        cols[2 * k][..N].copy_from_slice(&sa[k * N..(k + 1) * N]);
-        cols[2 * k + 1][..N].copy_from_slice(&sb[k * N..(k + 1) * N]);
-    }
-    syrk_lower_padded(acc, &cols[..2 * N]);
-}
-
 wide_dispatch! {
-    /// `acc += sum_k c_k c_k^T` (lower triangle) over zero-padded columns: the widest build of
-    /// [`syrk_lower_padded_generic`] the CPU runs (bitwise the same results).
-    pub(crate) fn syrk_lower_padded<const N: usize>(acc: &mut SMatrix<f64, N, N>, cols: &[[f64; TILE_MAX]]) -> ()
-        = syrk_lower_padded_generic;
+    /// `P = w P + d (c d)^T + Q` entry by entry, `P[i, j] = (P[i, j] w + d[i] (d[j] c)) + Q[i, j]`,
+    /// by whole columns (vectorised; the upper triangle is computed from whatever it holds, for
+    /// [`mirror_lower`] to overwrite): the widest build of [`scale_add_outer_generic`] the CPU
+    /// runs (bitwise the same results).
+    pub fn scale_add_outer<const N: usize>(p: &mut SMatrix<f64, N, N>, w: f64, d: &SVector<f64, N>, c: f64, q: &SMatrix<f64, N, N>) -> ()
+        = scale_add_outer_generic;
 }
 
-/// Rows of a tile of [`syrk_lower_padded_generic`].
-const TILE_ROWS: usize = 8;
-/// Columns of a tile of [`syrk_lower_padded_generic`].
-const TILE_COLS: usize = 4;
-
-/// Portable kernel of [`syrk_lower_padded`]: 8x4 tiles (rows `ib..ib + 8`, columns
-/// `jb..jb + 4`) that reach the lower triangle, each accumulated over all columns in
-/// registers (4 independent 8-lane chains).
+/// Portable kernel of [`scale_add_outer`].
 #[inline(always)]
-fn syrk_lower_padded_generic<const N: usize>(
-    acc: &mut SMatrix<f64, N, N>,
-    cols: &[[f64; TILE_MAX]],
+fn scale_add_outer_generic<const N: usize>(
+    p: &mut SMatrix<f64, N, N>,
+    w: f64,
+    d: &SVector<f64, N>,
+    c: f64,
+    q: &SMatrix<f64, N, N>,
 ) {
-    let mut jb = 0;
-    while jb < N {
-        let mut ib = (jb / TILE_ROWS) * TILE_ROWS;
-        while ib < N {
-            let mut s = [[0.0f64; TILE_ROWS]; TILE_COLS];
-            for c in cols {
-                let x: &[f64; TILE_ROWS] = c[ib..ib + TILE_ROWS]
-                    .try_into()
-                    .unwrap_or(&[0.0; TILE_ROWS]);
-                let y: &[f64; TILE_COLS] = c[jb..jb + TILE_COLS]
-                    .try_into()
-                    .unwrap_or(&[0.0; TILE_COLS]);
-                for (sc, yc) in s.iter_mut().zip(y) {
-                    for r in 0..TILE_ROWS {
-                        sc[r] += x[r] * yc;
-                    }
-                }
-            }
-            for (cc, sc) in s.iter().enumerate() {
-                let j = jb + cc;
-                for (r, v) in sc.iter().enumerate() {
-                    let i = ib + r;
-                    if i < N && j < N && i >= j {
-                        acc[(i, j)] += v;
-                    }
-                }
-            }
-            ib += TILE_ROWS;
-        }
-        jb += TILE_COLS;
-    }
-}
-
-wide_dispatch! {
-    /// `acc += sum_k c_k c_k^T` (lower triangle) over every other column of `cols`, starting at
-    /// `first` (`cols[first], cols[first + 2], ...`: one sign of the interleaved `+-` sigma-point
-    /// deviations, read in place): the widest build of [`syrk_lower_every_other_generic`] the CPU
-    /// runs (bitwise the same results). Each entry is one sum over the columns in their order,
-    /// started from zero and then added to `acc`, as in [`syrk_lower`]: bitwise the entry
-    /// [`syrk_lower`] gives for the same columns.
-    pub(crate) fn syrk_lower_every_other<const N: usize>(acc: &mut SMatrix<f64, N, N>, pairs: &[[SVector<f64, N>; 2]], first: usize) -> ()
-        = syrk_lower_every_other_generic;
-}
-
-/// Portable kernel of [`syrk_lower_every_other`]: the rows in whole blocks of 8 as 8x4 tiles
-/// that reach the lower triangle (each accumulated over all columns in registers, 4 independent
-/// 8-lane chains; no padding: every load is inside the column), the remaining `N mod 8` rows
-/// one row at a time.
-#[inline(always)]
-fn syrk_lower_every_other_generic<const N: usize>(
-    acc: &mut SMatrix<f64, N, N>,
-    pairs: &[[SVector<f64, N>; 2]],
-    first: usize,
-) {
-    let first = first.min(1);
-    let full = N / TILE_ROWS * TILE_ROWS;
-    let mut jb = 0;
-    while jb < full {
-        // (row blocks from the one holding the tile's first column; N >= ib + 8 >= jb + 4)
-        let mut ib = (jb / TILE_ROWS) * TILE_ROWS;
-        while ib < full {
-            let mut s = [[0.0f64; TILE_ROWS]; TILE_COLS];
-            for pair in pairs {
-                // (the column's array itself: through `as_slice` the tile does not vectorise)
-                let c: &[f64; N] = &pair[first].data.0[0];
-                let x: &[f64; TILE_ROWS] = c[ib..ib + TILE_ROWS]
-                    .try_into()
-                    .unwrap_or(&[0.0; TILE_ROWS]);
-                let y: &[f64; TILE_COLS] = c[jb..jb + TILE_COLS]
-                    .try_into()
-                    .unwrap_or(&[0.0; TILE_COLS]);
-                for (sc, yc) in s.iter_mut().zip(y) {
-                    for r in 0..TILE_ROWS {
-                        sc[r] += x[r] * yc;
-                    }
-                }
-            }
-            for (cc, sc) in s.iter().enumerate() {
-                let j = jb + cc;
-                for (r, v) in sc.iter().enumerate() {
-                    let i = ib + r;
-                    if i >= j {
-                        acc[(i, j)] += v;
-                    }
-                }
-            }
-            ib += TILE_ROWS;
-        }
-        jb += TILE_COLS;
-    }
-    for i in full..N {
-        // row i: entries (i, 0..=i) (the whole row is summed, the lower part is kept)
-        let mut row = [0.0f64; N];
-        for pair in pairs {
-            let c: &[f64; N] = &pair[first].data.0[0];
-            let ci = c[i];
-            for (v, cj) in row.iter_mut().zip(c) {
-                *v += ci * cj;
-            }
-        }
-        for (j, v) in row.iter().enumerate().take(i + 1) {
-            acc[(i, j)] += v;
+    let d: &[f64; N] = &d.data.0[0];
+    for ((pj, qj), dj) in p.data.0.iter_mut().zip(&q.data.0).zip(d) {
+        let dj = dj * c;
+        for i in 0..N {
+            pj[i] = pj[i] * w + d[i] * dj + qj[i];
         }
     }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::syrk::{
+        syrk_lower_every_other_generic, syrk_lower_padded, syrk_lower_padded_generic,
+        syrk_lower_pairs_generic,
+    };
     use super::*;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
     use rand_distr::StandardNormal;
+
+    /// Reference: `S^-1 B^T` for `S = L L^T` (`L` lower triangular with positive diagonal, from
+    /// [`chol_lower_scaled`]) and `B` given as `N x M`: forward then back substitution per column of
+    /// `B^T`, on stack arrays.
+    fn chol_solve_transpose<const M: usize, const N: usize>(
+        l: &SMatrix<f64, M, M>,
+        b: &SMatrix<f64, N, M>,
+    ) -> SMatrix<f64, M, N> {
+        let mut inv_d = [0.0f64; M];
+        for (i, d) in inv_d.iter_mut().enumerate() {
+            *d = 1.0 / l[(i, i)];
+        }
+        let mut out = SMatrix::<f64, M, N>::zeros();
+        for c in 0..N {
+            let mut y = [0.0f64; M];
+            for i in 0..M {
+                let mut v = b[(c, i)];
+                for k in 0..i {
+                    v -= l[(i, k)] * y[k];
+                }
+                y[i] = v * inv_d[i];
+            }
+            for i in (0..M).rev() {
+                let mut v = y[i];
+                for k in (i + 1)..M {
+                    v -= l[(k, i)] * y[k];
+                }
+                y[i] = v * inv_d[i];
+            }
+            for i in 0..M {
+                out[(i, c)] = y[i];
+            }
+        }
+        out
+    }
+
+    /// Reference: `P -= A B` for `A` (`N x M`) and `B` (`M x N`), column `j` of `A B`
+    /// accumulated as `sum_m A[:, m] B[m, j]` and then subtracted.
+    fn sub_product_reference<const N: usize, const M: usize>(
+        p: &mut SMatrix<f64, N, N>,
+        a: &SMatrix<f64, N, M>,
+        b: &SMatrix<f64, M, N>,
+    ) {
+        for j in 0..N {
+            let mut col = [0.0f64; N];
+            for m in 0..M {
+                for i in 0..N {
+                    col[i] += a[(i, m)] * b[(m, j)];
+                }
+            }
+            for i in 0..N {
+                p[(i, j)] -= col[i];
+            }
+        }
+    }
 
     fn randn(rng: &mut ChaCha8Rng) -> f64 {
         rng.sample(StandardNormal)
@@ -443,7 +497,8 @@ mod tests {
             let p = random_spd::<14>(&mut rng);
             for ncols in [3, 9, 14] {
                 let a = chol_lower_scaled_cols(&p, 2.5, ncols).unwrap();
-                let b = chol_lower_scaled_cols_generic(&p, 2.5, ncols).unwrap();
+                let mut b = SMatrix::<f64, 14, 14>::from_element(f64::NAN);
+                assert!(chol_lower_scaled_into_generic(&p, 2.5, ncols, &mut b));
                 assert_eq!(a.as_slice(), b.as_slice());
             }
             let l = chol_lower_scaled(&p, 1.0).unwrap();
@@ -461,6 +516,29 @@ mod tests {
             syrk_lower_padded(&mut a, &cols);
             syrk_lower_padded_generic(&mut b, &cols);
             assert_eq!(a.as_slice(), b.as_slice());
+            let x = SMatrix::<f64, 14, 3>::from_fn(|_, _| randn(&mut rng));
+            let k = SMatrix::<f64, 14, 3>::from_fn(|_, _| randn(&mut rng));
+            let (mut c, mut d, mut e) = (p, p, p);
+            sub_product_nt(&mut c, &x, &k);
+            sub_product_nt_generic(&mut d, &x, &k);
+            assert_eq!(c.as_slice(), d.as_slice());
+            // (and it is P - X K^T)
+            sub_product_reference(&mut e, &x, &k.transpose());
+            assert_eq!(c.as_slice(), e.as_slice());
+            let s = random_spd::<3>(&mut rng);
+            let l = chol_lower_scaled(&s, 1.0).unwrap();
+            let c = chol_solve_right(&l, &x);
+            assert_eq!(c.as_slice(), chol_solve_right_generic(&l, &x).as_slice());
+            assert_eq!(
+                c.as_slice(),
+                chol_solve_transpose(&l, &x).transpose().as_slice()
+            );
+            let d = SVector::<f64, 14>::from_fn(|_, _| randn(&mut rng));
+            let (mut c, mut e) = (a, a);
+            scale_add_outer(&mut c, 0.3, &d, -2.0, &p);
+            scale_add_outer_generic(&mut e, 0.3, &d, -2.0, &p);
+            assert_eq!(c.as_slice(), e.as_slice());
+            assert!((c - (a * 0.3 + d * d.transpose() * -2.0 + p)).norm() < 1e-12 * c.norm());
             // and it is the lower triangle of sum c c^T
             let mut want = SMatrix::<f64, 14, 14>::zeros();
             for c in &cols {
@@ -504,6 +582,80 @@ mod tests {
         }
     }
 
+    fn padded_equals_left_looking<const N: usize>(rng: &mut ChaCha8Rng) {
+        let p = random_spd::<N>(rng);
+        for ncols in [1, N / 2, N] {
+            // (the output is written whole, whatever it held)
+            let mut a = SMatrix::<f64, N, N>::from_element(f64::NAN);
+            let mut b = SMatrix::<f64, N, N>::from_element(1.0);
+            assert!(chol_lower_scaled_into_generic(&p, 2.5, ncols, &mut a));
+            assert!(chol_left_looking(&p, 2.5, ncols, &mut b));
+            let bits = |m: &SMatrix<f64, N, N>| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a), bits(&b), "N = {N}, ncols = {ncols}");
+        }
+        // an indefinite matrix is refused by both
+        let mut bad = p;
+        bad[(N - 1, N - 1)] = -1.0;
+        let mut out = SMatrix::<f64, N, N>::zeros();
+        assert!(!chol_lower_scaled_into_generic(&bad, 2.5, N, &mut out));
+        assert!(!chol_left_looking(&bad, 2.5, N, &mut out));
+    }
+
+    #[test]
+    fn padded_cholesky_is_the_left_looking_loop_bitwise() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for _ in 0..10 {
+            padded_equals_left_looking::<1>(&mut rng);
+            padded_equals_left_looking::<3>(&mut rng);
+            padded_equals_left_looking::<5>(&mut rng);
+            padded_equals_left_looking::<8>(&mut rng);
+            padded_equals_left_looking::<14>(&mut rng);
+            padded_equals_left_looking::<15>(&mut rng);
+            padded_equals_left_looking::<17>(&mut rng);
+            padded_equals_left_looking::<24>(&mut rng);
+        }
+    }
+
+    /// [`syrk_lower_pairs`] (portable and run-time selected) on `K` column pairs of `N` rows
+    /// against [`syrk_lower_padded`] on the same columns (interleaved, zero-padded), bitwise.
+    fn pairs_equal_padded_kernel<const N: usize, const K: usize>(rng: &mut ChaCha8Rng) {
+        let mut pairs = vec![[SVector::<f64, N>::zeros(); 2]; K];
+        let mut cols = vec![[0.0f64; TILE_MAX]; 2 * K];
+        for (k, c) in pairs.as_flattened_mut().iter_mut().enumerate() {
+            for (i, v) in c.iter_mut().enumerate() {
+                *v = match (i * 3 + k) % 5 {
+                    0 => 0.0,
+                    1 => -0.0,
+                    _ => randn(rng),
+                };
+                cols[k][i] = *v;
+            }
+        }
+        let start = SMatrix::<f64, N, N>::from_fn(|_, _| randn(rng));
+        let (mut a, mut b, mut c) = (start, start, start);
+        syrk_lower_pairs(&mut a, &pairs);
+        syrk_lower_pairs_generic(&mut b, &pairs);
+        syrk_lower_padded_generic(&mut c, &cols);
+        let bits = |m: &SMatrix<f64, N, N>| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&a), bits(&b), "N = {N}, K = {K}");
+        assert_eq!(bits(&a), bits(&c), "N = {N}, K = {K}");
+    }
+
+    #[test]
+    fn pair_kernel_is_the_padded_kernel_bitwise() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..5 {
+            pairs_equal_padded_kernel::<3, 2>(&mut rng);
+            pairs_equal_padded_kernel::<7, 5>(&mut rng);
+            pairs_equal_padded_kernel::<8, 8>(&mut rng);
+            pairs_equal_padded_kernel::<9, 6>(&mut rng);
+            pairs_equal_padded_kernel::<11, 1>(&mut rng);
+            pairs_equal_padded_kernel::<14, 10>(&mut rng);
+            pairs_equal_padded_kernel::<15, 12>(&mut rng);
+            pairs_equal_padded_kernel::<16, 16>(&mut rng);
+        }
+    }
+
     #[test]
     fn every_other_kernel_is_the_column_kernel_bitwise() {
         // each entry is one column-ordered sum from zero, then added to the accumulator
@@ -540,6 +692,7 @@ mod tests {
         let x = SMatrix::<f64, 5, 3>::from_fn(|_, _| randn(&mut rng));
         let want = s.try_inverse().unwrap() * x.transpose();
         assert!((chol_solve_transpose(&l, &x) - want).norm() < 1e-10 * want.norm());
+        assert!((chol_solve_right(&l, &x) - want.transpose()).norm() < 1e-10 * want.norm());
         let d = SMatrix::<f64, 3, 2>::from_fn(|_, _| randn(&mut rng));
         let want = l.transpose().try_inverse().unwrap() * d;
         assert!((back_substitute_lt(&l, &d) - want).norm() < 1e-12 * want.norm());
@@ -547,7 +700,7 @@ mod tests {
         let c = SMatrix::<f64, 5, 3>::from_fn(|_, _| randn(&mut rng));
         let e = SMatrix::<f64, 3, 5>::from_fn(|_, _| randn(&mut rng));
         let mut p2 = p;
-        sub_product(&mut p2, &c, &e);
+        sub_product_nt(&mut p2, &c, &e.transpose());
         assert!((p2 - (p - c * e)).norm() < 1e-12 * p.norm());
         // symmetrise, column, finiteness, indefiniteness
         let mut m = a;
