@@ -46,6 +46,9 @@ def main() -> None:
     ap.add_argument("--paper", action="store_true", help="run the paper's scale (same as --scale paper)")
     ap.add_argument("--scale", choices=sorted(SCALES), default="default", help="study size (smoke: a quick check)")
     ap.add_argument("--workers", type=int, default=None, help="simulation threads (default: all cores)")
+    ap.add_argument("--parallel-studies", type=int, default=None, metavar="N",
+                    help="studies tuned at once, each simulating on its share of --workers; 1: one after another "
+                         "(default: the number of cores; the results are the same)")
     ap.add_argument("--no-montecarlo", action="store_true", help="skip the Monte Carlo validation")
     ap.add_argument("--filters", default=",".join(nanoauv.FILTERS), metavar=",".join(nanoauv.FILTERS),
                     help="the filters to tune and validate, comma-separated (default: all)")
@@ -54,10 +57,13 @@ def main() -> None:
     bad = [f for f in filters if f not in nanoauv.FILTERS]
     if bad:
         ap.error(f"--filters: {', '.join(map(repr, bad))} not among {', '.join(nanoauv.FILTERS)}")
+    if args.parallel_studies is not None and args.parallel_studies < 1:
+        ap.error(f"--parallel-studies must be >= 1, got {args.parallel_studies}")
     out = args.out or ("out/compare" if args.profile == "paper" else f"out/compare-{args.profile}")
 
     r = run_compare(out, "paper" if args.paper else args.scale, config=nanoauv.Config.profile(args.profile),
-                    threads=args.workers, montecarlo=not args.no_montecarlo, formats=("png",), filters=filters)
+                    threads=args.workers, montecarlo=not args.no_montecarlo, formats=("png",), filters=filters,
+                    parallel_studies=args.parallel_studies)
 
     mw = r.mann_whitney
     print("\nTable 4 (J in m; BO best (worst) of the runs; OL = RMS position error, CL = mean max tracking error)")

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -370,7 +371,8 @@ def cmd_compare(args: argparse.Namespace, settings: Settings) -> int:
             seed_base=settings.scenario.get("seed_base", 1000),
             batch_size=settings.pick("tuning", "batch_size", None, 1), montecarlo=not args.no_montecarlo,
             executor=ex.executor, threads=ex.threads, progress=_progress(args),
-            simulate_figures=not args.no_simulate, formats=tuple(args.formats))
+            simulate_figures=not args.no_simulate, formats=tuple(args.formats),
+            parallel_studies=args.parallel_studies)
     summary = result.summary()
     _print_json({k: summary[k] for k in ("scale", "filters", "main_runs", "main_budget", "other_runs", "other_budget", "mc_seeds",
                                           "profile", "db", "montecarlo_csv", "timings_s", "montecarlo")})
@@ -541,6 +543,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"the filters to tune, tabulate and validate, comma-separated, of {_FILTER_HELP} (default: "
                         "all; without sins the BO-vs-PSO comparison of SINS open loop is skipped)")
     p.add_argument("--no-montecarlo", action="store_true", help="skip the Monte Carlo validation")
+    p.add_argument("--parallel-studies", type=_positive_int, metavar="N",
+                   help="studies tuned at once, each simulating on its share of --workers; 1: one after another "
+                        f"(default: the number of cores, {os.cpu_count()} here; same results either way)")
     p.add_argument("--seed", type=_nonneg_int, help="seed of the first run (default: [tuning] seed, else 0)")
     p.add_argument("--outage", nargs=2, type=float, action="append", metavar=("START_S", "DURATION_S"),
                    help="optimisation USBL outage, s (repeatable; default: [scenario] outages, else 120 s + 30 s)")

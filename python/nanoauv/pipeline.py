@@ -6,7 +6,10 @@
    BO runs of ``other_budget``: SINS closed loop, HMM open and closed loop (the paper's), then
    MAINS open and closed loop (ours, tuned like HMM). Run ``i`` of a case is study
    ``"{filter}-{loop}-{optimizer}-{i}"`` with optimiser seed ``seed + i``, all in
-   ``out_dir/study.db`` (:mod:`nanoauv.storage`); re-running resumes.
+   ``out_dir/study.db`` (:mod:`nanoauv.storage`); re-running resumes. ``parallel_studies``
+   studies run at once (default: one per core; :mod:`nanoauv.study_pool`), each evaluating on
+   its share of the threads, started in :func:`plan` order; the evaluations are bit for bit those
+   of one study after another.
 2. **Tables.** The nominal J of every case, the best of every run (``tuned_params.csv``), the
    paper's Table 4 beside ours (``table4.csv``/``.md``; the paper has no MAINS row, its columns
    are empty), BO against PSO (``mann_whitney.json``) and the convergence figure of the main case
@@ -165,6 +168,7 @@ class CompareResult:
     montecarlo_csv: Path | None = None
     written: list[str] = field(default_factory=list)
     timings_s: dict[str, float] = field(default_factory=dict)
+    parallel_studies: int = 1
     tuning_s: float = 0.0
     montecarlo_s: float = 0.0
     wall_s: float = 0.0
@@ -181,6 +185,7 @@ class CompareResult:
             "db": str(self.db), "montecarlo_csv": None if self.montecarlo_csv is None else str(self.montecarlo_csv),
             "written": self.written, "timings_s": {k: round(v, 2) for k, v in self.timings_s.items()},
             "wall_s": round(self.wall_s, 2), "tuning_s": round(self.tuning_s, 2),
+            "parallel_studies": self.parallel_studies,
             "montecarlo_s": round(self.montecarlo_s, 2),
             "configs": {k: {"filter": v["filter"], "params": v["params"], "J": v.get("J")}
                         for k, v in self.configs.items()},
@@ -241,7 +246,8 @@ def run_compare(out_dir: str | os.PathLike[str], scale: str | Scale = "default",
                 trajectories: Sequence[str] | None = None, outages: Any = None, mc_outages: Any = None,
                 seed_base: int = 1000, batch_size: int = 1, montecarlo: bool = True, executor: Any = None,
                 threads: int | None = None, progress: bool = True, simulate_figures: bool = True,
-                formats: Sequence[str] = ("png", "pdf"), filters: Sequence[str] | None = None) -> CompareResult:
+                formats: Sequence[str] = ("png", "pdf"), filters: Sequence[str] | None = None,
+                parallel_studies: int | None = None) -> CompareResult:
     """The paper's study end to end, written to ``out_dir`` (see the module docstring).
 
     Parameters
@@ -271,7 +277,9 @@ def run_compare(out_dir: str | os.PathLike[str], scale: str | Scale = "default",
     montecarlo : bool, default True
         False skips the validation (and the findings that need it).
     executor, threads, progress
-        As for :func:`nanoauv.evaluate`.
+        As for :func:`nanoauv.evaluate` (``threads``: the simulation threads of the whole run,
+        shared out among the studies that run at once). With several studies at once the
+        progress is one bar over all their evaluations.
     simulate_figures : bool, default True
         As for :func:`nanoauv.report.build_report`.
     formats : sequence of str, default ("png", "pdf")
@@ -280,6 +288,14 @@ def run_compare(out_dir: str | os.PathLike[str], scale: str | Scale = "default",
         Tune, tabulate and validate only these filters (names of :data:`nanoauv.FILTERS`; default:
         every filter). Without ``"sins"`` the main case is not run and the BO-vs-PSO comparison is
         skipped (``mann_whitney.json`` says why; no convergence figure).
+    parallel_studies : int, optional
+        Studies tuned at once (>= 1; default: the number of cores, ``os.cpu_count()``; 1 = one
+        after another, each evaluating on ``threads``). With more than one, each study
+        evaluates its missions on ``threads // parallel_studies`` threads (at least 1; all cores
+        when ``threads`` is None), so that the cores are filled by studies: while one study's
+        optimiser asks, another's missions run (:mod:`nanoauv.study_pool`). The results are the
+        same bit for bit; if one study fails, the others stop after their evaluation in flight
+        and its error is raised.
 
     Returns
     -------
@@ -291,7 +307,8 @@ def run_compare(out_dir: str | os.PathLike[str], scale: str | Scale = "default",
     Raises
     ------
     ValueError
-        A bad scale, override or filter name; a stored study made with different settings.
+        A bad scale, override, filter name or ``parallel_studies``; a stored study made with
+        different settings.
 
     Examples
     --------
@@ -303,10 +320,12 @@ def run_compare(out_dir: str | os.PathLike[str], scale: str | Scale = "default",
     from .config import as_config
     from .montecarlo import MC_OUTAGES, monte_carlo, paper_configs
     from .report import build_report
-    from .study import run_study
+    from .study_pool import check_parallel_studies, run_studies, study_threads
 
     sc = resolve_scale(scale, runs=runs, budget=budget, n_seeds=n_seeds)
     flts = _filter_list(filters)
+    studies = plan(sc, flts)
+    par = min(check_parallel_studies(parallel_studies), max(1, len(studies)))
     profile = as_config(config).base_profile
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -315,14 +334,11 @@ def run_compare(out_dir: str | os.PathLike[str], scale: str | Scale = "default",
     scenario = _given(trajectories=None if trajectories is None else list(trajectories),
                       outages=None if outages is None else list(outages))
     t_start = time.perf_counter()
-    timings: dict[str, float] = {}
-    for flt, lp, opt, i, n in plan(sc, flts):
-        name = f"{flt}-{lp}-{opt}-{i}"
-        t0 = time.perf_counter()
-        run_study(optimizer=opt, filter=flt, loop=lp, budget=n, seed=seed + i, db=str(db), study_name=name,
-                  batch_size=batch_size, progress=progress, threads=threads, config=config, executor=executor,
-                  **scenario)
-        timings[name] = time.perf_counter() - t0
+    jobs = [dict(optimizer=opt, filter=flt, loop=lp, budget=n, seed=seed + i, db=str(db),
+                 study_name=f"{flt}-{lp}-{opt}-{i}", batch_size=batch_size, threads=study_threads(threads, par),
+                 config=config, executor=executor, **scenario) for flt, lp, opt, i, n in studies]
+    per_study = run_studies(jobs, parallel=par, progress=progress)
+    timings: dict[str, float] = {j["study_name"]: per_study[j["study_name"]] for j in jobs}  # plan order
     t_tuning = time.perf_counter() - t_start
 
     written, tables = _tables(out, db, sim, scenario, flts)
@@ -347,10 +363,12 @@ def run_compare(out_dir: str | os.PathLike[str], scale: str | Scale = "default",
                            profile=profile, db=db, tuned=tables["tuned"], table4=tables["table4"],
                            mann_whitney=tables["mann_whitney"], findings=findings, filters=flts, configs=configs,
                            montecarlo=mc,
-                           montecarlo_csv=mc_csv, written=written, timings_s=timings, tuning_s=t_tuning,
+                           montecarlo_csv=mc_csv, written=written, timings_s=timings, parallel_studies=par,
+                           tuning_s=t_tuning,
                            montecarlo_s=t_mc, wall_s=time.perf_counter() - t_start)
     (out / "wall_time.json").write_text(json.dumps({"profile": profile, "wall_s": result.wall_s,
-                                                    "tuning_s": t_tuning, "montecarlo_s": t_mc}, indent=2))
+                                                    "tuning_s": t_tuning, "montecarlo_s": t_mc,
+                                                    "parallel_studies": par}, indent=2))
     (out / "compare.json").write_text(json.dumps(result.summary(), indent=2))
     result.written += [str(out / "wall_time.json"), str(out / "compare.json")]
     return result

@@ -292,6 +292,7 @@ def run_study(
     executor: Any = None,
     criterion: str = "rms",
     log: Any = None,
+    monitor: Any = None,
 ) -> Study:
     """Run, resume or extend a tuning study; every evaluation is stored in ``db`` as it completes
     (rerun after a kill, it continues where it stopped, proposing the points of an uninterrupted run).
@@ -366,6 +367,11 @@ def run_study(
         ``nanoauv.objective(x, filter=, loop=, trajectories=, seeds=, outages=, threads=)``.
     optimizer_options : dict, optional
         Extra constructor arguments for a string ``optimizer`` (e.g. ``{"n_particles": 10}``).
+    monitor : object, optional
+        For a study run beside others (:func:`nanoauv.study_pool.run_studies`): instead of its
+        own bar the study reports to ``monitor.study_bar(name, initial, total)`` (a tqdm-like
+        object: ``update``, ``set_postfix``, ``close``), and calls ``monitor.check(name)`` before
+        every ask, which raises to stop the study (the evaluations stored so far stay stored).
 
     Returns
     -------
@@ -471,7 +477,7 @@ def run_study(
         target = max(budget, len(done))  # a budget <= the stored evaluations: the study is done
         if target > opt.budget:
             opt.extend_budget(target)
-        _drive(opt, store, name, opt_name, seed, done, batch_size, target, evaluator, progress)
+        _drive(opt, store, name, opt_name, seed, done, batch_size, target, evaluator, progress, monitor=monitor)
     return Study(name=name, db=db_path, settings=settings, optimizer=opt,
                  new_evaluations=max(0, budget - len(done)))
 
@@ -597,16 +603,22 @@ def _tell_rows(opt: Optimizer, rows: list[Evaluation], objectives: Sequence[str]
 
 def _drive(opt: Optimizer, store: StudyStore, name: str, opt_name: str, seed: int, done: list[Evaluation],
            batch_size: int, budget: int, evaluator: Evaluator, progress: bool,
-           objectives: Sequence[str] | None = None) -> None:
+           objectives: Sequence[str] | None = None, monitor: Any = None) -> None:
     """Ask, evaluate, store and tell until ``budget`` evaluations are stored, replaying ``done``
     first. With ``objectives`` (a multi-objective optimiser) the optimiser is told the evaluator's
-    columns of those names (stored in the metrics) instead of J."""
+    columns of those names (stored in the metrics) instead of J. With ``monitor`` (see
+    :func:`run_study`) the progress goes to its bar and ``monitor.check`` may stop the study."""
     from tqdm.auto import tqdm
 
     pos = 0
-    bar = tqdm(total=budget, initial=len(done), desc=name, disable=not progress, unit="eval")
+    if monitor is None:
+        bar = tqdm(total=budget, initial=len(done), desc=name, disable=not progress, unit="eval")
+    else:
+        bar = monitor.study_bar(name, len(done), budget)
     try:
         while opt.n_told < budget:
+            if monitor is not None:
+                monitor.check(name)
             n_ask = min(batch_size, opt.available, budget - opt.n_told)
             if n_ask < 1:
                 raise RuntimeError(f"{type(opt).__name__} cannot propose points (told={opt.n_told})")

@@ -381,12 +381,13 @@ class BayesianOptimizer(Optimizer):
 
     # ------------------------------------------------------------------ ask
     def _ask(self, n: int) -> FloatArray:
-        from threadpoolctl import threadpool_limits
+        from ._blas import blas_limited
 
         # Small dense algebra (n <= a few hundred): multithreaded BLAS only adds
         # contention (50x slower on a loaded 2-core machine) and makes the
         # results depend on the thread count. One thread is fast and reproducible.
-        with threadpool_limits(limits=self.blas_threads, user_api="blas"):
+        # The limit is process-wide: blas_limited keeps it while any study asks.
+        with blas_limited(self.blas_threads):
             return self._ask_impl(n)
 
     def _ask_impl(self, n: int) -> FloatArray:
