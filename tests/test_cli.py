@@ -242,6 +242,31 @@ def test_compare_with_filters(tmp_path):
     assert "not run" in json.loads((tmp_path / "cmp" / "mann_whitney.json").read_text())["conclusion"]
 
 
+def test_compare_with_parallel_studies_reports_a_study_error_in_one_line(tmp_path):
+    import pandas as pd
+
+    from nanoauv.study import run_study
+
+    def fake(X):
+        return pd.DataFrame({"J": [1.0] * len(X), "g": 0.0, "crashed": False, "crash_reason": None})
+
+    db = tmp_path / "cmp" / "study.db"  # the second study of the plan was stored with another seed
+    run_study(optimizer="bo", filter="mains", loop="closed", budget=1, seed=5, db=db, study_name="mains-closed-bo-0",
+              evaluator=fake, progress=False)
+    f = tmp_path / "c.toml"
+    f.write_text('[scenario]\ntrajectories = ["lawnmower"]\n\n[tuning]\nbudget = 1\nruns = 1\n')
+    r = cli("compare", "--config", f, "--filters", "mains", "--out", tmp_path / "cmp", "--no-simulate",
+            "--no-montecarlo", "--parallel-studies", "2", "--no-progress", timeout=300)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert "study 'mains-closed-bo-0'" in lines[0] and "seed=5, not 0" in lines[0]
+    with StudyStore.open(db) as store:
+        assert store.study_names() == ["mains-closed-bo-0", "mains-open-bo-0"]
+        assert store.count_evaluations("mains-open-bo-0") <= 1  # stopped before its next ask, or done
+    assert not (tmp_path / "cmp" / "table4.csv").exists()
+
+
 def test_ablation_command(tmp_path):
     r = cli("ablation", "--seeds", "1", "--out", tmp_path / "abl", "--no-progress")
     assert r.returncode == 0, r.stderr

@@ -33,6 +33,7 @@ from nanoauv import (
     rosbag,
     storage,
     study,
+    study_pool,
     tuning,
 )
 from nanoauv.config import Config, key_docs
@@ -176,7 +177,8 @@ PUBLIC = [nanoauv.simulate, nanoauv.evaluate, nanoauv.objective, nanoauv.aggrega
           montecarlo.config_name, montecarlo.normalize_configs, pipeline.cases, pipeline.plan, pipeline.resolve_scale,
           pipeline.run_compare, report.best_per_study, report.table4, report.tuning_table, report.paper_findings,
           report.bo_pso_mann_whitney, report.convergence_histories, report.markdown_table, report.build_report,
-          storage.read_evaluations, study.run_study, nanoauv.export_rosbag, nanoauv.read_rosbag, nanoauv.is_rosbag,
+          storage.read_evaluations, study.run_study, study_pool.run_studies, study_pool.check_parallel_studies,
+          study_pool.study_threads, nanoauv.export_rosbag, nanoauv.read_rosbag, nanoauv.is_rosbag,
           rosbag.check_rosbag_output]
 # every public function of the consistency tests (consistency_table, chi2_band, pooled_anis, ...)
 PUBLIC += [f for f in (getattr(consistency, n) for n in consistency.__all__) if inspect.isfunction(f)]

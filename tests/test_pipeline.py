@@ -39,6 +39,44 @@ def test_the_example_and_the_cli_use_the_same_scales():
     assert SCALES["paper"] == Scale(main_runs=5, main_budget=225, other_runs=5, other_budget=225, mc_seeds=120)
 
 
+def test_the_example_and_the_cli_take_parallel_studies():
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, str(ROOT / "examples" / "compare_bo_pso.py"), "--help"], capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0 and "--parallel-studies" in r.stdout, r.stderr
+    args = build_parser().parse_args(["compare", "--parallel-studies", "3"])
+    assert args.parallel_studies == 3 and build_parser().parse_args(["compare"]).parallel_studies is None
+
+
+def test_parallel_studies_store_the_evaluations_of_one_after_another(tmp_path):
+    """The smoke scale (its BO runs go past their 11-point design) with every study in turn and
+    two at a time, each then simulating on one thread: bit for bit the same evaluations, in the
+    same studies in the same order, and the same tables."""
+    from nanoauv.storage import read_evaluations
+
+    kw = dict(trajectories=["lawnmower"], montecarlo=False, simulate_figures=False, formats=("png",), progress=False)
+    seq = run_compare(tmp_path / "seq", "smoke", parallel_studies=1, **kw)
+    par = run_compare(tmp_path / "par", "smoke", parallel_studies=2, **kw)
+    assert (seq.parallel_studies, par.parallel_studies) == (1, 2)
+    assert list(par.timings_s) == list(seq.timings_s) == [f"{f}-{lp}-{o}-{i}" for f, lp, o, i, _ in plan(SCALES["smoke"])]
+    with StudyStore.open(seq.db) as a, StudyStore.open(par.db) as b:
+        names = a.study_names()
+        assert b.study_names() == names == list(seq.timings_s)
+    cols = ["index", "a1", "a2", "a3", "a4", "a5", "J", "g", "crashed", "crash_reason", "metrics"]
+    for name in names:
+        ev_seq, ev_par = read_evaluations(seq.db, name), read_evaluations(par.db, name)
+        assert len(ev_seq) == (15 if name.startswith("sins-open") else 4)
+        pd.testing.assert_frame_equal(ev_seq[cols], ev_par[cols], check_exact=True)
+    pd.testing.assert_frame_equal(seq.tuned, par.tuned, check_exact=True)
+    pd.testing.assert_frame_equal(seq.table4, par.table4, check_exact=True)
+    assert seq.mann_whitney == par.mann_whitney
+    with pytest.raises(ValueError, match="parallel_studies must be an integer >= 1"):
+        run_compare(tmp_path / "bad", "smoke", parallel_studies=0)
+    assert not (tmp_path / "bad").exists()  # refused before any work
+
+
 def test_plan_order_names_and_budgets():
     p = plan(SCALES["default"])
     assert p[:6] == [("sins", "open", opt, i, 75) for i in range(3) for opt in ("bo", "pso")]

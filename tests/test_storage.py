@@ -214,3 +214,45 @@ def test_read_only_legacy_database_is_read_as_is(tmp_path):
             assert len(store.read_evaluations()) == len(ref["evaluations"])
     finally:
         db.chmod(0o644)
+
+
+def test_concurrent_writers_in_threads_lose_nothing(tmp_path):
+    """Studies run at once (nanoauv.study_pool): one connection per thread, all created on a new
+    file at the same moment, each committing its evaluations one by one while the others write
+    and read; every row arrives, in its study's order."""
+    import threading
+
+    db = tmp_path / "new" / "study.db"
+    n_threads, n_rows = 6, 40
+    start = threading.Barrier(n_threads)
+    errors = []
+
+    def study(k):
+        try:
+            start.wait()
+            with StudyStore.create(db) as store:
+                name = f"s{k}"
+                store.write_settings(name, {"filter": "sins", "loop": "open", "g_max": None, "dim": 5})
+                for i in range(n_rows):
+                    store.write_evaluation(name, i, np.full(5, k + i / 100), J=float(k * 1000 + i), g=0.5,
+                                           crashed=False, crash_reason=None, metrics={"i": i}, started="t0",
+                                           finished="t1", optimizer="random", seed=k)
+                    assert store.count_evaluations(name) == i + 1  # committed the moment it is written
+                    store.read_evaluations()  # a reader beside the other writers
+        except BaseException as e:  # noqa: BLE001 (reported below)
+            errors.append(e)
+
+    threads = [threading.Thread(target=study, args=(k,)) for k in range(n_threads)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == []
+    ev = read_evaluations(db)
+    assert len(ev) == n_threads * n_rows
+    for k in range(n_threads):
+        s = ev[ev["study_name"] == f"s{k}"]
+        assert s["index"].tolist() == list(range(n_rows))
+        assert s["J"].tolist() == [float(k * 1000 + i) for i in range(n_rows)]
+        assert np.array_equal(s["a1"].to_numpy(), k + np.arange(n_rows) / 100)
+    assert _raw(db, "PRAGMA journal_mode")[0][0] == "wal"
