@@ -3,6 +3,7 @@
     python examples/compare_bo_pso.py                 # default scale, about 5 minutes on 2 cores (6 with the install)
     python examples/compare_bo_pso.py --paper         # the paper's scale (about 45 minutes on 2 cores)
     python examples/compare_bo_pso.py --out out/compare --workers 2
+    python examples/compare_bo_pso.py --parallel-studies 1   # one study at a time (the same results)
     python examples/compare_bo_pso.py --profile extended   # our improvements (out/compare-extended)
     python examples/compare_bo_pso.py --filters mains --out out/compare-mains   # one filter only
 
@@ -13,7 +14,9 @@ trajectory. ``--paper``: 5 BO runs of 225 evaluations for each of SINS/HMM/MAINS
 loop, 5 PSO runs of 225 for SINS open loop, 120 Monte Carlo seeds. The sizes are
 :data:`nanoauv.pipeline.SCALES` (``nanoauv compare`` runs the same pipeline). ``--filters``
 restricts the run to some filters (the paper has no MAINS: its table-4 columns stay empty);
-without ``sins`` the BO-vs-PSO comparison is skipped.
+without ``sins`` the BO-vs-PSO comparison is skipped. The studies run ``--parallel-studies`` at
+once (default: one per core), each simulating on its share of ``--workers``; the evaluations are
+bit for bit those of one study after another.
 
 ``--profile paper`` (the default) runs the paper's system, ``--profile extended`` ours (see
 ``docs/models.md``); the study database records the configuration, so the two never mix.
