@@ -116,21 +116,6 @@ class _Training(_TrainingBase, total=False):
     yg: FloatArray
 
 
-_CONTROLLER: Any = None
-
-
-def _blas_threads(n: int) -> Any:
-    """A context that limits BLAS to ``n`` threads (threadpoolctl).
-
-    ``threadpool_limits`` would scan the loaded libraries on every call (10 ms, a quarter of a
-    proposal); the controller is built once.
-    """
-    global _CONTROLLER  # noqa: PLW0603 (a per-process cache)
-    if _CONTROLLER is None:
-        from threadpoolctl import ThreadpoolController
-
-        _CONTROLLER = ThreadpoolController()
-    return _CONTROLLER.limit(limits=n, user_api="blas")
 
 
 def _negated(acq: Acquisition) -> Callable[[FloatArray], tuple[float, FloatArray]]:
@@ -385,10 +370,13 @@ class BayesianOptimizer(Optimizer):
 
     # ------------------------------------------------------------------ ask
     def _ask(self, n: int) -> FloatArray:
+        from ._blas import blas_limited
+
         # Small dense algebra (n <= a few hundred): multithreaded BLAS only adds
         # contention (50x slower on a loaded 2-core machine) and makes the
         # results depend on the thread count. One thread is fast and reproducible.
-        with _blas_threads(self.blas_threads):
+        # The limit is process-wide: blas_limited keeps it while any study asks.
+        with blas_limited(self.blas_threads):
             return self._ask_impl(n)
 
     def _ask_impl(self, n: int) -> FloatArray:
