@@ -116,8 +116,6 @@ class _Training(_TrainingBase, total=False):
     yg: FloatArray
 
 
-
-
 def _negated(acq: Acquisition) -> Callable[[FloatArray], tuple[float, FloatArray]]:
     """``u -> (-acq(u), -grad acq(u))`` for L-BFGS-B; a non-finite value ends the line search
     there (``+inf``, zero slope), a non-finite slope component counts as zero."""
