@@ -15,6 +15,8 @@
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
+use nalgebra::SVector;
+
 /// Defines `$name`, which runs `$generic` compiled for AVX2 where the CPU has it (checked at
 /// run time, a cached atomic load) and the portable build otherwise.
 ///
@@ -203,6 +205,47 @@ pub fn lane_of<const K: usize>(a: &[F64x4; K], i: usize) -> [f64; K] {
 #[inline(always)]
 pub fn pack<const K: usize>(l: [&[f64; K]; 4]) -> [F64x4; K] {
     std::array::from_fn(|k| F64x4([l[0][k], l[1][k], l[2][k], l[3][k]]))
+}
+
+/// Evaluate a lane function on `points` four at a time and write one result per point to `out`:
+/// `lanes` takes four points packed by `pack` (one lane each) and returns their results (`None`
+/// when a lane is outside a series range), `unpack` gives a result's four lanes; `one` evaluates
+/// a single point. A batch that `lanes` refuses, and the last partial batch, go one point at a
+/// time, so with `lanes` and `one` the same generic code every result is bitwise the single-point
+/// one, whatever its batch. (The transpose back is written without a loop over the lanes: such a
+/// loop lets the compiler sink the whole lane computation into it, one lane at a time.)
+#[inline(always)]
+pub(crate) fn by_fours<L: Copy, const D: usize>(
+    points: &[SVector<f64, D>],
+    out: &mut [SVector<f64, D>],
+    pack: impl Fn([f64; 4]) -> L,
+    unpack: impl Fn(L) -> [f64; 4],
+    lanes: impl Fn(&[L; D]) -> Option<[L; D]>,
+    one: impl Fn(&[f64; D]) -> [f64; D],
+) {
+    for (pts, outs) in points.chunks(4).zip(out.chunks_mut(4)) {
+        if let ([c0, c1, c2, c3], [o0, o1, o2, o3]) = (pts, &mut *outs) {
+            let c: [L; D] = std::array::from_fn(|k| pack([c0[k], c1[k], c2[k], c3[k]]));
+            if let Some(d) = lanes(&c) {
+                let mut t = [[0.0f64; D]; 4];
+                for (k, v) in d.into_iter().enumerate() {
+                    let [a, b, c, e] = unpack(v);
+                    t[0][k] = a;
+                    t[1][k] = b;
+                    t[2][k] = c;
+                    t[3][k] = e;
+                }
+                *o0 = SVector::from(t[0]);
+                *o1 = SVector::from(t[1]);
+                *o2 = SVector::from(t[2]);
+                *o3 = SVector::from(t[3]);
+                continue;
+            }
+        }
+        for (c, o) in pts.iter().zip(outs.iter_mut()) {
+            *o = SVector::from(one(&std::array::from_fn(|k| c[k])));
+        }
+    }
 }
 
 #[cfg(test)]

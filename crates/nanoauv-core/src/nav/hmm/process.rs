@@ -6,7 +6,7 @@
 
 use super::state::{HmmLanes, HmmState, HmmVec, HMM_DIM, I_ATT, I_CUR, I_POS, PASSIVE_TAIL};
 use super::HmmUkf;
-use crate::math::lanes::{quat_conj_mul, quat_mul, quat_to_matrix, F64x4};
+use crate::math::lanes::{by_fours, quat_conj_mul, quat_mul, quat_to_matrix, F64x4};
 use crate::math::quat::QuatMaps;
 use crate::math::Vec6;
 use crate::nav::estimate::Divergence;
@@ -139,34 +139,17 @@ pub(super) fn hmm_sigma_deviations_generic<L: QuatMaps>(
 ) {
     let (tau, trim, dt) = inputs;
     let (xl, yl) = (HmmLanes::of(x), HmmLanes::of(y0));
-    for (offs, outs) in offsets.chunks(4).zip(out.chunks_mut(4)) {
-        if let ([c0, c1, c2, c3], [o0, o1, o2, o3]) = (offs, &mut *outs) {
-            let c: [L; HMM_DIM] = std::array::from_fn(|k| pack([c0[k], c1[k], c2[k], c3[k]]));
-            if let Some(d) = sigma_deviation_lanes(hydro, &xl, &yl, &c, tau, trim, dt) {
-                // (a transpose without a loop over the lanes, which would let the compiler
-                // sink the lane computation into it, one lane at a time)
-                let mut t = [[0.0f64; HMM_DIM]; 4];
-                for (k, v) in d.into_iter().enumerate() {
-                    let [a, b, c, e] = unpack(v);
-                    t[0][k] = a;
-                    t[1][k] = b;
-                    t[2][k] = c;
-                    t[3][k] = e;
-                }
-                *o0 = HmmVec::from(t[0]);
-                *o1 = HmmVec::from(t[1]);
-                *o2 = HmmVec::from(t[2]);
-                *o3 = HmmVec::from(t[3]);
-                continue;
-            }
-        }
-        for (c, o) in offs.iter().zip(outs.iter_mut()) {
-            let c: [f64; HMM_DIM] = std::array::from_fn(|k| c[k]);
-            let d = sigma_deviation_lanes(hydro, &xl, &yl, &c, tau, trim, dt)
-                .expect("the f64 quaternion maps cover every angle");
-            *o = HmmVec::from(d);
-        }
-    }
+    by_fours(
+        offsets,
+        out,
+        pack,
+        unpack,
+        |c| sigma_deviation_lanes(hydro, &xl, &yl, c, tau, trim, dt),
+        |c| {
+            sigma_deviation_lanes(hydro, &xl, &yl, c, tau, trim, dt)
+                .expect("the f64 quaternion maps cover every angle")
+        },
+    );
 }
 
 /// [`hmm_sigma_deviations_generic`] in AVX2 registers where the CPU has them (checked at run

@@ -10,7 +10,7 @@ use super::state::{
 use super::SinsUkf;
 use nalgebra::SMatrix;
 
-use crate::math::lanes::{cross, quat_conj_mul, quat_mul, quat_to_matrix, F64x4};
+use crate::math::lanes::{by_fours, cross, quat_conj_mul, quat_mul, quat_to_matrix, F64x4};
 use crate::math::quat::QuatMaps;
 use crate::math::{skew, Mat3, Vec3};
 use crate::nav::estimate::Divergence;
@@ -133,32 +133,17 @@ pub(super) fn sins_sigma_deviations_generic<L: QuatMaps>(
     unpack: impl Fn(L) -> [f64; 4],
 ) {
     let (xl, yl) = (SinsLanes::of(x), SinsLanes::of(y0));
-    for (offs, outs) in offsets.chunks(4).zip(out.chunks_mut(4)) {
-        if let ([c0, c1, c2, c3], [o0, o1, o2, o3]) = (offs, &mut *outs) {
-            let c: [L; SINS_DIM] = std::array::from_fn(|k| pack([c0[k], c1[k], c2[k], c3[k]]));
-            if let Some(d) = sigma_deviation_lanes(&xl, &yl, &c, u) {
-                let mut t = [[0.0f64; SINS_DIM]; 4];
-                for (k, v) in d.into_iter().enumerate() {
-                    let [a, b, c, e] = unpack(v);
-                    t[0][k] = a;
-                    t[1][k] = b;
-                    t[2][k] = c;
-                    t[3][k] = e;
-                }
-                *o0 = Vec15::from(t[0]);
-                *o1 = Vec15::from(t[1]);
-                *o2 = Vec15::from(t[2]);
-                *o3 = Vec15::from(t[3]);
-                continue;
-            }
-        }
-        for (c, o) in offs.iter().zip(outs.iter_mut()) {
-            let c: [f64; SINS_DIM] = std::array::from_fn(|k| c[k]);
-            let d = sigma_deviation_lanes(&xl, &yl, &c, u)
-                .expect("the f64 quaternion maps cover every angle");
-            *o = Vec15::from(d);
-        }
-    }
+    by_fours(
+        offsets,
+        out,
+        pack,
+        unpack,
+        |c| sigma_deviation_lanes(&xl, &yl, c, u),
+        |c| {
+            sigma_deviation_lanes(&xl, &yl, c, u)
+                .expect("the f64 quaternion maps cover every angle")
+        },
+    );
 }
 
 /// [`sins_sigma_deviations_generic`] in AVX2 registers where the CPU has them (checked at run
