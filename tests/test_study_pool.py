@@ -172,3 +172,16 @@ def test_parallel_studies_and_threads_per_study():
     assert study_threads(4, 2) == 2 and study_threads(3, 2) == 1 and study_threads(1, 4) == 1
     with pytest.raises(ValueError, match="needs its study_name"):
         run_studies([dict(optimizer="random", filter="sins", loop="open", db="x.db")], parallel=2)
+
+
+def test_each_batch_takes_its_share_of_the_threads_among_the_running_studies(monkeypatch):
+    import nanoauv._api as api
+    from nanoauv.study_pool import _SharedThreads
+
+    seen = []
+    monkeypatch.setattr(api, "_run_jobs", lambda *a, **kw: seen.append(kw["threads"]) or {})
+    shared = _SharedThreads(4)
+    for delta in (2, -1, 2):  # two studies running, then the last one left, then three
+        shared.started(delta)
+        shared.run_jobs(np.zeros((1, 5)), [0], ["zigzag"], [0], threads=None)
+    assert seen == [2, 4, 1]

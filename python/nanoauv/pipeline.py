@@ -291,8 +291,9 @@ def run_compare(out_dir: str | os.PathLike[str], scale: str | Scale = "default",
     parallel_studies : int, optional
         Studies tuned at once (>= 1; default: the number of cores, ``os.cpu_count()``; 1 = one
         after another, each evaluating on ``threads``). With more than one, each study
-        evaluates its missions on ``threads // parallel_studies`` threads (at least 1; all cores
-        when ``threads`` is None), so that the cores are filled by studies: while one study's
+        evaluates its missions on its share of ``threads`` (all cores when None) among the
+        studies running at that moment (1 each when as many studies as cores run; the last one
+        left takes them all), so that the cores are filled by studies: while one study's
         optimiser asks, another's missions run (:mod:`nanoauv.study_pool`). The results are the
         same bit for bit; if one study fails, the others stop after their evaluation in flight
         and its error is raised.
@@ -320,7 +321,7 @@ def run_compare(out_dir: str | os.PathLike[str], scale: str | Scale = "default",
     from .config import as_config
     from .montecarlo import MC_OUTAGES, monte_carlo, paper_configs
     from .report import build_report
-    from .study_pool import check_parallel_studies, run_studies, study_threads
+    from .study_pool import check_parallel_studies, run_studies
 
     sc = resolve_scale(scale, runs=runs, budget=budget, n_seeds=n_seeds)
     flts = _filter_list(filters)
@@ -335,9 +336,9 @@ def run_compare(out_dir: str | os.PathLike[str], scale: str | Scale = "default",
                       outages=None if outages is None else list(outages))
     t_start = time.perf_counter()
     jobs = [dict(optimizer=opt, filter=flt, loop=lp, budget=n, seed=seed + i, db=str(db),
-                 study_name=f"{flt}-{lp}-{opt}-{i}", batch_size=batch_size, threads=study_threads(threads, par),
-                 config=config, executor=executor, **scenario) for flt, lp, opt, i, n in studies]
-    per_study = run_studies(jobs, parallel=par, progress=progress)
+                 study_name=f"{flt}-{lp}-{opt}-{i}", batch_size=batch_size, config=config, executor=executor,
+                 **scenario) for flt, lp, opt, i, n in studies]
+    per_study = run_studies(jobs, parallel=par, progress=progress, threads=threads)
     timings: dict[str, float] = {j["study_name"]: per_study[j["study_name"]] for j in jobs}  # plan order
     t_tuning = time.perf_counter() - t_start
 

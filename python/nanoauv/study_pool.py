@@ -4,9 +4,10 @@
 Why: a study alternates ask (the optimiser, Python, holding the GIL) and evaluate (the core, with
 the GIL released: 3 missions on the core's threads) and tell. One study at a time leaves the
 cores idle while the optimiser asks, and 3 missions on 2 threads keep 2 cores 75 % busy. With
-``parallel`` studies on as many threads, each evaluating its missions on few core threads
-(:func:`study_threads`: 1 when there are as many studies as cores), one study's missions run
-while another asks, and the cores are filled by studies rather than by missions.
+``parallel`` studies on as many threads, each evaluating its missions on its share of the
+core threads among the studies running at that moment (:func:`study_threads`: 1 each when
+there are as many studies as cores, all of them for the last one left), one study's missions
+run while another asks, and the cores are filled by studies rather than by missions.
 
 Determinism: a study's evaluations depend only on its own settings, seed and history (its own
 optimiser with its own random generators; every core job seeded by its (trajectory, seed)), not
@@ -46,6 +47,8 @@ import time
 import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
+
+import numpy as np
 
 __all__ = ["StudyCancelled", "check_parallel_studies", "run_studies", "study_threads"]
 
@@ -95,14 +98,14 @@ def check_parallel_studies(value: Any) -> int:
 
 
 def study_threads(threads: int | None, parallel: int) -> int | None:
-    """The core threads of each study's evaluations when ``parallel`` studies run at once.
+    """The core threads of each study's evaluations while ``parallel`` studies run.
 
     Parameters
     ----------
     threads : int or None
         The simulation threads of the whole run (None: all cores).
     parallel : int
-        Studies at once.
+        Studies running.
 
     Returns
     -------
@@ -118,6 +121,27 @@ def study_threads(threads: int | None, parallel: int) -> int | None:
     if parallel <= 1:
         return threads
     return max(1, (_cores() if threads is None else int(threads)) // parallel)
+
+
+class _SharedThreads:
+    """The executor (:mod:`nanoauv.executors`) of the studies run at once: each batch runs in
+    this process on the share of ``total`` threads among the studies running when it starts
+    (the result does not depend on it)."""
+
+    def __init__(self, total: int | None) -> None:
+        self._total, self._running, self._lock = total, 0, threading.Lock()
+
+    def started(self, delta: int) -> None:
+        with self._lock:
+            self._running += delta
+
+    def run_jobs(self, a: Any, job_p: Sequence[int], job_t: Sequence[str], job_s: Sequence[int], *,
+                 progress: bool = False, **kw: Any) -> dict[str, Any]:
+        from ._api import _run_jobs
+
+        kw["threads"] = max(1, (self._total or _cores()) // max(1, self._running))
+        return _run_jobs(np.ascontiguousarray(a, dtype=float), list(job_p), list(job_t), list(job_s),
+                         progress=progress, executor=None, **kw)
 
 
 class _Progress:
@@ -205,20 +229,25 @@ class _Monitor:
             raise StudyCancelled(f"study {name!r} stopped")
 
 
-def run_studies(jobs: Sequence[Mapping[str, Any]], *, parallel: int = 1, progress: bool = True) -> dict[str, float]:
+def run_studies(jobs: Sequence[Mapping[str, Any]], *, parallel: int = 1, progress: bool = True,
+                threads: int | None = None) -> dict[str, float]:
     """Run :func:`nanoauv.run_study` for every job, ``parallel`` at a time (module docstring).
 
     Parameters
     ----------
     jobs : sequence of dict
-        Keyword arguments of :func:`nanoauv.run_study`, each with its ``study_name`` (``progress``
-        and ``monitor`` are set here). Started in this order (and registered in the database in
-        it).
+        Keyword arguments of :func:`nanoauv.run_study`, each with its ``study_name`` (``progress``,
+        ``monitor`` and ``threads`` are set here). Started in this order (and registered in the
+        database in it).
     parallel : int, default 1
         Studies at once (>= 1); 1 runs them one after another in this thread, each with its own
         progress bar.
     progress : bool, default True
         Show progress bars.
+    threads : int, optional
+        Simulation threads of the whole run (default: all cores): each study's in turn, or shared
+        out among the studies running at once (a study of the default evaluator without an
+        ``executor`` takes its share anew for every evaluation: the last one running takes all).
 
     Returns
     -------
@@ -240,30 +269,35 @@ def run_studies(jobs: Sequence[Mapping[str, Any]], *, parallel: int = 1, progres
     >>> import tempfile, os
     >>> db = os.path.join(tempfile.mkdtemp(), "s.db")
     >>> jobs = [dict(optimizer="random", filter="sins", loop="open", budget=1, seed=s, db=db,
-    ...              trajectories=["zigzag"], study_name=f"r{s}", threads=1) for s in (0, 1)]
+    ...              trajectories=["zigzag"], study_name=f"r{s}") for s in (0, 1)]
     >>> sorted(run_studies(jobs, parallel=2, progress=False))
     ['r0', 'r1']
     """
     from .study import run_study
 
-    jobs = [dict(j) for j in jobs]
+    todo: list[dict[str, Any]] = [dict(j) for j in jobs]
     parallel = check_parallel_studies(parallel)
-    for j in jobs:
+    for j in todo:
         if not isinstance(j.get("study_name"), str):
             raise ValueError("every job of run_studies needs its study_name")
     timings: dict[str, float] = {}
-    if parallel == 1 or len(jobs) <= 1:
-        for j in jobs:
+    if parallel == 1 or len(todo) <= 1:
+        for j in todo:
             t0 = time.perf_counter()
-            run_study(**{**j, "progress": progress})
+            run_study(**{**j, "progress": progress, "threads": threads})
             timings[j["study_name"]] = time.perf_counter() - t0
         return timings
 
-    prog = _Progress(jobs, parallel, progress)
-    registered = [threading.Event() for _ in jobs]
+    shared = _SharedThreads(threads)
+    for j in todo:
+        j["threads"] = study_threads(threads, parallel)  # for a job's own executor
+        if all(j.get(k) is None for k in ("executor", "evaluator", "log")):
+            j["executor"] = shared
+    prog = _Progress(todo, parallel, progress)
+    registered = [threading.Event() for _ in todo]
     errors: dict[int, BaseException] = {}
     lock = threading.Lock()
-    queue = iter(range(len(jobs)))
+    queue = iter(range(len(todo)))
 
     def worker() -> None:
         while True:
@@ -271,13 +305,17 @@ def run_studies(jobs: Sequence[Mapping[str, Any]], *, parallel: int = 1, progres
                 k = None if prog.stop.is_set() else next(queue, None)
             if k is None:
                 return
-            job = jobs[k]
+            job = todo[k]
             monitor = _Monitor(prog, k, registered, int(job.get("budget", 225)))
             try:
                 if k > 0:
                     registered[k - 1].wait()  # study k - 1 has started before this one, so it sets it
                 t0 = time.perf_counter()
-                run_study(**{**job, "progress": False, "monitor": monitor})
+                shared.started(1)
+                try:
+                    run_study(**{**job, "progress": False, "monitor": monitor})
+                finally:
+                    shared.started(-1)
                 timings[job["study_name"]] = time.perf_counter() - t0
                 prog.completed()
             except BaseException as e:  # noqa: BLE001 (handed to the caller's thread)
@@ -288,7 +326,7 @@ def run_studies(jobs: Sequence[Mapping[str, Any]], *, parallel: int = 1, progres
 
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", module=_QUIET_MODULES)
-        pool = [threading.Thread(target=worker, name=f"nanoauv-study-{i}") for i in range(min(parallel, len(jobs)))]
+        pool = [threading.Thread(target=worker, name=f"nanoauv-study-{i}") for i in range(min(parallel, len(todo)))]
         try:
             for t in pool:
                 t.start()
