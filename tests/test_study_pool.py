@@ -5,6 +5,7 @@ shared BLAS limit that keeps a Bayesian optimiser's proposals independent of its
 from __future__ import annotations
 
 import signal
+import sqlite3
 import subprocess
 import sys
 import textwrap
@@ -15,7 +16,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from nanoauv.storage import StudyStore, read_evaluations
+from nanoauv.storage import StorageNotFoundError, StudyStore, read_evaluations
 from nanoauv.study import run_study
 from nanoauv.study_pool import check_parallel_studies, run_studies, study_threads
 from nanoauv.tuning import make_optimizer
@@ -132,7 +133,18 @@ def test_ctrl_c_stops_every_study_and_a_rerun_resumes(tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", SCRIPT, str(db)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     assert proc.stdout.readline().strip() == "started"
-    time.sleep(2.0)
+    # interrupt once both running studies have stored an evaluation (a fixed wait raced the
+    # child's start-up on a loaded machine: no database yet)
+    deadline = time.monotonic() + 60.0
+    while True:
+        try:
+            names, tables = _tables(db)
+            if len(names) == 2 and all(len(t) > 0 for t in tables.values()):
+                break
+        except (StorageNotFoundError, sqlite3.OperationalError):
+            pass
+        assert time.monotonic() < deadline and proc.poll() is None, "the studies never started"
+        time.sleep(0.05)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)  # the studies would take 80 s; the timeout only guards a hang
     assert proc.returncode == 42, (out, err)
