@@ -126,19 +126,16 @@ wide_dispatch! {
     /// as those of the full factorisation. (An output parameter: returning the factor by value
     /// through an `Option` costs a copy of the whole matrix.)
     ///
-    /// Square-root-free `L D L^T` arrangement: with `c_k = L_k sqrt(d_k)` the unscaled column
-    /// `k` and `t_k = c_k / d_k`, column `j` is `c_j = a_j - sum_{k<j} c_k t_k[j]` (the
-    /// subtractions in the order `k = 0, 1, ...`), so the elimination chain from one column to
-    /// the next holds one division (`1 / d_j`) and no square root; the square roots
-    /// `L_j = c_j / sqrt(d_j)` are taken at the end, off that chain. Evaluated right-looking on
-    /// row chunks of 4 ([`chol_padded`]; the left-looking loop [`chol_left_looking`] for
-    /// states of more than 24 dimensions): bitwise the same factor.
+    /// Left-looking column loop (whole fixed-length column updates, which unroll and vectorise)
+    /// in the square-root-free `L D L^T` arrangement: with `c_k = L_k sqrt(d_k)` the unscaled
+    /// column `k` and `t_k = c_k / d_k`, column `j` is `c_j = a_j - sum_{k<j} c_k t_k[j]`, so the
+    /// elimination chain from one column to the next holds one division (`1 / d_j`) and no square
+    /// root; the square roots `L_j = c_j / sqrt(d_j)` are taken at the end, off that chain.
     pub fn chol_lower_scaled_into<const N: usize>(p: &SMatrix<f64, N, N>, s: f64, ncols: usize, out: &mut SMatrix<f64, N, N>)
         -> bool = chol_lower_scaled_into_generic;
 }
 
-/// Portable kernel of [`chol_lower_scaled_into`]: [`chol_padded`] with the columns padded to
-/// a multiple of 4 rows (up to 24; larger states use [`chol_left_looking`]).
+/// Portable kernel of [`chol_lower_scaled_into`].
 #[inline(always)]
 fn chol_lower_scaled_into_generic<const N: usize>(
     p: &SMatrix<f64, N, N>,
@@ -147,92 +144,6 @@ fn chol_lower_scaled_into_generic<const N: usize>(
     out: &mut SMatrix<f64, N, N>,
 ) -> bool {
     let ncols = ncols.min(N);
-    if N <= 4 {
-        chol_padded::<N, 4>(p, s, ncols, out)
-    } else if N <= 8 {
-        chol_padded::<N, 8>(p, s, ncols, out)
-    } else if N <= 12 {
-        chol_padded::<N, 12>(p, s, ncols, out)
-    } else if N <= 16 {
-        chol_padded::<N, 16>(p, s, ncols, out)
-    } else if N <= 20 {
-        chol_padded::<N, 20>(p, s, ncols, out)
-    } else if N <= 24 {
-        chol_padded::<N, 24>(p, s, ncols, out)
-    } else {
-        chol_left_looking(p, s, ncols, out)
-    }
-}
-
-/// Lanes of the row chunks of [`chol_padded`].
-const CHOL_LANES: usize = 4;
-
-/// [`chol_lower_scaled_into_generic`] on columns zero-padded to `R` rows (`R >= N` a multiple
-/// of [`CHOL_LANES`]), right-looking: when column `j` is final, `t = c_j[i] / d_j` is formed
-/// once per later column `i` and `c_i[r] -= c_j[r] t` is applied to the row chunks of column
-/// `i` that reach its diagonal (rows `>= 4 floor(i / 4)`). Every entry on and below the
-/// diagonal receives the same subtractions, in the same order (`k = 0, 1, ...`), as in the
-/// left-looking column loop ([`chol_left_looking`]), so the factor is bitwise that loop's (the
-/// rows above the diagonal, computed only where they share a chunk with it, are never read and
-/// are returned as zeros); the updates of the later columns by one finished column are
-/// independent of each other.
-#[inline(always)]
-fn chol_padded<const N: usize, const R: usize>(
-    p: &SMatrix<f64, N, N>,
-    s: f64,
-    ncols: usize,
-    out: &mut SMatrix<f64, N, N>,
-) -> bool {
-    let mut a: [[f64; R]; N] =
-        std::array::from_fn(|j| std::array::from_fn(|i| if i < N { p[(i, j)] * s } else { 0.0 }));
-    let mut piv = [0.0f64; N];
-    for j in 0..ncols {
-        let (done, rest) = a.split_at_mut(j + 1);
-        let cj = &done[j];
-        let d = cj[j];
-        #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN is not positive definite either
-        if !(d > 0.0) {
-            return false;
-        }
-        piv[j] = d;
-        let inv_d = 1.0 / d;
-        for (ci, i) in rest.iter_mut().zip(j + 1..ncols) {
-            let t = cj[i] * inv_d;
-            let first = i / CHOL_LANES * CHOL_LANES;
-            for (x, y) in ci[first..]
-                .chunks_exact_mut(CHOL_LANES)
-                .zip(cj[first..].chunks_exact(CHOL_LANES))
-            {
-                for l in 0..CHOL_LANES {
-                    x[l] -= y[l] * t;
-                }
-            }
-        }
-    }
-    for (j, o) in out.data.0.iter_mut().enumerate() {
-        if j < ncols {
-            let ljj = piv[j].sqrt();
-            let inv = 1.0 / ljj;
-            for (i, (o, v)) in o.iter_mut().zip(&a[j]).enumerate() {
-                *o = if i > j { v * inv } else { 0.0 };
-            }
-            o[j] = ljj;
-        } else {
-            *o = [0.0; N];
-        }
-    }
-    true
-}
-
-/// Left-looking column loop of [`chol_lower_scaled_cols`] (states of more than 24
-/// dimensions).
-#[inline(always)]
-fn chol_left_looking<const N: usize>(
-    p: &SMatrix<f64, N, N>,
-    s: f64,
-    ncols: usize,
-    out: &mut SMatrix<f64, N, N>,
-) -> bool {
     let mut c = [[0.0f64; N]; N];
     let mut t = [[0.0f64; N]; N];
     let mut piv = [0.0f64; N];
@@ -260,14 +171,17 @@ fn chol_left_looking<const N: usize>(
         }
         c[j] = col;
     }
-    out.fill(0.0);
-    for j in 0..ncols {
-        let ljj = piv[j].sqrt();
-        let inv = 1.0 / ljj;
-        let o = &mut out.as_mut_slice()[j * N..(j + 1) * N];
-        o[j] = ljj;
-        for i in (j + 1)..N {
-            o[i] = c[j][i] * inv;
+    // (every entry of `out` written, by whole columns)
+    for (j, o) in out.data.0.iter_mut().enumerate() {
+        if j < ncols {
+            let ljj = piv[j].sqrt();
+            let inv = 1.0 / ljj;
+            for (i, (o, v)) in o.iter_mut().zip(&c[j]).enumerate() {
+                *o = if i > j { v * inv } else { 0.0 };
+            }
+            o[j] = ljj;
+        } else {
+            *o = [0.0; N];
         }
     }
     true
@@ -579,40 +493,6 @@ mod tests {
             assert_eq!(bits(&a), bits(&b), "N = {N}, K = {K}");
             // (both write the lower triangle only)
             assert_eq!(bits(&a), bits(&c), "N = {N}, K = {K}");
-        }
-    }
-
-    fn padded_equals_left_looking<const N: usize>(rng: &mut ChaCha8Rng) {
-        let p = random_spd::<N>(rng);
-        for ncols in [1, N / 2, N] {
-            // (the output is written whole, whatever it held)
-            let mut a = SMatrix::<f64, N, N>::from_element(f64::NAN);
-            let mut b = SMatrix::<f64, N, N>::from_element(1.0);
-            assert!(chol_lower_scaled_into_generic(&p, 2.5, ncols, &mut a));
-            assert!(chol_left_looking(&p, 2.5, ncols, &mut b));
-            let bits = |m: &SMatrix<f64, N, N>| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-            assert_eq!(bits(&a), bits(&b), "N = {N}, ncols = {ncols}");
-        }
-        // an indefinite matrix is refused by both
-        let mut bad = p;
-        bad[(N - 1, N - 1)] = -1.0;
-        let mut out = SMatrix::<f64, N, N>::zeros();
-        assert!(!chol_lower_scaled_into_generic(&bad, 2.5, N, &mut out));
-        assert!(!chol_left_looking(&bad, 2.5, N, &mut out));
-    }
-
-    #[test]
-    fn padded_cholesky_is_the_left_looking_loop_bitwise() {
-        let mut rng = ChaCha8Rng::seed_from_u64(9);
-        for _ in 0..10 {
-            padded_equals_left_looking::<1>(&mut rng);
-            padded_equals_left_looking::<3>(&mut rng);
-            padded_equals_left_looking::<5>(&mut rng);
-            padded_equals_left_looking::<8>(&mut rng);
-            padded_equals_left_looking::<14>(&mut rng);
-            padded_equals_left_looking::<15>(&mut rng);
-            padded_equals_left_looking::<17>(&mut rng);
-            padded_equals_left_looking::<24>(&mut rng);
         }
     }
 

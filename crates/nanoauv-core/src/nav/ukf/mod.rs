@@ -333,7 +333,10 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         }
         let g2 = self.w.gamma * self.w.gamma;
         let pbb = self.p.fixed_view::<B, B>(start, start).into_owned();
-        let lb = chol_lower_scaled(&pbb, g2).ok_or(Divergence::NotPositiveDefinite)?;
+        let mut lb = SMatrix::<f64, B, B>::zeros();
+        if !chol_lower_scaled_into(&pbb, g2, B, &mut lb) {
+            return Err(Divergence::NotPositiveDefinite);
+        }
         let z0 = h(&self.x);
         if !all_finite(&z0) {
             return Err(Divergence::NonFinite);
@@ -397,7 +400,10 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         nu: &SVector<f64, M>,
     ) -> std::result::Result<(), Divergence> {
         // K = Pxz S^-1 = Pxz L^-T L^-1 with S = L L^T
-        let ls = chol_lower_scaled(szz, 1.0).ok_or(Divergence::NotPositiveDefinite)?;
+        let mut ls = SMatrix::<f64, M, M>::zeros();
+        if !chol_lower_scaled_into(szz, 1.0, M, &mut ls) {
+            return Err(Divergence::NotPositiveDefinite);
+        }
         let k = chol_solve_right(&ls, pxz);
         let x_new = self.x.retract(&(k * nu));
         // P - Pxz K^T by whole columns (vectorised; the upper triangle is then overwritten
