@@ -135,7 +135,9 @@ wide_dispatch! {
         -> bool = chol_lower_scaled_into_generic;
 }
 
-/// Portable kernel of [`chol_lower_scaled_into`].
+/// Portable kernel of [`chol_lower_scaled_into`]. The unscaled columns `c_k` are kept in
+/// `out` itself (no local matrix to zero-fill) and `t_k[j] = c_k[j] / d_k` is formed where it is
+/// used, as `c_k[j] * (1 / d_k)`.
 #[inline(always)]
 fn chol_lower_scaled_into_generic<const N: usize>(
     p: &SMatrix<f64, N, N>,
@@ -144,16 +146,16 @@ fn chol_lower_scaled_into_generic<const N: usize>(
     out: &mut SMatrix<f64, N, N>,
 ) -> bool {
     let ncols = ncols.min(N);
-    let mut c = [[0.0f64; N]; N];
-    let mut t = [[0.0f64; N]; N];
+    let c = &mut out.data.0;
     let mut piv = [0.0f64; N];
+    let mut inv_d = [0.0f64; N];
     for j in 0..ncols {
         let mut col = [0.0f64; N];
         for (i, v) in col.iter_mut().enumerate() {
             *v = p[(i, j)] * s;
         }
-        for (ck, tk) in c.iter().zip(t.iter()).take(j) {
-            let tkj = tk[j];
+        for (ck, inv_dk) in c.iter().zip(&inv_d).take(j) {
+            let tkj = ck[j] * inv_dk;
             for i in 0..N {
                 col[i] -= ck[i] * tkj;
             }
@@ -164,20 +166,16 @@ fn chol_lower_scaled_into_generic<const N: usize>(
             return false;
         }
         piv[j] = d;
-        let inv_d = 1.0 / d;
-        let tj = &mut t[j];
-        for i in 0..N {
-            tj[i] = col[i] * inv_d;
-        }
+        inv_d[j] = 1.0 / d;
         c[j] = col;
     }
-    // (every entry of `out` written, by whole columns)
-    for (j, o) in out.data.0.iter_mut().enumerate() {
+    // L_j = c_j / sqrt(d_j) below the diagonal, in place; zeros above it and past `ncols`
+    for (j, o) in c.iter_mut().enumerate() {
         if j < ncols {
             let ljj = piv[j].sqrt();
             let inv = 1.0 / ljj;
-            for (i, (o, v)) in o.iter_mut().zip(&c[j]).enumerate() {
-                *o = if i > j { v * inv } else { 0.0 };
+            for (i, v) in o.iter_mut().enumerate() {
+                *v = if i > j { *v * inv } else { 0.0 };
             }
             o[j] = ljj;
         } else {
