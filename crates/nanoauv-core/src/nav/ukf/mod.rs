@@ -24,8 +24,10 @@
 //!
 //! ## Storage
 //! Sigma points are never stored as states: the 2N propagated points are stored as their
-//! tangent-space deviations from the propagated centre point in two `N x N` matrices (columns
-//! `+j` and `-j`), which keeps everything in fixed-size stack matrices; per-step code does not
+//! tangent-space deviations from the propagated centre point, as `+j` / `-j` column pairs, in a
+//! fixed-size work space held by the filter (with the sigma-offset factor and the offsets
+//! themselves: written before they are read in every step, so that no step zero-fills or
+//! copies them); everything else is in fixed-size stack matrices. Per-step code does not
 //! allocate.
 //!
 //! Failures are reported as [`Divergence`] (a result of the run, not an error): a non-finite
@@ -198,7 +200,7 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         deviations: impl FnOnce(&S, &S, &[SVector<f64, N>], &mut [SVector<f64, N>]),
         q: &SMatrix<f64, N, N>,
     ) -> std::result::Result<(), Divergence> {
-        // (sigma_offsets into the work space)
+        // (the checks and the factor of `sigma_offsets`, into the work space)
         if !all_finite(&self.p) || !self.x.is_finite() {
             return Err(Divergence::NonFinite);
         }
