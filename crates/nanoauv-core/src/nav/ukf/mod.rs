@@ -24,8 +24,10 @@
 //!
 //! ## Storage
 //! Sigma points are never stored as states: the 2N propagated points are stored as their
-//! tangent-space deviations from the propagated centre point in two `N x N` matrices (columns
-//! `+j` and `-j`), which keeps everything in fixed-size stack matrices; per-step code does not
+//! tangent-space deviations from the propagated centre point, as `+j` / `-j` column pairs, in a
+//! fixed-size work space held by the filter (with the sigma-offset factor and the offsets
+//! themselves: written before they are read in every step, so that no step zero-fills or
+//! copies them); everything else is in fixed-size stack matrices. Per-step code does not
 //! allocate.
 //!
 //! Failures are reported as [`Divergence`] (a result of the run, not an error): a non-finite
@@ -198,7 +200,7 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         deviations: impl FnOnce(&S, &S, &[SVector<f64, N>], &mut [SVector<f64, N>]),
         q: &SMatrix<f64, N, N>,
     ) -> std::result::Result<(), Divergence> {
-        // (sigma_offsets into the work space)
+        // (the checks and the factor of `sigma_offsets`, into the work space)
         if !all_finite(&self.p) || !self.x.is_finite() {
             return Err(Divergence::NonFinite);
         }
@@ -333,7 +335,10 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         }
         let g2 = self.w.gamma * self.w.gamma;
         let pbb = self.p.fixed_view::<B, B>(start, start).into_owned();
-        let lb = chol_lower_scaled(&pbb, g2).ok_or(Divergence::NotPositiveDefinite)?;
+        let mut lb = SMatrix::<f64, B, B>::zeros();
+        if !chol_lower_scaled_into(&pbb, g2, B, &mut lb) {
+            return Err(Divergence::NotPositiveDefinite);
+        }
         let z0 = h(&self.x);
         if !all_finite(&z0) {
             return Err(Divergence::NonFinite);
@@ -397,7 +402,10 @@ impl<S: ManifoldState<N>, const N: usize> Ukf<S, N> {
         nu: &SVector<f64, M>,
     ) -> std::result::Result<(), Divergence> {
         // K = Pxz S^-1 = Pxz L^-T L^-1 with S = L L^T
-        let ls = chol_lower_scaled(szz, 1.0).ok_or(Divergence::NotPositiveDefinite)?;
+        let mut ls = SMatrix::<f64, M, M>::zeros();
+        if !chol_lower_scaled_into(szz, 1.0, M, &mut ls) {
+            return Err(Divergence::NotPositiveDefinite);
+        }
         let k = chol_solve_right(&ls, pxz);
         let x_new = self.x.retract(&(k * nu));
         // P - Pxz K^T by whole columns (vectorised; the upper triangle is then overwritten
