@@ -138,7 +138,11 @@ pub(super) fn sins_sigma_deviations_generic<L: QuatMaps>(
         out,
         pack,
         unpack,
+        // the closures must be inlined into the caller's AVX2 build: compiled on their own
+        // they lack its target feature and call every lane intrinsic out of line (3x slower)
+        #[inline(always)]
         |c| sigma_deviation_lanes(&xl, &yl, c, u),
+        #[inline(always)]
         |c| {
             sigma_deviation_lanes(&xl, &yl, c, u)
                 .expect("the f64 quaternion maps cover every angle")
