@@ -1,0 +1,260 @@
+"""Tuner benchmark (issue 16): our Bayesian optimiser against what a user would pick instead, on
+the real objectives of the paper profile.
+
+    python benchmarks/optimizers.py --seeds 5 --budget 225 --db runs/optimizers.db --out docs/figures
+
+Cases: the four filter/loop cases (``sins``/``hmm`` x ``open``/``closed``; ``--cases`` takes
+``filter:loop`` pairs, ``mains`` too). Optimisers (``--optimizers``): our BO with each
+acquisition (``bo-cmes``, the paper's, and ``bo-cei``) at today's defaults, the same with the
+defaults before issue 16 pinned (``bo-cmes-v0``, ``bo-cei-v0``), the paper's PSO (``pso``), random
+search (``random``), optuna's TPE with its defaults (``tpe``) and multivariate (``tpe-mv``), and
+optuna's GP sampler (``optuna-gp``, listed only where PyTorch is installed). Every one runs as a
+:func:`nanoauv.run_study` on the same objective (``nanoauv.objective``, the paper profile's three
+missions and seeds), with the same crash and constraint handling: a crashed or infeasible
+evaluation is never a best (``best_so_far_m`` of the stored study).
+
+Each study is stored in ``--db`` as it runs (``--parallel`` at a time, one simulation thread
+each): a rerun skips the finished studies and resumes the others. ``--report-only`` writes the
+report from the database without running anything.
+
+Writes to ``--out``: ``optimizers_best_so_far.png`` (per case, the median best feasible J against
+evaluations, with interquartile bands; log scale), ``optimizers_table.md`` (at each budget of
+``--budgets``: per optimiser the median [IQR] of the best feasible J, and for each of our BO
+variants the two-sided Mann-Whitney U test against every other optimiser, ``scipy.stats``) and
+``optimizers_curves.csv`` (every study's best-so-far curve).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+import nanoauv
+from nanoauv.studies import trials_frame
+from nanoauv.study_pool import run_studies
+from nanoauv.tuning import BayesianOptimizer, Optimizer, ParticleSwarmOptimizer, RandomSearch
+from nanoauv.tuning.optuna_sampler import OptunaOptimizer, gp_available
+from nanoauv.tuning.pso import pso_options
+
+DEFAULT_CASES = ("sins:open", "sins:closed", "hmm:open", "hmm:closed")
+DEFAULT_BUDGETS = (25, 50, 100, 225)
+
+#: The BO defaults before issue 16, pinned so that the "before" studies stay reproducible.
+BO_V0: dict[str, Any] = {"y_transform": None}
+
+Factory = Callable[[int, int, "float | None"], Optimizer]
+
+
+def factories() -> dict[str, Factory]:
+    """Optimiser label -> ``f(budget, seed, g_max)`` making a fresh optimiser."""
+    pso = pso_options(nanoauv.config.default_config()["tuner"]["pso"])
+    out: dict[str, Factory] = {
+        "bo-cmes": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cmes"),
+        "bo-cei": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cei"),
+        "bo-cmes-v0": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cmes", **BO_V0),
+        "bo-cei-v0": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cei", **BO_V0),
+        "pso": lambda b, s, g: ParticleSwarmOptimizer(budget=b, seed=s, g_max=g, **pso),
+        "random": lambda b, s, g: RandomSearch(budget=b, seed=s, g_max=g),
+        "tpe": lambda b, s, g: OptunaOptimizer(sampler="tpe", budget=b, seed=s, g_max=g),
+        "tpe-mv": lambda b, s, g: OptunaOptimizer(sampler="tpe-multivariate", budget=b, seed=s, g_max=g),
+    }
+    if gp_available():
+        out["optuna-gp"] = lambda b, s, g: OptunaOptimizer(sampler="gp", budget=b, seed=s, g_max=g)
+    return out
+
+
+def study_name(label: str, case: str, seed: int) -> str:
+    return f"opt-{case.replace(':', '-')}-{label}-s{seed}"
+
+
+def parse_case(case: str) -> tuple[str, str]:
+    flt, _, loop = case.partition(":")
+    if flt not in nanoauv.FILTERS or loop not in ("open", "closed"):
+        raise SystemExit(f"--cases: {case!r} is not filter:loop with filter in {list(nanoauv.FILTERS)}, "
+                         "loop open or closed")
+    return flt, loop
+
+
+def stored_counts(db: Path) -> dict[str, int]:
+    if not db.exists():
+        return {}
+    every = trials_frame(db)
+    return every.groupby("study_name").size().to_dict() if len(every) else {}
+
+
+def run(args: argparse.Namespace, labels: list[str]) -> None:
+    make = factories()
+    cfg = nanoauv.config.default_config()
+    g_open = float(cfg["objective"]["g_max_deg"])
+    done = stored_counts(Path(args.db))
+    jobs = []
+    for case in args.cases:
+        flt, loop = parse_case(case)
+        g_max = g_open if loop == "open" else None
+        for seed in range(args.seeds):
+            for label in labels:
+                name = study_name(label, case, seed)
+                if done.get(name, 0) >= args.budget:
+                    continue
+                jobs.append({"optimizer": make[label](args.budget, seed, g_max), "filter": flt, "loop": loop,
+                             "budget": args.budget, "seed": seed, "db": args.db, "study_name": name})
+    print(f"{len(jobs)} studies to run ({sum(1 for _ in done)} stored)", flush=True)
+    if not jobs:
+        return
+    walls_file = Path(args.db).with_suffix(".walls.json")
+    walls = json.loads(walls_file.read_text()) if walls_file.exists() else {}
+    # in chunks, so that the wall times are written as the studies finish
+    for i in range(0, len(jobs), args.parallel):
+        t0 = time.perf_counter()
+        w = run_studies(jobs[i:i + args.parallel], parallel=args.parallel, threads=args.parallel,
+                        progress=not args.quiet)
+        walls.update(w)
+        walls_file.write_text(json.dumps(walls, indent=1))
+        print(f"{', '.join(w)}: {time.perf_counter() - t0:.0f} s", flush=True)
+
+
+def curves(db: Path, labels: list[str], cases: list[str], budget: int) -> pd.DataFrame:
+    """One row per (case, optimiser, seed, evaluations): the best feasible J so far (inf: none)."""
+    every = trials_frame(db)
+    rows = []
+    for case in cases:
+        for label in labels:
+            prefix = study_name(label, case, 0)[:-1]
+            for name, df in every[every["study_name"].str.startswith(prefix)].groupby("study_name"):
+                bsf = df.sort_values("index")["best_so_far_m"].to_numpy(dtype=float)[:budget]
+                bsf = np.where(np.isfinite(bsf), bsf, np.inf)
+                rows.append(pd.DataFrame({"case": case, "optimizer": label, "seed": int(str(name).rsplit("-s", 1)[1]),
+                                          "evaluations": np.arange(1, len(bsf) + 1), "best_J_m": bsf}))
+    return pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(
+        columns=["case", "optimizer", "seed", "evaluations", "best_J_m"])
+
+
+def at_budget(c: pd.DataFrame, case: str, label: str, k: int) -> np.ndarray:
+    sel = c[(c["case"] == case) & (c["optimizer"] == label) & (c["evaluations"] == k)]
+    return sel["best_J_m"].to_numpy(dtype=float)
+
+
+def fmt(v: np.ndarray) -> str:
+    if not len(v):
+        return "-"
+    q1, med, q3 = np.percentile(v, [25, 50, 75])
+    return f"{med:.3f} [{q1:.3f}, {q3:.3f}]"
+
+
+def report(args: argparse.Namespace, labels: list[str]) -> None:
+    from scipy.stats import mannwhitneyu
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    c = curves(Path(args.db), labels, args.cases, args.budget)
+    c.to_csv(out / "optimizers_curves.csv", index=False, float_format="%.6g")
+    ours = [lab for lab in labels if lab.startswith("bo-")]
+    others = [lab for lab in labels if not lab.startswith("bo-")]
+    lines = [f"Best feasible J (m) after k evaluations: median [IQR] over the seeds (n per cell in the last "
+             f"column); p: two-sided Mann-Whitney U of each BO against each other optimiser "
+             f"(`scipy.stats.mannwhitneyu`); a study that has no feasible point yet counts as +inf.", ""]
+    for case in args.cases:
+        lines += [f"### {case}", "", "| k | " + " | ".join(labels) + " | n |",
+                  "|---|" + "---|" * (len(labels) + 1)]
+        for k in args.budgets:
+            cells = [fmt(at_budget(c, case, lab, k)) for lab in labels]
+            ns = sorted({len(at_budget(c, case, lab, k)) for lab in labels})
+            lines.append(f"| {k} | " + " | ".join(cells) + f" | {'/'.join(map(str, ns))} |")
+        lines += ["", "| k | BO | " + " | ".join(f"vs {o}: U, p" for o in others) + " |",
+                  "|---|---|" + "---|" * len(others)]
+        for k in args.budgets:
+            for b in ours:
+                a = at_budget(c, case, b, k)
+                cells = []
+                for o in others:
+                    v = at_budget(c, case, o, k)
+                    if len(a) < 2 or len(v) < 2:
+                        cells.append("-")
+                        continue
+                    r = mannwhitneyu(a, v, alternative="two-sided")
+                    lead = "<" if np.median(a) < np.median(v) else (">" if np.median(a) > np.median(v) else "=")
+                    cells.append(f"{lead} {r.statistic:.0f}, {r.pvalue:.3g}")
+                lines.append(f"| {k} | {b} | " + " | ".join(cells) + " |")
+        lines.append("")
+    lines.append("`<`: the BO's median is lower (better) than the other's; `>`: higher.")
+    (out / "optimizers_table.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    plot(c, labels, args.cases, args.budgets, out / "optimizers_best_so_far.png")
+
+
+def plot(c: pd.DataFrame, labels: list[str], cases: list[str], budgets: list[int], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(cases)
+    cols = 2 if n > 1 else 1
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(6.4 * cols, 4.2 * rows), squeeze=False)
+    colours = plt.get_cmap("tab10")
+    for ax, case in zip(axes.flat, cases):
+        for i, lab in enumerate(labels):
+            sel = c[(c["case"] == case) & (c["optimizer"] == lab)]
+            if sel.empty:
+                continue
+            g = sel.groupby("evaluations")["best_J_m"]
+            q = g.quantile([0.25, 0.5, 0.75]).unstack()
+            k = q.index.to_numpy()
+            style = "-" if lab.startswith("bo-") and not lab.endswith("-v0") else ("--" if lab.endswith("-v0") else ":")
+            ax.plot(k, q[0.5], style, color=colours(i), lw=1.6, label=f"{lab} (n={sel['seed'].nunique()})")
+            ax.fill_between(k, q[0.25], q[0.75], color=colours(i), alpha=0.12, lw=0)
+        for b in budgets:
+            ax.axvline(b, color="0.8", lw=0.8, zorder=0)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_title(case.replace(":", ", ") + " loop")
+        ax.set_xlabel("evaluations")
+        ax.set_ylabel("best feasible J (m)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7, ncol=2)
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    fig.suptitle("Tuner benchmark, paper profile: median best-so-far J with interquartile bands")
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    print(f"wrote {path}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--cases", nargs="+", default=list(DEFAULT_CASES))
+    ap.add_argument("--optimizers", nargs="+", default=None,
+                    help="labels (default: every one; optuna-gp only where PyTorch is installed)")
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--budget", type=int, default=225)
+    ap.add_argument("--budgets", type=int, nargs="+", default=list(DEFAULT_BUDGETS))
+    ap.add_argument("--parallel", type=int, default=2)
+    ap.add_argument("--db", default="runs/optimizers.db")
+    ap.add_argument("--out", default="docs/figures")
+    ap.add_argument("--report-only", action="store_true")
+    ap.add_argument("--quiet", action="store_true")
+    args = ap.parse_args()
+    known = list(factories())
+    labels = args.optimizers or known
+    bad = [lab for lab in labels if lab not in known]
+    if bad:
+        raise SystemExit(f"--optimizers: unknown {bad}; known here: {known}")
+    for case in args.cases:
+        parse_case(case)
+    args.budgets = [k for k in args.budgets if k <= args.budget]
+    Path(args.db).parent.mkdir(parents=True, exist_ok=True)
+    if not args.report_only:
+        run(args, labels)
+    report(args, labels)
+
+
+if __name__ == "__main__":
+    main()
