@@ -157,9 +157,9 @@ def report(args: argparse.Namespace, labels: list[str]) -> None:
     c.to_csv(out / "optimizers_curves.csv", index=False, float_format="%.6g")
     ours = [lab for lab in labels if lab.startswith("bo-")]
     others = [lab for lab in labels if not lab.startswith("bo-")]
-    lines = [f"Best feasible J (m) after k evaluations: median [IQR] over the seeds (n per cell in the last "
-             f"column); p: two-sided Mann-Whitney U of each BO against each other optimiser "
-             f"(`scipy.stats.mannwhitneyu`); a study that has no feasible point yet counts as +inf.", ""]
+    lines = ["Best feasible J (m) after k evaluations: median [IQR] over the seeds (n per cell in the last "
+             "column); p: two-sided Mann-Whitney U of each BO against each other optimiser "
+             "(`scipy.stats.mannwhitneyu`); a study that has no feasible point yet counts as +inf.", ""]
     for case in args.cases:
         lines += [f"### {case}", "", "| k | " + " | ".join(labels) + " | n |",
                   "|---|" + "---|" * (len(labels) + 1)]

@@ -19,21 +19,67 @@ does not import the native simulator.
 
 from __future__ import annotations
 
-from typing import Any
+import importlib
+from collections.abc import Iterator, Mapping
+from typing import TYPE_CHECKING, Any
 
 from .base import DEFAULT_BOUNDS, DEFAULT_BUDGET, Best, Optimizer
-from .bayes import BayesianOptimizer
-from .mobo import MultiObjectiveBO
 from .multi import MultiObjectiveOptimizer
-from .nsga2 import NSGA2
-from .pso import ParticleSwarmOptimizer
-from .random_search import RandomSearch
 
-OPTIMIZERS: dict[str, type[Optimizer]] = {
-    "bo": BayesianOptimizer,
-    "pso": ParticleSwarmOptimizer,
-    "random": RandomSearch,
+if TYPE_CHECKING:
+    from .bayes import BayesianOptimizer
+    from .mobo import MultiObjectiveBO
+    from .nsga2 import NSGA2
+    from .optuna_sampler import OptunaOptimizer
+    from .pso import ParticleSwarmOptimizer
+    from .random_search import RandomSearch
+
+#: The optimiser classes and their modules, imported when first used: the Bayesian optimisers
+#: pull in SciPy's optimisers and statistics (about 1 s), which ``nanoauv --help``, the storage
+#: layer and a PSO study do not need.
+_LAZY = {
+    "BayesianOptimizer": ".bayes",
+    "MultiObjectiveBO": ".mobo",
+    "NSGA2": ".nsga2",
+    "OptunaOptimizer": ".optuna_sampler",
+    "ParticleSwarmOptimizer": ".pso",
+    "RandomSearch": ".random_search",
 }
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module, __name__), name)
+    globals()[name] = value
+    return value
+
+
+class _Registry(Mapping[str, Any]):
+    """Short name -> optimiser class, importing a class's module only when it is looked up."""
+
+    def __init__(self, classes: dict[str, str]) -> None:
+        self._classes = classes
+
+    def __getitem__(self, key: str) -> Any:
+        return __getattr__(self._classes[key])
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._classes)
+
+    def __len__(self) -> int:
+        return len(self._classes)
+
+    def __repr__(self) -> str:
+        return f"{{{', '.join(f'{k!r}: {v}' for k, v in self._classes.items())}}}"
+
+
+OPTIMIZERS: Mapping[str, type[Optimizer]] = _Registry({
+    "bo": "BayesianOptimizer",
+    "pso": "ParticleSwarmOptimizer",
+    "random": "RandomSearch",
+})
 
 
 def make_optimizer(name: str, **kwargs: Any) -> Optimizer:
@@ -45,10 +91,10 @@ def make_optimizer(name: str, **kwargs: Any) -> Optimizer:
     return cls(**kwargs)
 
 
-MULTI_OPTIMIZERS: dict[str, type[MultiObjectiveOptimizer]] = {
-    "mobo": MultiObjectiveBO,
-    "nsga2": NSGA2,
-}
+MULTI_OPTIMIZERS: Mapping[str, type[MultiObjectiveOptimizer]] = _Registry({
+    "mobo": "MultiObjectiveBO",
+    "nsga2": "NSGA2",
+})
 
 
 def make_multi_optimizer(name: str, **kwargs: Any) -> MultiObjectiveOptimizer:
@@ -90,6 +136,7 @@ __all__ = [
     "MULTI_OPTIMIZERS",
     "NSGA2",
     "OPTIMIZERS",
+    "OptunaOptimizer",
     "BayesianOptimizer",
     "Best",
     "MultiObjectiveBO",

@@ -96,6 +96,15 @@ _POLISH_FTOL = 1e-6
 #: take 10-70 iterations); the cap bounds what a pathological marginal likelihood can cost.
 _COLD_MAXITER = 200
 
+#: Trust region (``trust_region=True``; TuRBO-1, Eriksson et al. 2019): initial, smallest and
+#: largest edge length (unit cube, before the length-scale weighting), and the numbers of
+#: consecutive successes and failures that double and halve it (the failure count is TuRBO's
+#: ``max(4, d)`` in 5-D).
+_TR_L0, _TR_LMIN, _TR_LMAX = 0.8, 0.5**7, 1.6
+_TR_SUCCESS = 3
+#: A success improves the best feasible J by more than this fraction of it (TuRBO's 1e-3).
+_TR_MARGIN = 1e-3
+
 #: An acquisition function: ``acq(U, grad)`` gives one value per row of a matrix of unit-cube
 #: points (larger is better) and, with ``grad``, their gradients (same shape as ``U``), else None.
 Acquisition = Callable[[FloatArray, bool], tuple[FloatArray, FloatArray | None]]
@@ -150,6 +159,9 @@ class BayesianOptimizer(Optimizer):
         Re-optimise GP hyperparameters every ``hyper_every`` tells; random
         restarts of the first (cold) hyperparameter fit; L-BFGS-B iteration
         cap of the warm-started fits.
+    trust_region
+        Propose inside a trust region around the best feasible point (TuRBO-1, Eriksson et al.
+        2019; :meth:`trust_region_box`) instead of the whole box. Default False.
     liar
         Constant-liar value for pending points: ``"min"`` (default), ``"mean"``, ``"max"``.
     xi
@@ -182,6 +194,7 @@ class BayesianOptimizer(Optimizer):
         hyper_every: int = 5,
         n_restarts: int = 2,
         liar: str = "min",
+        trust_region: bool = False,
         xi: float = 0.0,
         y_transform: str | None = None,
         cmes_samples: int = 16,
@@ -219,6 +232,9 @@ class BayesianOptimizer(Optimizer):
             raise ValueError(f"n_restarts must be a non-negative integer, got {n_restarts!r}")
         self.n_restarts = n_restarts
         self.liar = liar
+        if not isinstance(trust_region, bool):
+            raise ValueError(f"trust_region must be True or False, got {trust_region!r}")
+        self.trust_region = trust_region
         self.xi = float(xi)
         if not np.isfinite(self.xi):
             raise ValueError(f"xi must be finite, got {xi!r}")
@@ -254,6 +270,8 @@ class BayesianOptimizer(Optimizer):
             cmes_samples=self.cmes_samples,
             cmes_candidates=self.cmes_candidates,
         )
+        if self.trust_region:  # only when on: the studies stored before the option did not have one
+            cfg["trust_region"] = True
         return cfg
 
     # ------------------------------------------------------------------ design
@@ -417,16 +435,20 @@ class BayesianOptimizer(Optimizer):
         feas = data["feasible"]
         best = float(np.min(data["yJ"][feas])) if feas.any() else None
 
+        # the search box: the unit cube, or the trust region
+        box = self.trust_region_box(m) if self.trust_region else None
+        lo, hi = (np.zeros(self.dim), np.ones(self.dim)) if box is None else box
+
         # candidate set: scrambled Sobol + perturbations of the best observations
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            cand = [qmc.Sobol(self.dim, scramble=True, seed=rng).random(self.n_candidates)]
+            cand = [lo + (hi - lo) * qmc.Sobol(self.dim, scramble=True, seed=rng).random(self.n_candidates)]
         if self.n_local > 0:
             order = np.argsort(np.where(feas, data["yJ"], np.inf) if feas.any() else np.where(data["ok"], data["yJ"], np.inf))
             top = U[order[: min(5, len(order))]]
             centres = top[rng.integers(0, len(top), self.n_local)]
             scale = np.where(rng.uniform(size=(self.n_local, 1)) < 0.5, 0.02, 0.1)
-            cand.append(np.clip(centres + scale * rng.standard_normal((self.n_local, self.dim)), 0.0, 1.0))
+            cand.append(np.clip(centres + scale * rng.standard_normal((self.n_local, self.dim)), lo, hi))
         C = np.vstack(cand)
 
         acq = self._make_acquisition(post_J, post_g, best, C, rng)
@@ -439,12 +461,67 @@ class BayesianOptimizer(Optimizer):
             neg_acq = _negated(acq)
             for s in starts:
                 res = minimize(
-                    neg_acq, C[s], method="L-BFGS-B", jac=True, bounds=[(0.0, 1.0)] * self.dim,
+                    neg_acq, C[s], method="L-BFGS-B", jac=True, bounds=list(zip(lo, hi)),
                     options={"maxiter": self.polish_maxiter, "ftol": _POLISH_FTOL},
                 )
                 if np.isfinite(res.fun) and -res.fun > v_best:
-                    u_best, v_best = np.clip(res.x, 0.0, 1.0), -res.fun
+                    u_best, v_best = np.clip(res.x, lo, hi), -res.fun
         return self._from_unit(u_best)
+
+    def trust_region_state(self, m: int | None = None) -> tuple[float, bool]:
+        """The trust region's edge length after the first ``m`` told evaluations (default all),
+        and whether the next proposal is global (the region has just collapsed and restarted).
+
+        TuRBO-1's rule, replayed over the told history after the initial design (so a function
+        of the history alone: a resumed study has the region of an uninterrupted one): an
+        evaluation that improves the best feasible J by more than ``1e-3`` of it is a success,
+        anything else (a crash or an infeasible point too) a failure; 3 successes in a row double
+        the length (at most 1.6), ``max(4, d)`` failures in a row halve it, and below ``0.5**7``
+        it restarts at 0.8 with one proposal in the whole box.
+        """
+        m = self.n_told if m is None else m
+        feas = self.feasible_mask()[:m]
+        J = np.where(feas, np.asarray(self._J[:m], dtype=float), np.inf)
+        length, succ, fail, restart = _TR_L0, 0, 0, False
+        best = float(np.min(J[: self.n_initial])) if m else math.inf
+        n_fail = max(4, self.dim)
+        for k in range(self.n_initial, m):
+            improved = bool(np.isfinite(J[k]) and J[k] < best - _TR_MARGIN * abs(best)) if np.isfinite(best) \
+                else bool(np.isfinite(J[k]))
+            best = min(best, float(J[k]))
+            restart = False
+            if improved:
+                succ, fail = succ + 1, 0
+            else:
+                succ, fail = 0, fail + 1
+            if succ >= _TR_SUCCESS:
+                length, succ = min(2.0 * length, _TR_LMAX), 0
+            elif fail >= n_fail:
+                length, fail = length / 2.0, 0
+                if length < _TR_LMIN:
+                    length, restart = _TR_L0, True
+        return length, restart
+
+    def trust_region_box(self, m: int | None = None) -> tuple[FloatArray, FloatArray] | None:
+        """The trust region ``(lo, hi)`` in the unit cube after ``m`` told evaluations (default
+        all), or None where the proposal is global (no feasible point yet, or just restarted).
+
+        Centred on the best feasible point; edge ``i`` is ``L w_i`` with the length ``L`` of
+        :meth:`trust_region_state` and weights ``w`` proportional to the objective GP's length
+        scales, normalised to a geometric mean of 1 (TuRBO's), clipped to the unit cube.
+        """
+        m = self.n_told if m is None else m
+        length, restart = self.trust_region_state(m)
+        feas = self.feasible_mask()[:m]
+        if restart or not feas.any():
+            return None
+        J = np.where(feas, np.asarray(self._J[:m], dtype=float), np.inf)
+        centre = self._to_unit(np.asarray(self._X[int(np.argmin(J))], dtype=float))
+        theta = self._theta("J", m)
+        w = np.ones(self.dim) if theta is None else np.exp(np.asarray(theta[1 : 1 + self.dim], dtype=float))
+        w = w / np.exp(np.mean(np.log(w)))
+        half = 0.5 * length * w
+        return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
 
     def _make_acquisition(
         self,

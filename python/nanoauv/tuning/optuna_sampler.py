@@ -43,11 +43,9 @@ CRASH_VIOLATION = 1.0e6
 
 def gp_available() -> bool:
     """Whether optuna's GP sampler can run here (it needs PyTorch)."""
-    try:
-        import torch  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    import importlib.util
+
+    return importlib.util.find_spec("torch") is not None
 
 
 def _constraints(trial: Any) -> list[float]:
@@ -103,7 +101,7 @@ class OptunaOptimizer(Optimizer):
         self.name = sampler  # the study's optimizer name
         self.n_startup_trials = n_startup_trials
         self._optuna = optuna
-        self._dists = {
+        self._dists: dict[str, Any] = {
             name: optuna.distributions.FloatDistribution(float(lo), float(hi))
             for name, (lo, hi) in zip(self.param_names, self.bounds)
         }
