@@ -159,9 +159,11 @@ def test_same_seed_same_proposals(factory):
     [
         lambda: BayesianOptimizer(budget=30, seed=4, g_max=G_MAX),
         lambda: BayesianOptimizer(budget=30, seed=4, acquisition="cmes"),
+        lambda: BayesianOptimizer(budget=30, seed=4, acquisition="cmes", trust_region=True,
+                                  lengthscale_prior="gamma", g_max=G_MAX),
         lambda: ParticleSwarmOptimizer(budget=30, seed=4, n_particles=6, g_max=G_MAX),
     ],
-    ids=["bo", "bo-cmes", "pso"],
+    ids=["bo", "bo-cmes", "bo-tr-prior", "pso"],
 )
 def test_replayed_history_gives_the_same_future(factory, n_done):
     """Telling stored evaluations to a fresh optimiser reproduces its next proposals (resume)."""
@@ -279,3 +281,44 @@ def test_dimension_follows_bounds():
     assert list(opt.history.columns[:3]) == ["index", "x1", "x2"]
     X = opt.ask(5)
     assert X.shape == (5, 2) and np.all(X[:, 0] >= 0.0) and np.all(X[:, 0] <= 1.0)
+
+
+def test_trust_region_follows_turbos_rule():
+    """Successes double the region, max(4, d) failures in a row halve it, below 0.5**7 it restarts
+    with one global proposal; the box is centred on the best feasible point, inside the cube."""
+    from nanoauv.tuning.bayes import _TR_L0, _TR_LMIN
+
+    opt = BayesianOptimizer(budget=200, seed=0, n_initial=3, trust_region=True)
+    rng = np.random.default_rng(0)
+    opt.tell(rng.uniform(-3, 3, (3, 5)), [5.0, 4.0, 3.0])
+    assert opt.trust_region_state() == (_TR_L0, False)
+    opt.tell(rng.uniform(-3, 3, (3, 5)), [2.0, 1.0, 0.5])  # three successes
+    assert opt.trust_region_state() == (2 * _TR_L0, False)
+    halvings = 0
+    length = 2 * _TR_L0
+    while length >= _TR_LMIN:
+        opt.tell(rng.uniform(-3, 3, (5, 5)), np.full(5, 9.0))  # five failures (d = 5)
+        length /= 2
+        halvings += 1
+        state = opt.trust_region_state()
+        if length >= _TR_LMIN:
+            assert state == (length, False)
+    assert state == (_TR_L0, True) and opt.trust_region_box() is None
+    opt.tell(rng.uniform(-3, 3, (1, 5)), [9.0])  # after the global proposal: local again
+    lo, hi = opt.trust_region_box()
+    centre = opt._to_unit(opt.best.x)
+    assert np.all(lo <= centre) and np.all(centre <= hi) and np.all(lo >= 0) and np.all(hi <= 1)
+    x = opt.ask()
+    u = opt._to_unit(x[0])
+    assert np.all(u >= lo - 1e-12) and np.all(u <= hi + 1e-12)
+
+
+def test_new_bo_options_are_checked_and_recorded_only_when_on():
+    with pytest.raises(ValueError, match="trust_region must be True or False"):
+        BayesianOptimizer(trust_region=1)
+    with pytest.raises(ValueError, match="lengthscale_prior must be one of"):
+        BayesianOptimizer(lengthscale_prior="normal")
+    # off: the settings of a study stored before the options existed, so it still resumes
+    assert "trust_region" not in BayesianOptimizer(trust_region=False, lengthscale_prior=None).config()
+    on = BayesianOptimizer(trust_region=True, lengthscale_prior="gamma").config()
+    assert on["trust_region"] is True and on["lengthscale_prior"] == "gamma"

@@ -20,6 +20,7 @@ from nanoauv.tuning.acquisition import (
     log_prob_feasible_grad,
 )
 from nanoauv.tuning.gp import (
+    GAMMA_LS_PRIOR,
     JITTER,
     GaussianProcess,
     MarginalLikelihood,
@@ -196,3 +197,30 @@ def test_resume_recomputes_only_the_last_anchor_and_gives_the_same_future(n_done
     fitted = {c for (which, c) in fresh._theta_cache if which == "J"}
     assert checkpoints[0] not in fitted  # the chain before the last anchor was not rebuilt
     assert checkpoints[-1] in fitted
+
+
+@pytest.mark.parametrize("theta", THETAS)
+def test_length_scale_prior_adds_the_gamma_log_density_and_its_gradient(theta):
+    U, y = data()
+    yn = normalise(y)[0]
+    plain, g_plain = MarginalLikelihood(U, yn)(theta)
+    post, g_post = MarginalLikelihood(U, yn, GAMMA_LS_PRIOR)(theta)
+    a, b = GAMMA_LS_PRIOR
+    t = theta[1:6]
+    assert post - plain == pytest.approx(float(np.sum(a * t - b * np.exp(t))), rel=1e-12)
+    h = 1e-6
+    fd = [(MarginalLikelihood(U, yn, GAMMA_LS_PRIOR)(theta + h * e)[0]
+           - MarginalLikelihood(U, yn, GAMMA_LS_PRIOR)(theta - h * e)[0]) / (2 * h) for e in np.eye(len(theta))]
+    np.testing.assert_allclose(g_post, fd, rtol=1e-4, atol=1e-4 * max(1.0, np.abs(fd).max()))
+
+
+def test_length_scale_prior_keeps_a_few_points_from_calling_a_parameter_irrelevant():
+    # 11 points in 5-D where J depends on every input: without the prior some scale goes to its
+    # bound of 20; with the Gamma(3, 6) prior every one stays below 2
+    U, y = data(n=11, seed=3)
+    yn = normalise(y)[0]
+    starts = [default_theta(5)]
+    free = np.exp(fit_hyperparameters(U, yn, starts, 200)[0][1:6])
+    held = np.exp(fit_hyperparameters(U, yn, starts, 200, GAMMA_LS_PRIOR)[0][1:6])
+    assert free.max() > 10.0
+    assert held.max() < 2.0

@@ -81,12 +81,13 @@ from .base import (
     child_rng,
     validate_positive_int,
 )
-from .gp import GaussianProcess, default_theta, fit_hyperparameters, normalise, theta_bounds
+from .gp import GAMMA_LS_PRIOR, GaussianProcess, default_theta, fit_hyperparameters, normalise, theta_bounds
 
 _ACQUISITIONS = ("cei", "ei", "cmes")
 _DESIGNS = ("sobol", "lhs", "random")
 _LIARS = ("min", "mean", "max")
 _Y_TRANSFORMS = (None, "log")
+_LS_PRIORS = (None, "gamma")
 #: Every this many checkpoints the hyperparameter chain restarts from the defaults (see ``_theta``).
 _ANCHOR_EVERY = 3
 #: Relative tolerance on the acquisition value that ends a polishing run (scipy's default 2.2e-9
@@ -159,6 +160,10 @@ class BayesianOptimizer(Optimizer):
         Re-optimise GP hyperparameters every ``hyper_every`` tells; random
         restarts of the first (cold) hyperparameter fit; L-BFGS-B iteration
         cap of the warm-started fits.
+    lengthscale_prior
+        ``None`` (maximum marginal likelihood, the default) or ``"gamma"``: the hyperparameters
+        maximise the posterior with a Gamma(3, 6) prior on every length scale
+        (:mod:`nanoauv.tuning.gp`).
     trust_region
         Propose inside a trust region around the best feasible point (TuRBO-1, Eriksson et al.
         2019; :meth:`trust_region_box`) instead of the whole box. Default False.
@@ -195,6 +200,7 @@ class BayesianOptimizer(Optimizer):
         n_restarts: int = 2,
         liar: str = "min",
         trust_region: bool = False,
+        lengthscale_prior: str | None = None,
         xi: float = 0.0,
         y_transform: str | None = None,
         cmes_samples: int = 16,
@@ -235,6 +241,10 @@ class BayesianOptimizer(Optimizer):
         if not isinstance(trust_region, bool):
             raise ValueError(f"trust_region must be True or False, got {trust_region!r}")
         self.trust_region = trust_region
+        if lengthscale_prior not in _LS_PRIORS:
+            raise ValueError(f"lengthscale_prior must be one of {_LS_PRIORS}, got {lengthscale_prior!r}")
+        self.lengthscale_prior = lengthscale_prior
+        self._ls_prior = GAMMA_LS_PRIOR if lengthscale_prior == "gamma" else None
         self.xi = float(xi)
         if not np.isfinite(self.xi):
             raise ValueError(f"xi must be finite, got {xi!r}")
@@ -270,8 +280,11 @@ class BayesianOptimizer(Optimizer):
             cmes_samples=self.cmes_samples,
             cmes_candidates=self.cmes_candidates,
         )
-        if self.trust_region:  # only when on: the studies stored before the option did not have one
+        # only when on: the studies stored before these options did not have them
+        if self.trust_region:
             cfg["trust_region"] = True
+        if self.lengthscale_prior is not None:
+            cfg["lengthscale_prior"] = self.lengthscale_prior
         return cfg
 
     # ------------------------------------------------------------------ design
@@ -302,7 +315,8 @@ class BayesianOptimizer(Optimizer):
         time cost 3-8 ms of page faults per proposal.
         """
         if theta is None:
-            theta = fit_hyperparameters(U, normalise(y)[0], [default_theta(self.dim)], _COLD_MAXITER)[0]
+            theta = fit_hyperparameters(U, normalise(y)[0], [default_theta(self.dim)], _COLD_MAXITER,
+                                        self._ls_prior)[0]
         buf = None
         if scratch is not None:
             size = (self.n_candidates + self.n_local) * len(U)
@@ -380,7 +394,7 @@ class BayesianOptimizer(Optimizer):
                             b = theta_bounds(self.dim)
                             rng = child_rng(self.seed, c, key_id, 7)
                             starts += list(rng.uniform(b[:, 0], b[:, 1], size=(self.n_restarts, len(b))))
-                    self._theta_cache[key] = fit_hyperparameters(data["U"], y, starts, maxiter)[0]
+                    self._theta_cache[key] = fit_hyperparameters(data["U"], y, starts, maxiter, self._ls_prior)[0]
             prev = self._theta_cache[key]
         return prev
 

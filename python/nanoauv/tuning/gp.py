@@ -18,6 +18,14 @@ o c R`` (``R`` the RBF correlation, ``o`` the elementwise product) and the scale
 for ``log l_k`` (as ``dK_ij/dlog l_k = c R_ij (s_ik - s_jk)^2``) and
 ``1/2 sigma_n^2 tr(alpha alpha^T - K^-1)`` for the noise: one Cholesky factor, one inverse from
 it and ``O(n^2 d)`` more per evaluation.
+
+Length-scale prior (``ls_prior``, optional): a Gamma(a, b) density on every length scale
+``l_k`` (shape ``a``, rate ``b``; :data:`GAMMA_LS_PRIOR` = (3, 6), mean 0.5 and mode 1/3 of the
+unit cube, BoTorch's default for its GP models up to version 0.11). The fit then maximises the
+log posterior ``log p(y | theta) + sum_k (a log l_k - b l_k)`` (the density of ``log l_k``, the
+variable optimised, up to a constant), whose gradient in ``log l_k`` gains ``a - b l_k``.
+Without it the marginal likelihood of a few points in 5-D often puts a length scale at its
+upper bound of 20, i.e. calls that parameter irrelevant (benchmarks/optimizers.py, README).
 """
 
 from __future__ import annotations
@@ -38,6 +46,8 @@ _C_BOUNDS = (1e-3, 1e3)
 _LS_BOUNDS = (0.05, 20.0)
 _NOISE_BOUNDS = (1e-8, 1e-1)
 _LOG_KERNEL_FLOOR = -200.0
+#: Gamma(shape, rate) prior on the length scales (module docstring)
+GAMMA_LS_PRIOR = (3.0, 6.0)
 
 
 def default_theta(dim: int) -> FloatArray:
@@ -92,9 +102,10 @@ class MarginalLikelihood:
     gradient use the symmetry of ``K^-1`` and ``c R`` (module docstring).
     """
 
-    def __init__(self, U: FloatArray, y: FloatArray) -> None:
+    def __init__(self, U: FloatArray, y: FloatArray, ls_prior: tuple[float, float] | None = None) -> None:
         self.U = np.ascontiguousarray(U, dtype=float)
         self.y = np.ascontiguousarray(y, dtype=float)
+        self.ls_prior = ls_prior
         n = len(self.y)
         self._P = np.empty((n, n))  # c R
         self._A = np.empty((n, n), order="F")  # K, then L, then the lower triangle of K^-1
@@ -136,24 +147,34 @@ class MarginalLikelihood:
         grad[0] = 0.5 * (apa - kp)
         grad[1 : 1 + d] = 0.5 * (apd - kpd)
         grad[-1] = 0.5 * noise * (float(alpha @ alpha) - float(t_diag.sum()))
+        if self.ls_prior is not None:
+            a, b = self.ls_prior
+            t = theta[1 : 1 + d]
+            ls = np.exp(t)
+            lml += float(np.sum(a * t - b * ls))
+            grad[1 : 1 + d] += a - b * ls
         return lml, grad
 
 
-def log_marginal_likelihood(theta: FloatArray, U: FloatArray, y: FloatArray) -> tuple[float, FloatArray]:
-    """Log marginal likelihood of normalised targets ``y`` at inputs ``U`` and its gradient in ``theta``."""
-    return MarginalLikelihood(U, y)(theta)
+def log_marginal_likelihood(theta: FloatArray, U: FloatArray, y: FloatArray,
+                            ls_prior: tuple[float, float] | None = None) -> tuple[float, FloatArray]:
+    """Log marginal likelihood of normalised targets ``y`` at inputs ``U`` and its gradient in ``theta``
+    (plus the log length-scale prior, if given: the log posterior up to a constant)."""
+    return MarginalLikelihood(U, y, ls_prior)(theta)
 
 
 def fit_hyperparameters(
-    U: FloatArray, y: FloatArray, starts: Sequence[FloatArray], maxiter: int
+    U: FloatArray, y: FloatArray, starts: Sequence[FloatArray], maxiter: int,
+    ls_prior: tuple[float, float] | None = None,
 ) -> tuple[FloatArray, float]:
-    """Maximise the log marginal likelihood of the normalised targets ``y`` from each start.
+    """Maximise the log marginal likelihood of the normalised targets ``y`` from each start (with
+    ``ls_prior``, the log posterior: module docstring).
 
     L-BFGS-B (scipy) within :func:`theta_bounds`, at most ``maxiter`` iterations per start. Returns
-    the best ``theta`` and its log marginal likelihood; ties go to the earlier start.
+    the best ``theta`` and its log marginal likelihood (posterior); ties go to the earlier start.
     """
     bounds = theta_bounds(U.shape[1])
-    lml_fn = MarginalLikelihood(U, y)
+    lml_fn = MarginalLikelihood(U, y, ls_prior)
 
     def neg(theta: FloatArray) -> tuple[float, FloatArray]:
         val, grad = lml_fn(theta)
