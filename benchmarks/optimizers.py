@@ -98,7 +98,7 @@ def run(args: argparse.Namespace, labels: list[str]) -> None:
     for case in args.cases:
         flt, loop = parse_case(case)
         g_max = g_open if loop == "open" else None
-        for seed in range(args.seeds):
+        for seed in args.seed_list:
             for label in labels:
                 name = study_name(label, case, seed)
                 if done.get(name, 0) >= args.budget:
@@ -120,9 +120,12 @@ def run(args: argparse.Namespace, labels: list[str]) -> None:
         print(f"{', '.join(w)}: {time.perf_counter() - t0:.0f} s", flush=True)
 
 
-def curves(db: Path, labels: list[str], cases: list[str], budget: int) -> pd.DataFrame:
-    """One row per (case, optimiser, seed, evaluations): the best feasible J so far (inf: none)."""
-    every = trials_frame(db)
+def curves(dbs: list[Path], labels: list[str], cases: list[str], budget: int) -> pd.DataFrame:
+    """One row per (case, optimiser, seed, evaluations): the best feasible J so far (inf: none).
+    A study in several databases is taken from the first."""
+    frames = [trials_frame(db) for db in dbs if db.exists()]
+    every = pd.concat([f[~f["study_name"].isin(set().union(*[set(g["study_name"]) for g in frames[:i]]))]
+                       for i, f in enumerate(frames)], ignore_index=True)
     rows = []
     for case in cases:
         for label in labels:
@@ -153,7 +156,7 @@ def report(args: argparse.Namespace, labels: list[str]) -> None:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    c = curves(Path(args.db), labels, args.cases, args.budget)
+    c = curves([Path(args.db), *map(Path, args.read_db)], labels, args.cases, args.budget)
     c.to_csv(out / "optimizers_curves.csv", index=False, float_format="%.6g")
     ours = [lab for lab in labels if lab.startswith("bo-")]
     others = [lab for lab in labels if not lab.startswith("bo-")]
@@ -233,7 +236,11 @@ def main() -> None:
     ap.add_argument("--cases", nargs="+", default=list(DEFAULT_CASES))
     ap.add_argument("--optimizers", nargs="+", default=None,
                     help="labels (default: every one; optuna-gp only where PyTorch is installed)")
-    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--seeds", type=int, default=5, help="seeds 0 .. N-1")
+    ap.add_argument("--seed-list", type=int, nargs="+", default=None,
+                    help="run only these seeds (several runners on separate databases; see --read-db)")
+    ap.add_argument("--read-db", nargs="+", default=[],
+                    help="more databases whose studies the report includes (the other runners')")
     ap.add_argument("--budget", type=int, default=225)
     ap.add_argument("--budgets", type=int, nargs="+", default=list(DEFAULT_BUDGETS))
     ap.add_argument("--parallel", type=int, default=2)
@@ -250,6 +257,7 @@ def main() -> None:
     for case in args.cases:
         parse_case(case)
     args.budgets = [k for k in args.budgets if k <= args.budget]
+    args.seed_list = list(range(args.seeds)) if args.seed_list is None else args.seed_list
     Path(args.db).parent.mkdir(parents=True, exist_ok=True)
     if not args.report_only:
         run(args, labels)

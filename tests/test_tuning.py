@@ -160,7 +160,7 @@ def test_same_seed_same_proposals(factory):
         lambda: BayesianOptimizer(budget=30, seed=4, g_max=G_MAX),
         lambda: BayesianOptimizer(budget=30, seed=4, acquisition="cmes"),
         lambda: BayesianOptimizer(budget=30, seed=4, acquisition="cmes", trust_region=True,
-                                  lengthscale_prior="gamma", g_max=G_MAX),
+                                  lengthscale_prior="gamma", prior_mean="max", g_max=G_MAX),
         lambda: ParticleSwarmOptimizer(budget=30, seed=4, n_particles=6, g_max=G_MAX),
     ],
     ids=["bo", "bo-cmes", "bo-tr-prior", "pso"],
@@ -318,7 +318,10 @@ def test_new_bo_options_are_checked_and_recorded_only_when_on():
         BayesianOptimizer(trust_region=1)
     with pytest.raises(ValueError, match="lengthscale_prior must be one of"):
         BayesianOptimizer(lengthscale_prior="normal")
+    with pytest.raises(ValueError, match="prior_mean must be one of"):
+        BayesianOptimizer(prior_mean="min")
     # off: the settings of a study stored before the options existed, so it still resumes
-    assert "trust_region" not in BayesianOptimizer(trust_region=False, lengthscale_prior=None).config()
-    on = BayesianOptimizer(trust_region=True, lengthscale_prior="gamma").config()
-    assert on["trust_region"] is True and on["lengthscale_prior"] == "gamma"
+    off = BayesianOptimizer(trust_region=False, lengthscale_prior=None, prior_mean="mean").config()
+    assert not {"trust_region", "lengthscale_prior", "prior_mean"} & set(off)
+    on = BayesianOptimizer(trust_region=True, lengthscale_prior="gamma", prior_mean="max").config()
+    assert on["trust_region"] is True and on["lengthscale_prior"] == "gamma" and on["prior_mean"] == "max"

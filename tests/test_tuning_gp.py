@@ -224,3 +224,16 @@ def test_length_scale_prior_keeps_a_few_points_from_calling_a_parameter_irreleva
     held = np.exp(fit_hyperparameters(U, yn, starts, 200, GAMMA_LS_PRIOR)[0][1:6])
     assert free.max() > 10.0
     assert held.max() < 2.0
+
+
+def test_the_max_centred_gp_reverts_to_the_worst_observation_far_from_the_data():
+    U, y = data(n=15, seed=2)
+    U = 0.2 * U  # the data in a corner of the cube
+    theta = np.log([1.0, 0.1, 0.1, 0.1, 0.1, 0.1, 1e-6])
+    far = np.ones((1, 5))
+    mean_gp = Posterior(GaussianProcess(U, y, theta))
+    max_gp = Posterior(GaussianProcess(U, y, theta, "max"))
+    assert mean_gp.predict(far)[0][0] == pytest.approx(np.mean(y), abs=1e-9)
+    assert max_gp.predict(far)[0][0] == pytest.approx(np.max(y), abs=1e-9)
+    # at the data both interpolate
+    np.testing.assert_allclose(max_gp.predict(U)[0], y, atol=1e-3)

@@ -88,6 +88,7 @@ _DESIGNS = ("sobol", "lhs", "random")
 _LIARS = ("min", "mean", "max")
 _Y_TRANSFORMS = (None, "log")
 _LS_PRIORS = (None, "gamma")
+_PRIOR_MEANS = ("mean", "max")
 #: Every this many checkpoints the hyperparameter chain restarts from the defaults (see ``_theta``).
 _ANCHOR_EVERY = 3
 #: Relative tolerance on the acquisition value that ends a polishing run (scipy's default 2.2e-9
@@ -160,6 +161,10 @@ class BayesianOptimizer(Optimizer):
         Re-optimise GP hyperparameters every ``hyper_every`` tells; random
         restarts of the first (cold) hyperparameter fit; L-BFGS-B iteration
         cap of the warm-started fits.
+    prior_mean
+        ``"mean"`` (the default: the targets centred on their mean, sklearn's ``normalize_y``) or
+        ``"max"`` (centred on the worst observation, for both GPs: unexplored space is predicted
+        bad; :func:`nanoauv.tuning.gp.normalise`).
     lengthscale_prior
         ``None`` (maximum marginal likelihood, the default) or ``"gamma"``: the hyperparameters
         maximise the posterior with a Gamma(3, 6) prior on every length scale
@@ -201,6 +206,7 @@ class BayesianOptimizer(Optimizer):
         liar: str = "min",
         trust_region: bool = False,
         lengthscale_prior: str | None = None,
+        prior_mean: str = "mean",
         xi: float = 0.0,
         y_transform: str | None = None,
         cmes_samples: int = 16,
@@ -245,6 +251,9 @@ class BayesianOptimizer(Optimizer):
             raise ValueError(f"lengthscale_prior must be one of {_LS_PRIORS}, got {lengthscale_prior!r}")
         self.lengthscale_prior = lengthscale_prior
         self._ls_prior = GAMMA_LS_PRIOR if lengthscale_prior == "gamma" else None
+        if prior_mean not in _PRIOR_MEANS:
+            raise ValueError(f"prior_mean must be one of {_PRIOR_MEANS}, got {prior_mean!r}")
+        self.prior_mean = prior_mean
         self.xi = float(xi)
         if not np.isfinite(self.xi):
             raise ValueError(f"xi must be finite, got {xi!r}")
@@ -285,6 +294,8 @@ class BayesianOptimizer(Optimizer):
             cfg["trust_region"] = True
         if self.lengthscale_prior is not None:
             cfg["lengthscale_prior"] = self.lengthscale_prior
+        if self.prior_mean != "mean":
+            cfg["prior_mean"] = self.prior_mean
         return cfg
 
     # ------------------------------------------------------------------ design
@@ -315,7 +326,7 @@ class BayesianOptimizer(Optimizer):
         time cost 3-8 ms of page faults per proposal.
         """
         if theta is None:
-            theta = fit_hyperparameters(U, normalise(y)[0], [default_theta(self.dim)], _COLD_MAXITER,
+            theta = fit_hyperparameters(U, normalise(y, self.prior_mean)[0], [default_theta(self.dim)], _COLD_MAXITER,
                                         self._ls_prior)[0]
         buf = None
         if scratch is not None:
@@ -323,7 +334,7 @@ class BayesianOptimizer(Optimizer):
             buf = self._scratch.get(scratch)
             if buf is None or buf.size < size:
                 buf = self._scratch[scratch] = np.empty(size + size // 4)
-        return Posterior(GaussianProcess(U, y, theta), buf)
+        return Posterior(GaussianProcess(U, y, theta, self.prior_mean), buf)
 
     def _training(self, m: int) -> _Training | None:
         """Training data from the first m told evaluations (virtual data for crashes)."""
@@ -384,7 +395,7 @@ class BayesianOptimizer(Optimizer):
                 if data is None or c < 2:
                     self._theta_cache[key] = prev
                 else:
-                    y = normalise(data["yJ"] if which == "J" else data["yg"])[0]
+                    y = normalise(data["yJ"] if which == "J" else data["yg"], self.prior_mean)[0]
                     if prev is not None:
                         starts, maxiter = [prev], self.hyper_maxiter
                     else:

@@ -19,6 +19,13 @@ for ``log l_k`` (as ``dK_ij/dlog l_k = c R_ij (s_ik - s_jk)^2``) and
 ``1/2 sigma_n^2 tr(alpha alpha^T - K^-1)`` for the noise: one Cholesky factor, one inverse from
 it and ``O(n^2 d)`` more per evaluation.
 
+Prior mean (``centre``): the targets are centred on their mean (sklearn's ``normalize_y``), or
+on their largest value. With the mean, the posterior far from the data reverts to the average
+observation with the prior variance, so in a box with few points in 5-D the acquisition finds
+its best values at the faces and corners, the points farthest from every observation; centred on
+the worst observation, unexplored space is predicted bad and is only sampled where its variance
+outweighs that (the pessimistic constant mean of, e.g., Snoek et al. 2012's practice).
+
 Length-scale prior (``ls_prior``, optional): a Gamma(a, b) density on every length scale
 ``l_k`` (shape ``a``, rate ``b``; :data:`GAMMA_LS_PRIOR` = (3, 6), mean 0.5 and mode 1/3 of the
 unit cube, BoTorch's default for its GP models up to version 0.11). The fit then maximises the
@@ -61,9 +68,14 @@ def theta_bounds(dim: int) -> FloatArray:
     return np.log(np.asarray(rows, dtype=float))
 
 
-def normalise(y: FloatArray) -> tuple[FloatArray, float, float]:
-    """``(y - mean) / std`` with sklearn's convention (a zero std counts as 1), the mean and the std."""
-    mean = float(np.mean(y))
+def normalise(y: FloatArray, centre: str = "mean") -> tuple[FloatArray, float, float]:
+    """``(y - m) / std`` with sklearn's convention (a zero std counts as 1), ``m`` and the std.
+
+    ``m`` is the mean of ``y`` (``centre="mean"``, sklearn's ``normalize_y``), or its largest
+    value (``"max"``): the GP's prior mean, which it reverts to away from the data, is then the
+    worst observed value instead of the average one (module docstring).
+    """
+    mean = float(np.max(y)) if centre == "max" else float(np.mean(y))
     std = float(np.std(y))
     if std == 0.0 or not np.isfinite(std):
         std = 1.0
@@ -203,13 +215,13 @@ class GaussianProcess:
     grows by factors of 100 until it is.
     """
 
-    def __init__(self, U: FloatArray, y: FloatArray, theta: FloatArray) -> None:
+    def __init__(self, U: FloatArray, y: FloatArray, theta: FloatArray, centre: str = "mean") -> None:
         n, d = U.shape
         self.theta = np.asarray(theta, dtype=float)
         self.c = math.exp(self.theta[0])
         self.ls = np.exp(self.theta[1 : 1 + d])
         self.noise = math.exp(self.theta[-1])
-        yn, self.y_mean, self.y_std = normalise(np.asarray(y, dtype=float))
+        yn, self.y_mean, self.y_std = normalise(np.asarray(y, dtype=float), centre)
         self.Xs = U / self.ls
         K = rbf(*rbf_factors(self.Xs, float(self.theta[0])), float(self.theta[0]))
         jitter = JITTER
