@@ -47,7 +47,11 @@ DEFAULT_CASES = ("sins:open", "sins:closed", "hmm:open", "hmm:closed")
 DEFAULT_BUDGETS = (25, 50, 100, 225)
 
 #: The BO defaults before issue 16, pinned so that the "before" studies stay reproducible.
-BO_V0: dict[str, Any] = {"y_transform": None}
+BO_V0: dict[str, Any] = {"y_transform": None, "prior_mean": "mean", "lengthscale_prior": None,
+                         "trust_region": False}
+#: Issue 16's candidate: the GPs centred on the worst observation, Gamma(3, 6) length-scale prior.
+BO_MG: dict[str, Any] = {"y_transform": None, "prior_mean": "max", "lengthscale_prior": "gamma",
+                         "trust_region": False}
 
 Factory = Callable[[int, int, "float | None"], Optimizer]
 
@@ -60,6 +64,8 @@ def factories() -> dict[str, Factory]:
         "bo-cei": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cei"),
         "bo-cmes-v0": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cmes", **BO_V0),
         "bo-cei-v0": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cei", **BO_V0),
+        "bo-cmes-mg": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cmes", **BO_MG),
+        "bo-cei-mg": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cei", **BO_MG),
         "pso": lambda b, s, g: ParticleSwarmOptimizer(budget=b, seed=s, g_max=g, **pso),
         "random": lambda b, s, g: RandomSearch(budget=b, seed=s, g_max=g),
         "tpe": lambda b, s, g: OptunaOptimizer(sampler="tpe", budget=b, seed=s, g_max=g),
