@@ -52,6 +52,8 @@ BO_V0: dict[str, Any] = {"y_transform": None, "prior_mean": "mean", "lengthscale
 #: Issue 16's candidate: the GPs centred on the worst observation, Gamma(3, 6) length-scale prior.
 BO_MG: dict[str, Any] = {"y_transform": None, "prior_mean": "max", "lengthscale_prior": "gamma",
                          "trust_region": False}
+#: ... with the Owen-scrambled Sobol initial design instead of scikit-optimize's shifted lattice.
+BO_MGS: dict[str, Any] = {**BO_MG, "initial_design": "scrambled-sobol"}
 
 Factory = Callable[[int, int, "float | None"], Optimizer]
 
@@ -66,6 +68,8 @@ def factories() -> dict[str, Factory]:
         "bo-cei-v0": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cei", **BO_V0),
         "bo-cmes-mg": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cmes", **BO_MG),
         "bo-cei-mg": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cei", **BO_MG),
+        "bo-cmes-mgs": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cmes", **BO_MGS),
+        "bo-cei-mgs": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cei", **BO_MGS),
         "pso": lambda b, s, g: ParticleSwarmOptimizer(budget=b, seed=s, g_max=g, **pso),
         "random": lambda b, s, g: RandomSearch(budget=b, seed=s, g_max=g),
         "tpe": lambda b, s, g: OptunaOptimizer(sampler="tpe", budget=b, seed=s, g_max=g),

@@ -160,7 +160,8 @@ def test_same_seed_same_proposals(factory):
         lambda: BayesianOptimizer(budget=30, seed=4, g_max=G_MAX),
         lambda: BayesianOptimizer(budget=30, seed=4, acquisition="cmes"),
         lambda: BayesianOptimizer(budget=30, seed=4, acquisition="cmes", trust_region=True,
-                                  lengthscale_prior="gamma", prior_mean="max", g_max=G_MAX),
+                                  lengthscale_prior="gamma", prior_mean="max", g_max=G_MAX,
+                                  initial_design="scrambled-sobol"),
         lambda: ParticleSwarmOptimizer(budget=30, seed=4, n_particles=6, g_max=G_MAX),
     ],
     ids=["bo", "bo-cmes", "bo-tr-prior", "pso"],
@@ -325,3 +326,17 @@ def test_new_bo_options_are_checked_and_recorded_only_when_on():
     assert not {"trust_region", "lengthscale_prior", "prior_mean"} & set(off)
     on = BayesianOptimizer(trust_region=True, lengthscale_prior="gamma", prior_mean="max").config()
     assert on["trust_region"] is True and on["lengthscale_prior"] == "gamma" and on["prior_mean"] == "max"
+
+
+def test_scrambled_sobol_design_is_seeded_and_off_the_lattice():
+    a, b, c = (BayesianOptimizer(seed=s, initial_design="scrambled-sobol")._design for s in (1, 1, 2))
+    np.testing.assert_array_equal(a, b)
+    assert not np.allclose(a, c)
+    assert a.shape == (11, 5) and np.all(np.abs(a) <= 3.0)
+    # scikit-optimize's shifted Sobol points differ by whole multiples of 1.5 in every coordinate
+    # (a lattice; seed 1 puts a3 at -3.0, the bound); the scrambled points do not
+    lattice = BayesianOptimizer(seed=1)._design
+    step = np.abs(lattice[1] - lattice[0]) / 1.5
+    np.testing.assert_allclose(step, np.round(step), atol=1e-9)
+    step = np.abs(a[1] - a[0]) / 1.5
+    assert np.abs(step - np.round(step)).max() > 0.05

@@ -84,7 +84,7 @@ from .base import (
 from .gp import GAMMA_LS_PRIOR, GaussianProcess, default_theta, fit_hyperparameters, normalise, theta_bounds
 
 _ACQUISITIONS = ("cei", "ei", "cmes")
-_DESIGNS = ("sobol", "lhs", "random")
+_DESIGNS = ("sobol", "scrambled-sobol", "lhs", "random")
 _LIARS = ("min", "mean", "max")
 _Y_TRANSFORMS = (None, "log")
 _LS_PRIORS = (None, "gamma")
@@ -153,7 +153,10 @@ class BayesianOptimizer(Optimizer):
     n_initial
         Initial design size, default ``2 * d + 1`` (capped at the budget).
     initial_design
-        ``"sobol"`` (default), ``"lhs"`` or ``"random"``.
+        ``"sobol"`` (default: scikit-optimize's Sobol sequence with a random shift, whose points
+        lie on a shifted lattice: in seed 1 the design holds a1 = -3.0, 0.0 and 1.5),
+        ``"scrambled-sobol"`` (SciPy's Owen-scrambled Sobol points: no lattice), ``"lhs"``
+        (maximin) or ``"random"``.
     n_candidates, n_local, n_polish, polish_maxiter
         Acquisition optimiser: Sobol candidates, local perturbations of the
         best observations, number of L-BFGS-B restarts and their iteration cap.
@@ -307,6 +310,9 @@ class BayesianOptimizer(Optimizer):
             warnings.simplefilter("ignore")
             if self.initial_design == "sobol":
                 pts = Sobol().generate(self.space.dimensions, n, random_state=self.seed)
+            elif self.initial_design == "scrambled-sobol":
+                u = qmc.Sobol(self.dim, scramble=True, seed=child_rng(self.seed, 0, 0, 11)).random(n)
+                pts = self.bounds[:, 0] + u * (self.bounds[:, 1] - self.bounds[:, 0])
             elif self.initial_design == "lhs":
                 pts = Lhs(criterion="maximin", iterations=200).generate(
                     self.space.dimensions, n, random_state=self.seed
