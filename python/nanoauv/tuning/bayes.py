@@ -154,7 +154,7 @@ class BayesianOptimizer(Optimizer):
         Initial design size, default ``2 * d + 1`` (capped at the budget).
     initial_design
         ``"sobol"`` (default: scikit-optimize's Sobol sequence with a random shift, whose points
-        lie on a shifted lattice: in seed 1 the design holds a1 = -3.0, 0.0 and 1.5),
+        lie on a shifted lattice: in seed 1 the design holds a3 = -3.0, 0.0 and 1.5),
         ``"scrambled-sobol"`` (SciPy's Owen-scrambled Sobol points: no lattice), ``"lhs"``
         (maximin) or ``"random"``.
     n_candidates, n_local, n_polish, polish_maxiter
@@ -517,8 +517,8 @@ class BayesianOptimizer(Optimizer):
         best = float(np.min(J[: self.n_initial])) if m else math.inf
         n_fail = max(4, self.dim)
         for k in range(self.n_initial, m):
-            improved = bool(np.isfinite(J[k]) and J[k] < best - _TR_MARGIN * abs(best)) if np.isfinite(best) \
-                else bool(np.isfinite(J[k]))
+            # (before the first feasible point any feasible one is a success)
+            improved = bool(J[k] < best - _TR_MARGIN * abs(best)) if np.isfinite(best) else bool(np.isfinite(J[k]))
             best = min(best, float(J[k]))
             restart = False
             if improved:
