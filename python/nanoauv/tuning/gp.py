@@ -24,11 +24,11 @@ on their largest value. With the mean, the posterior far from the data reverts t
 observation with the prior variance, so in a box with few points in 5-D the acquisition finds
 its best values at the faces and corners, the points farthest from every observation; centred on
 the worst observation, unexplored space is predicted bad and is only sampled where its variance
-outweighs that (the pessimistic constant mean of, e.g., Snoek et al. 2012's practice).
+outweighs that (a pessimistic constant mean).
 
 Length-scale prior (``ls_prior``, optional): a Gamma(a, b) density on every length scale
 ``l_k`` (shape ``a``, rate ``b``; :data:`GAMMA_LS_PRIOR` = (3, 6), mean 0.5 and mode 1/3 of the
-unit cube, BoTorch's default for its GP models up to version 0.11). The fit then maximises the
+unit cube; BoTorch's former default for its GP models). The fit then maximises the
 log posterior ``log p(y | theta) + sum_k (a log l_k - b l_k)`` (the density of ``log l_k``, the
 variable optimised, up to a constant), whose gradient in ``log l_k`` gains ``a - b l_k``.
 Without it the marginal likelihood of a few points in 5-D often puts a length scale at its
