@@ -36,6 +36,21 @@ def test_resumed_history_proposes_the_uninterrupted_point(sampler: str) -> None:
         assert np.array_equal(again.ask()[0], h[params].to_numpy()[k])
 
 
+def test_a_bulk_tell_records_the_trials_of_one_at_a_time_tells() -> None:
+    # what a resumed study tells at once must equal what the uninterrupted one told row by row
+    # (a crash's value is the worst J told before it; the GP sampler models the values)
+    h = _run("tpe", 20).history
+    assert h["crashed"].any()
+    params = [f"a{i}" for i in range(1, 6)]
+    bulk = OptunaOptimizer(sampler="tpe", budget=20, seed=3, g_max=2.0)
+    bulk.tell(h[params].to_numpy(), h["J"].to_numpy(), h["g"].to_numpy(), h["crashed"].to_numpy())
+    single = OptunaOptimizer(sampler="tpe", budget=20, seed=3, g_max=2.0)
+    for _, r in h.iterrows():
+        single.tell(r[params].to_numpy(dtype=float), r["J"], r["g"], bool(r["crashed"]))
+    assert [t.value for t in bulk._trials] == [t.value for t in single._trials]
+    assert [t.constraints for t in bulk._trials] == [t.constraints for t in single._trials]
+
+
 def test_seeds_differ_and_repeat() -> None:
     a, b, c = (_run("tpe", 15, seed).history for seed in (1, 1, 2))
     assert a.equals(b)

@@ -147,11 +147,12 @@ class OptunaOptimizer(Optimizer):
     def _after_tell(self, X: FloatArray, J: FloatArray, g: FloatArray, crashed: np.ndarray) -> None:
         from optuna.samplers._base import _CONSTRAINTS_KEY
 
-        finite = [v for v in self._J if np.isfinite(v)]
-        worst = max(finite) if finite else 0.0
+        n0 = len(self._J) - X.shape[0]  # the rows told now are the last ones recorded
         for i in range(X.shape[0]):
             if crashed[i]:
-                value, violation = worst, CRASH_VIOLATION
+                # the worst J told before this row, as when the rows are told one at a time
+                earlier = [v for v in self._J[: n0 + i] if np.isfinite(v)]
+                value, violation = (max(earlier) if earlier else 0.0), CRASH_VIOLATION
             else:
                 value = float(J[i])
                 violation = float(g[i] - self.g_max) if self.g_max is not None else -1.0
