@@ -133,9 +133,13 @@ def run(args: argparse.Namespace, labels: list[str]) -> None:
 def curves(dbs: list[Path], labels: list[str], cases: list[str], budget: int) -> pd.DataFrame:
     """One row per (case, optimiser, seed, evaluations): the best feasible J so far (inf: none).
     A study in several databases is taken from the first."""
-    frames = [trials_frame(db) for db in dbs if db.exists()]
-    every = pd.concat([f[~f["study_name"].isin(set().union(*[set(g["study_name"]) for g in frames[:i]]))]
-                       for i, f in enumerate(frames)], ignore_index=True)
+    parts, seen = [], set()
+    for db in dbs:
+        if db.exists():
+            f = trials_frame(db)
+            parts.append(f[~f["study_name"].isin(seen)])
+            seen |= set(f["study_name"])
+    every = pd.concat(parts, ignore_index=True)
     rows = []
     for case in cases:
         for label in labels:

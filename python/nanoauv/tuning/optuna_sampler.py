@@ -28,6 +28,7 @@ Optuna is imported when one of these optimisers is constructed (``pip install na
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -132,8 +133,6 @@ class OptunaOptimizer(Optimizer):
         study = optuna.create_study(direction="minimize", sampler=self._make_sampler(k0))
         study.add_trials(self._trials)
         out = np.empty((n, self.dim))
-        import warnings
-
         with warnings.catch_warnings():
             # the multivariate TPE and the GP sampler announce themselves as experimental
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
