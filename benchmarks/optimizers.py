@@ -29,7 +29,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -92,23 +92,31 @@ def parse_case(case: str) -> tuple[str, str]:
     return flt, loop
 
 
-def stored_counts(db: Path) -> dict[str, int]:
-    if not db.exists():
-        return {}
-    every = trials_frame(db)
-    return every.groupby("study_name").size().to_dict() if len(every) else {}
+def stored_counts(db: Path, curve_files: list[Path]) -> dict[str, int]:
+    """Study name -> evaluations stored, in ``db`` or in the curves of an earlier report."""
+    out: dict[str, int] = {}
+    for f in curve_files:
+        c = pd.read_csv(f)
+        for (case, label, seed), df in c.groupby(["case", "optimizer", "seed"]):
+            out[study_name(str(label), str(case), int(seed))] = len(df)
+    if db.exists():
+        every = trials_frame(db)
+        if len(every):
+            out.update(every.groupby("study_name").size().to_dict())
+    return out
 
 
 def run(args: argparse.Namespace, labels: list[str]) -> None:
     make = factories()
     cfg = nanoauv.config.default_config()
     g_open = float(cfg["objective"]["g_max_deg"])
-    done = stored_counts(Path(args.db))
+    done = stored_counts(Path(args.db), [Path(f) for f in args.read_curves])
     jobs = []
-    for case in args.cases:
-        flt, loop = parse_case(case)
-        g_max = g_open if loop == "open" else None
-        for seed in args.seed_list:
+    # seed by seed, so that an interrupted run leaves whole seeds of every case
+    for seed in args.seed_list:
+        for case in args.cases:
+            flt, loop = parse_case(case)
+            g_max = g_open if loop == "open" else None
             for label in labels:
                 name = study_name(label, case, seed)
                 if done.get(name, 0) >= args.budget:
@@ -130,9 +138,11 @@ def run(args: argparse.Namespace, labels: list[str]) -> None:
         print(f"{', '.join(w)}: {time.perf_counter() - t0:.0f} s", flush=True)
 
 
-def curves(dbs: list[Path], labels: list[str], cases: list[str], budget: int) -> pd.DataFrame:
+def curves(dbs: list[Path], labels: list[str], cases: list[str], budget: int,
+           curve_files: Sequence[Path] = ()) -> pd.DataFrame:
     """One row per (case, optimiser, seed, evaluations): the best feasible J so far (inf: none).
-    A study in several databases is taken from the first."""
+    A study in several databases is taken from the first; one in no database from the first of
+    ``curve_files`` (earlier reports' ``optimizers_curves.csv``) that holds it."""
     parts, seen = [], set()
     for db in dbs:
         if db.exists():
@@ -149,6 +159,14 @@ def curves(dbs: list[Path], labels: list[str], cases: list[str], budget: int) ->
                 bsf = np.where(np.isfinite(bsf), bsf, np.inf)
                 rows.append(pd.DataFrame({"case": case, "optimizer": label, "seed": int(str(name).rsplit("-s", 1)[1]),
                                           "evaluations": np.arange(1, len(bsf) + 1), "best_J_m": bsf}))
+    have = {(r["case"].iat[0], r["optimizer"].iat[0], int(r["seed"].iat[0])) for r in rows}
+    for f in curve_files:
+        old = pd.read_csv(f)
+        old = old[old["case"].isin(cases) & old["optimizer"].isin(labels) & (old["evaluations"] <= budget)]
+        for key, df in old.groupby(["case", "optimizer", "seed"]):
+            if (key[0], key[1], int(key[2])) not in have:
+                have.add((key[0], key[1], int(key[2])))
+                rows.append(df.assign(best_J_m=df["best_J_m"].astype(float)))
     return pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(
         columns=["case", "optimizer", "seed", "evaluations", "best_J_m"])
 
@@ -170,7 +188,9 @@ def report(args: argparse.Namespace, labels: list[str]) -> None:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    c = curves([Path(args.db), *map(Path, args.read_db)], labels, args.cases, args.budget)
+    c = curves([Path(args.db), *map(Path, args.read_db)], labels, args.cases, args.budget,
+               [Path(f) for f in args.read_curves])
+    c = c.sort_values(["case", "optimizer", "seed", "evaluations"], kind="stable")
     c.to_csv(out / "optimizers_curves.csv", index=False, float_format="%.6g")
     ours = [lab for lab in labels if lab.startswith("bo-")]
     others = [lab for lab in labels if not lab.startswith("bo-")]
@@ -255,6 +275,9 @@ def main() -> None:
                     help="run only these seeds (several runners on separate databases; see --read-db)")
     ap.add_argument("--read-db", nargs="+", default=[],
                     help="more databases whose studies the report includes (the other runners')")
+    ap.add_argument("--read-curves", nargs="+", default=[],
+                    help="earlier reports' optimizers_curves.csv: their studies count as run and enter the report "
+                         "(a study in a database is taken from the database)")
     ap.add_argument("--budget", type=int, default=225)
     ap.add_argument("--budgets", type=int, nargs="+", default=list(DEFAULT_BUDGETS))
     ap.add_argument("--parallel", type=int, default=2)
