@@ -47,10 +47,10 @@ DEFAULT_CASES = ("sins:open", "sins:closed", "hmm:open", "hmm:closed")
 DEFAULT_BUDGETS = (25, 50, 100, 225)
 
 #: The BO defaults before issue 16, pinned so that the "before" studies stay reproducible.
-BO_V0: dict[str, Any] = {"y_transform": None, "prior_mean": "mean", "lengthscale_prior": None,
-                         "trust_region": False}
+BO_V0: dict[str, Any] = {"y_transform": None, "prior_mean": "mean", "lengthscale_prior": "none",
+                         "initial_design": "sobol", "trust_region": False}
 #: Issue 16's candidate: the GPs centred on the worst observation, Gamma(3, 6) length-scale prior.
-BO_MG: dict[str, Any] = {"y_transform": None, "prior_mean": "max", "lengthscale_prior": "gamma",
+BO_MG: dict[str, Any] = {"y_transform": None, "prior_mean": "max", "lengthscale_prior": "gamma", "initial_design": "sobol",
                          "trust_region": False}
 #: ... with the Owen-scrambled Sobol initial design instead of scikit-optimize's shifted lattice.
 BO_MGS: dict[str, Any] = {**BO_MG, "initial_design": "scrambled-sobol"}

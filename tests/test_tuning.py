@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import nanoauv
 from nanoauv.tuning import (
     BayesianOptimizer,
     Optimizer,
@@ -322,10 +323,38 @@ def test_new_bo_options_are_checked_and_recorded_only_when_on():
     with pytest.raises(ValueError, match="prior_mean must be one of"):
         BayesianOptimizer(prior_mean="min")
     # off: the settings of a study stored before the options existed, so it still resumes
-    off = BayesianOptimizer(trust_region=False, lengthscale_prior=None, prior_mean="mean").config()
+    off = BayesianOptimizer(trust_region=False, lengthscale_prior="none", prior_mean="mean").config()
     assert not {"trust_region", "lengthscale_prior", "prior_mean"} & set(off)
     on = BayesianOptimizer(trust_region=True, lengthscale_prior="gamma", prior_mean="max").config()
     assert on["trust_region"] is True and on["lengthscale_prior"] == "gamma" and on["prior_mean"] == "max"
+
+
+def test_bo_model_defaults_come_from_the_profile_and_a_study_stored_before_does_not_resume(tmp_path):
+    from nanoauv.study_identity import identity_differences
+
+    tuner = nanoauv.config.default_config()["tuner"]
+    assert (tuner["bo_prior_mean"], tuner["bo_lengthscale_prior"], tuner["bo_initial_design"]) == (
+        "max", "gamma", "scrambled-sobol")
+    default = BayesianOptimizer(seed=2)
+    explicit = BayesianOptimizer(seed=2, prior_mean="max", lengthscale_prior="gamma",
+                                 initial_design="scrambled-sobol")
+    assert default.config() == explicit.config()
+    np.testing.assert_array_equal(default._design, explicit._design)
+    # a study's config overrides them (the study layer passes its tuner section)
+    cfg = {"tuner": {"bo_prior_mean": "mean", "bo_lengthscale_prior": "none", "bo_initial_design": "sobol"}}
+    nanoauv.run_study(filter="sins", loop="open", optimizer="bo", budget=1, seed=2, config=cfg,
+                      db=tmp_path / "s.db", study_name="old", progress=False)
+    from nanoauv.studies import study_info
+
+    settings = study_info(tmp_path / "s.db", "old")["settings"]
+    oc = settings["optimizer_config"]
+    assert oc["initial_design"] == "sobol" and "prior_mean" not in oc and "lengthscale_prior" not in oc
+    # a BO study recorded before issue 16 (no prior_mean / lengthscale_prior in its optimiser's
+    # config) differs from one with today's defaults in its optimiser
+    new = {**settings, "optimizer_config": default.config()}
+    diffs = identity_differences(settings, new)
+    assert any("optimizer_config.prior_mean" in d for d in diffs), diffs
+    assert any("optimizer_config.lengthscale_prior" in d for d in diffs), diffs
 
 
 def test_scrambled_sobol_design_is_seeded_and_off_the_lattice():
@@ -335,7 +364,7 @@ def test_scrambled_sobol_design_is_seeded_and_off_the_lattice():
     assert a.shape == (11, 5) and np.all(np.abs(a) <= 3.0)
     # scikit-optimize's shifted Sobol points differ by whole multiples of 1.5 in every coordinate
     # (a lattice; seed 1 puts a3 at -3.0, the bound); the scrambled points do not
-    lattice = BayesianOptimizer(seed=1)._design
+    lattice = BayesianOptimizer(seed=1, initial_design="sobol")._design
     step = np.abs(lattice[1] - lattice[0]) / 1.5
     np.testing.assert_allclose(step, np.round(step), atol=1e-9)
     step = np.abs(a[1] - a[0]) / 1.5

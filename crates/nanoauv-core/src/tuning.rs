@@ -123,6 +123,54 @@ pub enum Acquisition {
     Cei,
 }
 
+/// The prior mean of the BO's Gaussian processes (the constant the targets are centred on).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum BoPriorMean {
+    /// The worst observation: unexplored space is predicted bad (issue 16's default).
+    #[default]
+    Max,
+    /// The mean observation (scikit-learn's `normalize_y`; the default before issue 16).
+    Mean,
+}
+
+/// The prior on the length scales of the BO's ARD squared-exponential kernel.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum BoLengthscalePrior {
+    /// Gamma(3, 6) on every length scale of the unit cube, hyperparameters at the posterior
+    /// mode (issue 16's default).
+    #[default]
+    Gamma,
+    /// None: maximum marginal likelihood (the default before issue 16).
+    None,
+}
+
+/// The BO's initial design of `2 d + 1` points.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
+pub enum BoInitialDesign {
+    /// SciPy's Owen-scrambled Sobol points (issue 16's default).
+    #[default]
+    #[serde(rename = "scrambled-sobol")]
+    ScrambledSobol,
+    /// scikit-optimize's Sobol sequence with a random shift: points on a shifted lattice (the
+    /// default before issue 16).
+    #[serde(rename = "sobol")]
+    Sobol,
+    /// Maximin Latin hypercube.
+    #[serde(rename = "lhs")]
+    Lhs,
+    /// Uniform random points.
+    #[serde(rename = "random")]
+    Random,
+}
+
 /// The PSO inertia-weight schedule over the generations.
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
@@ -251,11 +299,22 @@ impl PsoParams {
 }
 
 /// Default optimiser settings of a study.
+///
+/// The BO's model settings (`bo_prior_mean`, `bo_lengthscale_prior`, `bo_initial_design`) were
+/// chosen with the tuner benchmark (`benchmarks/optimizers.py`, issue 16); the paper specifies
+/// only the GP with an ARD squared-exponential kernel, CMES and virtual points for crashes,
+/// which they leave as they are.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct TunerParams {
     /// BO acquisition (default `"cmes"`, the paper's).
     pub bo_acquisition: Acquisition,
+    /// Prior mean of the BO's GPs (default `"max"`; the paper does not say).
+    pub bo_prior_mean: BoPriorMean,
+    /// Length-scale prior of the BO's GPs (default `"gamma"`; the paper does not say).
+    pub bo_lengthscale_prior: BoLengthscalePrior,
+    /// Initial design of the BO (default `"scrambled-sobol"`; the paper does not say).
+    pub bo_initial_design: BoInitialDesign,
     /// PSO settings (default: the paper's toolbox).
     pub pso: PsoParams,
 }

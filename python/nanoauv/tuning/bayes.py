@@ -10,7 +10,12 @@ evaluation nor a constraint, and it refits all GP hyperparameters from scratch o
 Model (inputs scaled to the unit cube):
 
 * Objective GP on J: ``ConstantKernel * RBF(length_scale per dimension) + WhiteKernel``
-  (squared-exponential ARD kernel as in the paper), ``normalize_y=True``.
+  (squared-exponential ARD kernel as in the paper), the targets scaled to unit variance and
+  centred on the worst observation (``prior_mean="max"``), a Gamma(3, 6) prior on the length
+  scales (``lengthscale_prior="gamma"``). These two, and the scrambled Sobol initial design,
+  are the profile's defaults since issue 16 (``tuner.bo_*``; before: centred on the mean,
+  ``normalize_y=True``, maximum marginal likelihood, skopt's shifted Sobol lattice); the paper
+  does not give them.
 * Crash constraint by *virtual data points* (Stenger et al. 2022): a crashed
   evaluation enters the objective GP with the worst (largest) J observed
   among the non-crashed evaluations told so far, and the constraint GP with
@@ -48,9 +53,9 @@ Model (inputs scaled to the unit cube):
   anchor and the checkpoints after it), not the whole chain.
 
 Initial design: ``n_initial`` points (default ``2 * d + 1``, i.e. 11 in 5-D)
-from ``skopt.sampler.Sobol`` (``initial_design="sobol"``), ``Lhs`` (maximin)
-or uniform random; the design point number ``k = n_told + n_pending``
-is proposed while ``k < n_initial``.
+from SciPy's Owen-scrambled Sobol sequence (the default), ``skopt.sampler.Sobol``
+(``initial_design="sobol"``), ``Lhs`` (maximin) or uniform random; the design
+point number ``k = n_told + n_pending`` is proposed while ``k < n_initial``.
 """
 
 from __future__ import annotations
@@ -87,7 +92,7 @@ _ACQUISITIONS = ("cei", "ei", "cmes")
 _DESIGNS = ("sobol", "scrambled-sobol", "lhs", "random")
 _LIARS = ("min", "mean", "max")
 _Y_TRANSFORMS = (None, "log")
-_LS_PRIORS = (None, "gamma")
+_LS_PRIORS = ("none", "gamma")
 _PRIOR_MEANS = ("mean", "max")
 #: Every this many checkpoints the hyperparameter chain restarts from the defaults (see ``_theta``).
 _ANCHOR_EVERY = 3
@@ -153,10 +158,11 @@ class BayesianOptimizer(Optimizer):
     n_initial
         Initial design size, default ``2 * d + 1`` (capped at the budget).
     initial_design
-        ``"sobol"`` (default: scikit-optimize's Sobol sequence with a random shift, whose points
-        lie on a shifted lattice: in seed 1 the design holds a3 = -3.0, 0.0 and 1.5),
-        ``"scrambled-sobol"`` (SciPy's Owen-scrambled Sobol points: no lattice), ``"lhs"``
-        (maximin) or ``"random"``.
+        ``"scrambled-sobol"`` (SciPy's Owen-scrambled Sobol points), ``"sobol"``
+        (scikit-optimize's Sobol sequence with a random shift, whose points lie on a shifted
+        lattice: in seed 1 the design holds a3 = -3.0, 0.0 and 1.5; the default before issue 16),
+        ``"lhs"`` (maximin) or ``"random"``. Default None: the profile's
+        ``tuner.bo_initial_design``, ``"scrambled-sobol"``.
     n_candidates, n_local, n_polish, polish_maxiter
         Acquisition optimiser: Sobol candidates, local perturbations of the
         best observations, number of L-BFGS-B restarts and their iteration cap.
@@ -165,13 +171,16 @@ class BayesianOptimizer(Optimizer):
         restarts of the first (cold) hyperparameter fit; L-BFGS-B iteration
         cap of the warm-started fits.
     prior_mean
-        ``"mean"`` (the default: the targets centred on their mean, sklearn's ``normalize_y``) or
-        ``"max"`` (centred on the worst observation, for both GPs: unexplored space is predicted
-        bad; :func:`nanoauv.tuning.gp.normalise`).
+        ``"max"`` (the targets centred on the worst observation, for both GPs: unexplored space
+        is predicted bad; :func:`nanoauv.tuning.gp.normalise`) or ``"mean"`` (centred on their
+        mean, sklearn's ``normalize_y``; the default before issue 16). Default None: the
+        profile's ``tuner.bo_prior_mean``, ``"max"``.
     lengthscale_prior
-        ``None`` (maximum marginal likelihood, the default) or ``"gamma"``: the hyperparameters
-        maximise the posterior with a Gamma(3, 6) prior on every length scale
-        (:mod:`nanoauv.tuning.gp`).
+        ``"gamma"`` (the hyperparameters maximise the posterior with a Gamma(3, 6) prior on every
+        length scale, :mod:`nanoauv.tuning.gp`) or ``"none"`` (maximum marginal likelihood; the
+        default before issue 16). Default None: the profile's ``tuner.bo_lengthscale_prior``,
+        ``"gamma"``. The three defaults were chosen with ``benchmarks/optimizers.py`` (README,
+        "Tuner benchmark").
     trust_region
         Propose inside a trust region around the best feasible point (TuRBO-1, Eriksson et al.
         2019; :meth:`trust_region_box`) instead of the whole box. Default False.
@@ -199,7 +208,7 @@ class BayesianOptimizer(Optimizer):
         g_max: float | None = None,
         acquisition: str | None = None,
         n_initial: int | None = None,
-        initial_design: str = "sobol",
+        initial_design: str | None = None,
         n_candidates: int = 2048,
         n_local: int = 512,
         n_polish: int = 3,
@@ -209,7 +218,7 @@ class BayesianOptimizer(Optimizer):
         liar: str = "min",
         trust_region: bool = False,
         lengthscale_prior: str | None = None,
-        prior_mean: str = "mean",
+        prior_mean: str | None = None,
         xi: float = 0.0,
         y_transform: str | None = None,
         cmes_samples: int = 16,
@@ -218,10 +227,15 @@ class BayesianOptimizer(Optimizer):
         blas_threads: int = 1,
     ) -> None:
         super().__init__(bounds=bounds, budget=budget, seed=seed, g_max=g_max)
-        if acquisition is None:
+        if None in (acquisition, initial_design, lengthscale_prior, prior_mean):
             from ..config import default_config
 
-            acquisition = str(default_config()["tuner"]["bo_acquisition"])
+            tuner = default_config()["tuner"]
+            acquisition = str(tuner["bo_acquisition"]) if acquisition is None else acquisition
+            initial_design = str(tuner["bo_initial_design"]) if initial_design is None else initial_design
+            lengthscale_prior = (str(tuner["bo_lengthscale_prior"]) if lengthscale_prior is None
+                                 else lengthscale_prior)
+            prior_mean = str(tuner["bo_prior_mean"]) if prior_mean is None else prior_mean
         if acquisition not in _ACQUISITIONS:
             raise ValueError(f"acquisition must be one of {_ACQUISITIONS}, got {acquisition!r}")
         if initial_design not in _DESIGNS:
@@ -254,6 +268,7 @@ class BayesianOptimizer(Optimizer):
             raise ValueError(f"lengthscale_prior must be one of {_LS_PRIORS}, got {lengthscale_prior!r}")
         self.lengthscale_prior = lengthscale_prior
         self._ls_prior = GAMMA_LS_PRIOR if lengthscale_prior == "gamma" else None
+        assert initial_design is not None and prior_mean is not None
         if prior_mean not in _PRIOR_MEANS:
             raise ValueError(f"prior_mean must be one of {_PRIOR_MEANS}, got {prior_mean!r}")
         self.prior_mean = prior_mean
@@ -292,10 +307,12 @@ class BayesianOptimizer(Optimizer):
             cmes_samples=self.cmes_samples,
             cmes_candidates=self.cmes_candidates,
         )
-        # only when on: the studies stored before these options did not have them
+        # only when not the behaviour before they existed: a study stored then did not record
+        # them, and its settings mean exactly that (ML length scales, mean-centred targets); so it
+        # resumes under those settings given explicitly, and not under today's defaults
         if self.trust_region:
             cfg["trust_region"] = True
-        if self.lengthscale_prior is not None:
+        if self.lengthscale_prior != "none":
             cfg["lengthscale_prior"] = self.lengthscale_prior
         if self.prior_mean != "mean":
             cfg["prior_mean"] = self.prior_mean

@@ -233,7 +233,7 @@ class MultiObjectiveBO(MultiObjectiveOptimizer, BayesianOptimizer):
             n_local=n_local, n_polish=n_polish, polish_maxiter=polish_maxiter,
             hyper_every=hyper_every, n_restarts=n_restarts, liar=liar, xi=xi, y_transform=None,
             hyper_maxiter=hyper_maxiter, blas_threads=blas_threads, trust_region=False,
-            lengthscale_prior=None, prior_mean="mean",
+            lengthscale_prior="none", prior_mean="mean",
         )
         self._init_objectives(n_objectives, objective_names)
         self.y_transform = y_transform

@@ -61,8 +61,10 @@ impl Profile {
         match self {
             // v2: the `mains` section (the model-aided INS) was added (extended: with the
             // Gauss-Markov current)
-            Profile::Paper => 2,
-            Profile::Extended => 2,
+            // v3: the BO's model settings (`tuner.bo_prior_mean`, `bo_lengthscale_prior`,
+            // `bo_initial_design`), with issue 16's defaults
+            Profile::Paper => 3,
+            Profile::Extended => 3,
         }
     }
 
@@ -261,8 +263,8 @@ mod tests {
         // If this fails, a profile's configuration changed: raise its `Profile::version()` and
         // pin the new checksum here (with the new version).
         let pinned = [
-            (Profile::Paper, 2, 0xc5e3_2732_cbcc_8b71),
-            (Profile::Extended, 2, 0x095e_bc48_242c_76a5),
+            (Profile::Paper, 3, 0x43d3_1587_3be4_8423),
+            (Profile::Extended, 3, 0x434c_2f46_11cb_2637),
         ];
         for (p, version, sum) in pinned {
             assert_eq!(p.version(), version, "{}", p.name());
