@@ -182,6 +182,10 @@ def test_migrates_a_legacy_database_and_reads_it_identically(tmp_path):
     assert _raw(db, "SELECT COUNT(*) FROM meta") == [(1,)]
 
 
+#: The BO's model settings before issue 16 (a study stored then resumes with them given)
+BO_BEFORE_16 = {"prior_mean": "mean", "lengthscale_prior": "none", "initial_design": "sobol"}
+
+
 def test_a_legacy_study_resumes_after_migration(tmp_path):
     """run_study on a migrated legacy file: nothing recomputed, the stored rows replayed."""
     from nanoauv.study import run_study
@@ -191,14 +195,19 @@ def test_a_legacy_study_resumes_after_migration(tmp_path):
     def never(x):
         raise AssertionError("a stored evaluation was recomputed")
 
+    # a BO study stored before issue 16's BO defaults: refused under them, naming the settings
+    with pytest.raises(ValueError, match="optimizer_config.initial_design='sobol', not 'scrambled-sobol'"):
+        run_study(optimizer="bo", filter="sins", loop="open", budget=3, seed=0, trajectories=["lawnmower"],
+                  db=db, progress=False, evaluator=never, study_name="bo-sins-open-seed0")
     study = run_study(optimizer="bo", filter="sins", loop="open", budget=3, seed=0, trajectories=["lawnmower"],
-                      db=db, progress=False, evaluator=never, study_name="bo-sins-open-seed0")
+                      db=db, progress=False, evaluator=never, study_name="bo-sins-open-seed0",
+                      optimizer_options=BO_BEFORE_16)
     assert study.n_evaluations == 3
     assert study.history["J"].tolist()[:2] == [e["J"] for e in ref["evaluations"][:2]]
     # Its settings predate the planned budget (their budget is the planned one): it extends too.
     before = _raw(db, 'SELECT * FROM evaluations WHERE study_name = "bo-sins-open-seed0" ORDER BY "index"')
     longer = run_study(optimizer="bo", filter="sins", loop="open", budget=4, seed=0, trajectories=["lawnmower"],
-                       db=db, progress=False, study_name="bo-sins-open-seed0")
+                       db=db, progress=False, study_name="bo-sins-open-seed0", optimizer_options=BO_BEFORE_16)
     assert longer.new_evaluations == 1 and longer.settings["planned_budget"] == 3
     after = _raw(db, 'SELECT * FROM evaluations WHERE study_name = "bo-sins-open-seed0" ORDER BY "index"')
     assert len(after) == 4 and after[:3] == before

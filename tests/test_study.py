@@ -142,7 +142,8 @@ def test_every_evaluation_is_written_immediately(tmp_path):
     assert (rows.loc[crashed, "crash_reason"] == "filter diverged").all()
     metrics = [json.loads(m) for m in rows["metrics"]]
     assert set(metrics[0]) == {"spiral_J", "zigzag_J"}
-    assert metrics[0]["spiral_J"] == pytest.approx(ref["spiral_J"].iloc[0])
+    ok = int(np.flatnonzero(~crashed.to_numpy())[0])  # the first evaluation that did not crash
+    assert metrics[ok]["spiral_J"] == pytest.approx(ref["spiral_J"].iloc[ok])
     assert (rows["started"] <= rows["finished"]).all()
 
     settings = json.loads(db_rows(db, "studies")["settings"].iloc[0])
@@ -457,17 +458,33 @@ def test_fresh_seed_reading_draws_a_seed_per_evaluation_and_resumes(tmp_path):
 
 def test_identity_survives_a_configuration_key_added_since():
     """A study stored before the ``mains`` section existed (profile v1) is the same study today,
-    for the filters that do not read the new keys; not for a MAINS study."""
+    for the filters that do not read the new keys; not for a MAINS study. One stored before the
+    BO's model settings (v2) is the same configuration for every filter (the optimiser's settings
+    are compared on their own)."""
     import hashlib
     import json
 
     from nanoauv.study import study_identity
 
     now = nanoauv.Config()
-    old = now.to_dict()
+    bo_keys = ("bo_prior_mean", "bo_lengthscale_prior", "bo_initial_design")
+
+    def digest(d):
+        return hashlib.sha256(json.dumps(d, sort_keys=True, allow_nan=True).encode()).hexdigest()
+
+    old = now.to_dict()  # profile v1: no mains section, no BO model settings
     old.pop("mains")
-    old_digest = hashlib.sha256(json.dumps(old, sort_keys=True, allow_nan=True).encode()).hexdigest()
+    for k in bo_keys:
+        old["tuner"].pop(k)
+    old_digest = digest(old)
     assert old_digest != now.digest()
+    v2 = now.to_dict()  # profile v2: the mains section, no BO model settings (read by the optimiser)
+    for k in bo_keys:
+        v2["tuner"].pop(k)
+    for flt in ("sins", "mains"):
+        ident = {"filter": flt, "loop": "open", "profile": "paper"}
+        assert study_identity({**ident, "config_sha256": digest(v2)}) == study_identity(
+            {**ident, "config_sha256": now.digest(), "config": now.to_dict()})
     base = {"filter": "sins", "loop": "open", "profile": "paper"}
     new = study_identity({**base, "config_sha256": now.digest(), "config": now.to_dict()})
     # stored with its full configuration: the missing keys take their defaults

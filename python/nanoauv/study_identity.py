@@ -66,29 +66,37 @@ def _normalised_digest(config: Mapping[str, Any], stored_digest: Any) -> Any:
 
 def _earlier_profile_digest(profile: str, stored_digest: Any, filter: Any) -> Any:
     """For a study that stored only a digest (an older nanoauv): if the digest is that of ``profile``
-    as it was before the keys of :func:`nanoauv._core.profile_additions` were added (today's profile
-    without them), and the study's filter reads none of them, the study ran today's system:
-    return today's digest. Otherwise the stored digest, unchanged."""
+    as it was at an earlier version, i.e. today's profile without the keys of
+    :func:`nanoauv._core.profile_additions` added after that version, and the study's filter reads
+    none of those keys, the study ran today's system: return today's digest. Otherwise the stored
+    digest, unchanged."""
+    import copy
     import hashlib
 
     from . import _core
     from .config import Config
 
     try:
-        data = Config.profile(profile).to_dict()
+        today = Config.profile(profile)
     except ValueError:
         return stored_digest
     additions = _core.profile_additions()
-    if any(f == filter for _, _, f in additions):
-        return stored_digest
-    for key, _, _ in additions:
-        *path, last = key.split(".")
-        node = data
-        for part in path:
-            node = node.get(part, {})
-        node.pop(last, None)
-    earlier = hashlib.sha256(json.dumps(data, sort_keys=True, allow_nan=True).encode()).hexdigest()
-    return Config.profile(profile).digest() if earlier == stored_digest else stored_digest
+    for version in sorted({v for _, v, _ in additions}):
+        # the profile before `version`: without the keys added at it or later
+        added = [(key, reader) for key, v, reader in additions if v >= version]
+        if any(reader == filter for _, reader in added):
+            continue
+        data = copy.deepcopy(today.to_dict())
+        for key, _ in added:
+            *path, last = key.split(".")
+            node = data
+            for part in path:
+                node = node.get(part, {})
+            node.pop(last, None)
+        earlier = hashlib.sha256(json.dumps(data, sort_keys=True, allow_nan=True).encode()).hexdigest()
+        if earlier == stored_digest:
+            return today.digest()
+    return stored_digest
 
 
 def identity_differences(stored: Mapping[str, Any], new: Mapping[str, Any], *, limit: int = 4) -> list[str]:

@@ -73,8 +73,18 @@ impl Profile {
     /// stored under an earlier version with another filter ran the same system (the added keys
     /// change nothing it uses), so it may resume; the study layer checks this by removing these
     /// keys from today's profile and comparing the stored digest.
+    ///
+    /// The BO's model settings (`tuner.bo_*`, version 3) are read by no filter: their reader is
+    /// `"optimizer"`. A BO study records them in its optimiser's settings, which are compared
+    /// on their own (a BO study stored before them does not resume under today's defaults); a
+    /// PSO study does not read them.
     pub fn additions() -> &'static [(&'static str, u32, &'static str)] {
-        &[("mains", 2, "mains")]
+        &[
+            ("mains", 2, "mains"),
+            ("tuner.bo_prior_mean", 3, "optimizer"),
+            ("tuner.bo_lengthscale_prior", 3, "optimizer"),
+            ("tuner.bo_initial_design", 3, "optimizer"),
+        ]
     }
 
     /// Every profile, in the order of [`PROFILE_NAMES`].
