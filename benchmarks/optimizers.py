@@ -49,11 +49,13 @@ DEFAULT_BUDGETS = (25, 50, 100, 225)
 #: The BO defaults before issue 16, pinned so that the "before" studies stay reproducible.
 BO_V0: dict[str, Any] = {"y_transform": None, "prior_mean": "mean", "lengthscale_prior": "none",
                          "initial_design": "sobol", "trust_region": False}
-#: Issue 16's candidate: the GPs centred on the worst observation, Gamma(3, 6) length-scale prior.
-BO_MG: dict[str, Any] = {"y_transform": None, "prior_mean": "max", "lengthscale_prior": "gamma", "initial_design": "sobol",
-                         "trust_region": False}
-#: ... with the Owen-scrambled Sobol initial design instead of scikit-optimize's shifted lattice.
-BO_MGS: dict[str, Any] = {**BO_MG, "initial_design": "scrambled-sobol"}
+#: Ablations of issue 16's defaults (``--optimizers bo-cmes-m ...``; not run by default): each
+#: adds one part, or both, to the defaults before issue 16.
+ABLATIONS: dict[str, dict[str, Any]] = {
+    "m": {**BO_V0, "prior_mean": "max"},  # the GPs centred on the worst observation
+    "g": {**BO_V0, "lengthscale_prior": "gamma"},  # Gamma(3, 6) length-scale prior
+    "mg": {**BO_V0, "prior_mean": "max", "lengthscale_prior": "gamma"},  # both (skopt's design)
+}
 
 Factory = Callable[[int, int, "float | None"], Optimizer]
 
@@ -66,10 +68,6 @@ def factories() -> dict[str, Factory]:
         "bo-cei": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cei"),
         "bo-cmes-v0": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cmes", **BO_V0),
         "bo-cei-v0": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cei", **BO_V0),
-        "bo-cmes-mg": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cmes", **BO_MG),
-        "bo-cei-mg": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cei", **BO_MG),
-        "bo-cmes-mgs": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cmes", **BO_MGS),
-        "bo-cei-mgs": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cei", **BO_MGS),
         "pso": lambda b, s, g: ParticleSwarmOptimizer(budget=b, seed=s, g_max=g, **pso),
         "random": lambda b, s, g: RandomSearch(budget=b, seed=s, g_max=g),
         "tpe": lambda b, s, g: OptunaOptimizer(sampler="tpe", budget=b, seed=s, g_max=g),
@@ -77,7 +75,20 @@ def factories() -> dict[str, Factory]:
     }
     if gp_available():
         out["optuna-gp"] = lambda b, s, g: OptunaOptimizer(sampler="gp", budget=b, seed=s, g_max=g)
+    for acq in ("cmes", "cei"):
+        for key, kw in ABLATIONS.items():
+            out[f"bo-{acq}-{key}"] = _ablated(acq, kw)
     return out
+
+
+def _ablated(acq: str, kw: dict[str, Any]) -> Factory:
+    return lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition=acq, **kw)
+
+
+def default_labels() -> list[str]:
+    """The optimisers run without ``--optimizers``: all but the ablations."""
+    ablated = tuple(f"-{k}" for k in ABLATIONS)
+    return [lab for lab in factories() if not (lab.startswith("bo-") and lab.endswith(ablated))]
 
 
 def study_name(label: str, case: str, seed: int) -> str:
@@ -269,7 +280,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cases", nargs="+", default=list(DEFAULT_CASES))
     ap.add_argument("--optimizers", nargs="+", default=None,
-                    help="labels (default: every one; optuna-gp only where PyTorch is installed)")
+                    help="labels (default: every one but the ablations bo-*-m, -g, -mg; optuna-gp only where "
+                         "PyTorch is installed)")
     ap.add_argument("--seeds", type=int, default=5, help="seeds 0 .. N-1")
     ap.add_argument("--seed-list", type=int, nargs="+", default=None,
                     help="run only these seeds (several runners on separate databases; see --read-db)")
@@ -287,7 +299,7 @@ def main() -> None:
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args()
     known = list(factories())
-    labels = args.optimizers or known
+    labels = args.optimizers or default_labels()
     bad = [lab for lab in labels if lab not in known]
     if bad:
         raise SystemExit(f"--optimizers: unknown {bad}; known here: {known}")
