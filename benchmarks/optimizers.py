@@ -160,8 +160,8 @@ def curves(dbs: list[Path], labels: list[str], cases: list[str], budget: int,
             f = trials_frame(db)
             parts.append(f[~f["study_name"].isin(seen)])
             seen |= set(f["study_name"])
-    every = pd.concat(parts, ignore_index=True)
     rows = []
+    every = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=["study_name"])
     for case in cases:
         for label in labels:
             prefix = study_name(label, case, 0)[:-1]
