@@ -49,12 +49,17 @@ DEFAULT_BUDGETS = (25, 50, 100, 225)
 #: The BO defaults before issue 16, pinned so that the "before" studies stay reproducible.
 BO_V0: dict[str, Any] = {"y_transform": None, "prior_mean": "mean", "lengthscale_prior": "none",
                          "initial_design": "sobol", "trust_region": False}
-#: Ablations of issue 16's defaults (``--optimizers bo-cmes-m ...``; not run by default): each
-#: adds one part, or both, to the defaults before issue 16.
+#: Ablations (``--optimizers bo-cmes-m ...``; not run by default): ``m``, ``g``, ``mg`` add one
+#: part of issue 16's defaults, or both, to the defaults before it; ``c`` changes one setting of
+#: today's defaults.
 ABLATIONS: dict[str, dict[str, Any]] = {
     "m": {**BO_V0, "prior_mean": "max"},  # the GPs centred on the worst observation
     "g": {**BO_V0, "lengthscale_prior": "gamma"},  # Gamma(3, 6) length-scale prior
     "mg": {**BO_V0, "prior_mean": "max", "lengthscale_prior": "gamma"},  # both (skopt's design)
+    # today's defaults with the crash classifier instead of virtual points (not the paper's)
+    "c": {"crash_model": "classifier"},
+    # today's defaults with the GPs on log J (the issue's first suggestion)
+    "l": {"y_transform": "log"},
 }
 
 Factory = Callable[[int, int, "float | None"], Optimizer]

@@ -113,6 +113,26 @@ def test_key_docs_come_from_the_core():
     assert schema["$defs"]["SimParams"]["properties"]["dt"]["x-unit"] == "s"
 
 
+def test_choices_are_the_names_the_core_allows():
+    """``config.choices`` reads a key's names from the core's schema: they agree with the words of
+    its key docs, and the optimisers check their string arguments against them."""
+    from nanoauv.config import choices
+    from nanoauv.tuning.pso import BOUNDARY_MODES
+
+    docs = key_docs()
+    for key in ("objective.euler_metric", "tuner.bo_prior_mean", "tuner.bo_initial_design",
+                "tuner.bo_lengthscale_prior", "tuner.pso.boundary"):
+        assert docs[key]["allowed"] == "one of " + ", ".join(f"'{n}'" for n in choices(key))
+    assert choices("tuner.bo_prior_mean") == ("max", "mean")
+    assert BOUNDARY_MODES == choices("tuner.pso.boundary")
+    with pytest.raises(KeyError, match="takes no fixed set of names"):
+        choices("sim.dt")
+    with pytest.raises(KeyError, match="is not a configuration key"):
+        choices("tuner.bo_kernel")
+    with pytest.raises(ValueError, match=r"prior_mean must be one of \('max', 'mean'\)"):
+        nanoauv.tuning.BayesianOptimizer(prior_mean="min")
+
+
 @pytest.mark.parametrize("overrides, message", [
     ({"sim": {"dt": "fast"}}, "invalid config at `sim.dt`: expected a number in [1e-4, 0.1], got the text \"fast\""),
     ({"current": {"sigma": [0.1, 0.1]}},

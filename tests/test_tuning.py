@@ -163,9 +163,11 @@ def test_same_seed_same_proposals(factory):
         lambda: BayesianOptimizer(budget=30, seed=4, acquisition="cmes", trust_region=True,
                                   lengthscale_prior="gamma", prior_mean="max", g_max=G_MAX,
                                   initial_design="scrambled-sobol"),
+        lambda: BayesianOptimizer(budget=30, seed=4, acquisition="cmes", crash_model="classifier", g_max=G_MAX),
+        lambda: BayesianOptimizer(budget=30, seed=4, acquisition="cei", crash_model="classifier", g_max=G_MAX),
         lambda: ParticleSwarmOptimizer(budget=30, seed=4, n_particles=6, g_max=G_MAX),
     ],
-    ids=["bo", "bo-cmes", "bo-tr-prior", "pso"],
+    ids=["bo", "bo-cmes", "bo-tr-prior", "bo-cmes-classifier", "bo-cei-classifier", "pso"],
 )
 def test_replayed_history_gives_the_same_future(factory, n_done):
     """Telling stored evaluations to a fresh optimiser reproduces its next proposals (resume)."""
@@ -288,7 +290,8 @@ def test_dimension_follows_bounds():
 def test_trust_region_follows_turbos_rule():
     """Successes double the region, max(4, d) failures in a row halve it, below 0.5**7 it restarts
     with one global proposal; the box is centred on the best feasible point, inside the cube."""
-    from nanoauv.tuning.bayes import _TR_L0, _TR_LMIN
+    from nanoauv.tuning.trust_region import L0 as _TR_L0
+    from nanoauv.tuning.trust_region import LMIN as _TR_LMIN
 
     opt = BayesianOptimizer(budget=200, seed=0, n_initial=3, trust_region=True)
     rng = np.random.default_rng(0)
@@ -322,11 +325,43 @@ def test_new_bo_options_are_checked_and_recorded_only_when_on():
         BayesianOptimizer(lengthscale_prior="normal")
     with pytest.raises(ValueError, match="prior_mean must be one of"):
         BayesianOptimizer(prior_mean="min")
+    with pytest.raises(ValueError, match="crash_model must be one of"):
+        BayesianOptimizer(crash_model="svm")
     # off: the settings of a study stored before the options existed, so it still resumes
     off = BayesianOptimizer(trust_region=False, lengthscale_prior="none", prior_mean="mean").config()
-    assert not {"trust_region", "lengthscale_prior", "prior_mean"} & set(off)
-    on = BayesianOptimizer(trust_region=True, lengthscale_prior="gamma", prior_mean="max").config()
+    assert not {"trust_region", "lengthscale_prior", "prior_mean", "crash_model"} & set(off)
+    on = BayesianOptimizer(trust_region=True, lengthscale_prior="gamma", prior_mean="max",
+                           crash_model="classifier").config()
     assert on["trust_region"] is True and on["lengthscale_prior"] == "gamma" and on["prior_mean"] == "max"
+    assert on["crash_model"] == "classifier"
+
+
+@pytest.mark.parametrize("acquisition", ["cmes", "cei"])
+def test_crash_classifier_models_the_crash_region_and_keeps_crashes_out_of_the_j_model(acquisition):
+    """With ``crash_model="classifier"`` the J model holds only the non-crashed evaluations, and
+    the crash indicator's GP gives a low probability of no crash inside the crash region of
+    ``crashy`` (a1 < -1) and a high one away from it."""
+    opt = BayesianOptimizer(budget=60, seed=3, acquisition=acquisition, crash_model="classifier", g_max=G_MAX)
+    trace(opt, crashy, 30)
+    crashed = opt.history["crashed"].to_numpy(bool)
+    assert 0 < crashed.sum() < 30
+    data = opt._training(opt.n_told)
+    assert data is not None
+    assert len(data["U"]) == (~crashed).sum() and len(data["Uc"]) == 30
+    np.testing.assert_array_equal(data["yc"], crashed.astype(float))
+    post_c = opt._fit(data["Uc"], data["yc"], opt._theta("c", opt.n_told), centre="mean")
+    rng = np.random.default_rng(0)
+    inside = rng.uniform(-3, 3, (200, 5))
+    inside[:, 0] = rng.uniform(-3, -1.5, 200)
+    outside = rng.uniform(-3, 3, (200, 5))
+    outside[:, 0] = rng.uniform(0.0, 3, 200)
+    from scipy.stats import norm
+
+    def p_ok(X):
+        m, s = post_c.predict(opt._to_unit(X))
+        return norm.cdf((0.5 - m) / s)
+
+    assert np.median(p_ok(inside)) < 0.2 and np.median(p_ok(outside)) > 0.8
 
 
 def test_bo_model_defaults_come_from_the_profile_and_a_study_stored_before_does_not_resume(tmp_path):

@@ -23,6 +23,7 @@ with our improvements). :func:`profile_switches` lists every departure, one conf
 from __future__ import annotations
 
 import copy
+import functools
 import json
 import math
 import os
@@ -37,7 +38,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["Config", "ConfigLike", "default_config", "profile_names", "profile_switches", "key_docs", "config_schema",
+__all__ = ["Config", "ConfigLike", "default_config", "profile_names", "profile_switches", "key_docs", "config_schema", "choices",
            "DEFAULT_PROFILE"]
 
 #: The default profile (the paper's system).
@@ -334,6 +335,35 @@ def config_schema() -> dict[str, Any]:
     JSON Schema can use it.
     """
     return json.loads(_core.config_schema_json())
+
+
+@functools.cache
+def choices(key: str) -> tuple[str, ...]:
+    """The names a string-valued configuration key allows, in the core's order (from
+    :func:`config_schema`): ``choices("tuner.bo_prior_mean") == ("max", "mean")``.
+
+    Raises ``KeyError`` for a key that is not in the schema or names no fixed set of strings.
+    """
+    schema = config_schema()
+    defs = schema.get("$defs", {})
+
+    def resolve(node: dict[str, Any]) -> dict[str, Any]:
+        while "$ref" in node:
+            node = defs[node["$ref"].rsplit("/", 1)[-1]]
+        return node
+
+    node = schema
+    for part in key.split("."):
+        props = resolve(node).get("properties", {})
+        if part not in props:
+            raise KeyError(f"{key!r} is not a configuration key")
+        node = props[part]
+    node = resolve(node)
+    names = [v["const"] for v in node.get("oneOf", []) if isinstance(v.get("const"), str)] or [
+        v for v in node.get("enum", []) if isinstance(v, str)]
+    if not names:
+        raise KeyError(f"{key!r} takes no fixed set of names")
+    return tuple(names)
 
 
 def comment_lines(text: str, width: int = 100) -> list[str]:

@@ -20,7 +20,15 @@ Model (inputs scaled to the unit cube):
   evaluation enters the objective GP with the worst (largest) J observed
   among the non-crashed evaluations told so far, and the constraint GP with
   the worst g. The acquisition thus avoids the crash region without a
-  separate classifier.
+  separate classifier. This is the paper's and the default (``crash_model="virtual"``).
+  ``crash_model="classifier"`` (ours, not the paper's) fits the GPs on the non-crashed
+  evaluations only and models the crash indicator (1 crashed, 0 not) with a third GP ``c``
+  (same kernel, centred on its mean): the acquisition is weighted by the probability of no
+  crash, ``P(c(x) < 1/2)`` (EI and CEI: ``log EI + log P(g <= g_max) + log P(c < 1/2)``;
+  CMES: its value times ``P(c < 1/2)``, and the samples of ``y*`` count only where the sampled
+  ``c`` is below 1/2). A virtual point says "J here is as bad as the worst seen", which the
+  smooth J model spreads over the neighbourhood of a crash; the classifier says only "a crash
+  is likely here", so J next to a crash boundary is modelled from the evaluations there.
 * Inequality constraint ``g <= g_max`` by a second, independent GP on g.
 * Acquisition ``"cei"``: constrained expected improvement,
   ``EI(x) * P(g(x) <= g_max)`` (Gardner et al. 2014), maximised in log space
@@ -69,6 +77,7 @@ import numpy as np
 from scipy.optimize import minimize
 from scipy.stats import qmc
 
+from . import trust_region
 from .acquisition import (
     Posterior,
     cmes,
@@ -88,12 +97,11 @@ from .base import (
 )
 from .gp import GAMMA_LS_PRIOR, GaussianProcess, default_theta, fit_hyperparameters, normalise, theta_bounds
 
-_ACQUISITIONS = ("cei", "ei", "cmes")
-_DESIGNS = ("sobol", "scrambled-sobol", "lhs", "random")
 _LIARS = ("min", "mean", "max")
 _Y_TRANSFORMS = (None, "log")
-_LS_PRIORS = ("none", "gamma")
-_PRIOR_MEANS = ("mean", "max")
+_CRASH_MODELS = ("virtual", "classifier")
+#: The crash classifier's threshold on its GP of the crash indicator (1 crashed, 0 not).
+_CRASH_THRESHOLD = 0.5
 #: Every this many checkpoints the hyperparameter chain restarts from the defaults (see ``_theta``).
 _ANCHOR_EVERY = 3
 #: Relative tolerance on the acquisition value that ends a polishing run (scipy's default 2.2e-9
@@ -102,15 +110,6 @@ _POLISH_FTOL = 1e-6
 #: L-BFGS-B iteration cap of a cold hyperparameter fit: in effect to convergence (the fits seen
 #: take 10-70 iterations); the cap bounds what a pathological marginal likelihood can cost.
 _COLD_MAXITER = 200
-
-#: Trust region (``trust_region=True``; TuRBO-1, Eriksson et al. 2019): initial, smallest and
-#: largest edge length (unit cube, before the length-scale weighting), and the numbers of
-#: consecutive successes and failures that double and halve it (the failure count is TuRBO's
-#: ``max(4, d)`` in 5-D).
-_TR_L0, _TR_LMIN, _TR_LMAX = 0.8, 0.5**7, 1.6
-_TR_SUCCESS = 3
-#: A success improves the best feasible J by more than this fraction of it (TuRBO's 1e-3).
-_TR_MARGIN = 1e-3
 
 #: An acquisition function: ``acq(U, grad)`` gives one value per row of a matrix of unit-cube
 #: points (larger is better) and, with ``grad``, their gradients (same shape as ``U``), else None.
@@ -127,9 +126,12 @@ class _TrainingBase(TypedDict):
 class _Training(_TrainingBase, total=False):
     """Training data of the GPs (:meth:`BayesianOptimizer._training`): unit-cube inputs, J with
     virtual data for crashes, the non-crashed and the feasible masks; ``yg`` (g with virtual
-    data) only with a constraint."""
+    data) only with a constraint. With the crash classifier the first four hold the non-crashed
+    evaluations only, and ``Uc``, ``yc`` every evaluation and its crash indicator (1 crashed)."""
 
     yg: FloatArray
+    Uc: FloatArray
+    yc: FloatArray
 
 
 def _negated(acq: Acquisition) -> Callable[[FloatArray], tuple[float, FloatArray]]:
@@ -181,6 +183,10 @@ class BayesianOptimizer(Optimizer):
         default before issue 16). Default None: the profile's ``tuner.bo_lengthscale_prior``,
         ``"gamma"``. The three defaults were chosen with ``benchmarks/optimizers.py`` (README,
         "Tuner benchmark").
+    crash_model
+        ``"virtual"`` (virtual data points for crashes, the paper's) or ``"classifier"`` (a GP
+        of the crash indicator weights the acquisition by the probability of no crash; module
+        docstring). Default ``"virtual"``.
     trust_region
         Propose inside a trust region around the best feasible point (TuRBO-1, Eriksson et al.
         2019; :meth:`trust_region_box`) instead of the whole box. Default False.
@@ -217,6 +223,7 @@ class BayesianOptimizer(Optimizer):
         n_restarts: int = 2,
         liar: str = "min",
         trust_region: bool = False,
+        crash_model: str = "virtual",
         lengthscale_prior: str | None = None,
         prior_mean: str | None = None,
         xi: float = 0.0,
@@ -236,10 +243,17 @@ class BayesianOptimizer(Optimizer):
             lengthscale_prior = (str(tuner["bo_lengthscale_prior"]) if lengthscale_prior is None
                                  else lengthscale_prior)
             prior_mean = str(tuner["bo_prior_mean"]) if prior_mean is None else prior_mean
-        if acquisition not in _ACQUISITIONS:
-            raise ValueError(f"acquisition must be one of {_ACQUISITIONS}, got {acquisition!r}")
-        if initial_design not in _DESIGNS:
-            raise ValueError(f"initial_design must be one of {_DESIGNS}, got {initial_design!r}")
+        from ..config import choices
+
+        # the names the core allows (its enums; "ei" is an alias of "cei")
+        acquisitions = (*choices("tuner.bo_acquisition"), "ei")
+        designs = choices("tuner.bo_initial_design")
+        ls_priors = choices("tuner.bo_lengthscale_prior")
+        prior_means = choices("tuner.bo_prior_mean")
+        if acquisition not in acquisitions:
+            raise ValueError(f"acquisition must be one of {acquisitions}, got {acquisition!r}")
+        if initial_design not in designs:
+            raise ValueError(f"initial_design must be one of {designs}, got {initial_design!r}")
         if liar not in _LIARS:
             raise ValueError(f"liar must be one of {_LIARS}, got {liar!r}")
         if y_transform not in _Y_TRANSFORMS:
@@ -264,13 +278,16 @@ class BayesianOptimizer(Optimizer):
         if not isinstance(trust_region, bool):
             raise ValueError(f"trust_region must be True or False, got {trust_region!r}")
         self.trust_region = trust_region
-        if lengthscale_prior not in _LS_PRIORS:
-            raise ValueError(f"lengthscale_prior must be one of {_LS_PRIORS}, got {lengthscale_prior!r}")
+        if crash_model not in _CRASH_MODELS:
+            raise ValueError(f"crash_model must be one of {_CRASH_MODELS}, got {crash_model!r}")
+        self.crash_model = crash_model
+        if lengthscale_prior not in ls_priors:
+            raise ValueError(f"lengthscale_prior must be one of {ls_priors}, got {lengthscale_prior!r}")
         self.lengthscale_prior = lengthscale_prior
         self._ls_prior = GAMMA_LS_PRIOR if lengthscale_prior == "gamma" else None
         assert initial_design is not None and prior_mean is not None
-        if prior_mean not in _PRIOR_MEANS:
-            raise ValueError(f"prior_mean must be one of {_PRIOR_MEANS}, got {prior_mean!r}")
+        if prior_mean not in prior_means:
+            raise ValueError(f"prior_mean must be one of {prior_means}, got {prior_mean!r}")
         self.prior_mean = prior_mean
         self.xi = float(xi)
         if not np.isfinite(self.xi):
@@ -312,6 +329,8 @@ class BayesianOptimizer(Optimizer):
         # resumes under those settings given explicitly, and not under today's defaults
         if self.trust_region:
             cfg["trust_region"] = True
+        if self.crash_model != "virtual":
+            cfg["crash_model"] = self.crash_model
         if self.lengthscale_prior != "none":
             cfg["lengthscale_prior"] = self.lengthscale_prior
         if self.prior_mean != "mean":
@@ -340,16 +359,20 @@ class BayesianOptimizer(Optimizer):
         return np.clip(X, self.bounds[:, 0], self.bounds[:, 1])
 
     # ------------------------------------------------------------------ GP
-    def _fit(self, U: FloatArray, y: FloatArray, theta: FloatArray | None, scratch: str | None = None) -> Posterior:
+    def _fit(self, U: FloatArray, y: FloatArray, theta: FloatArray | None, scratch: str | None = None,
+             centre: str | None = None) -> Posterior:
         """The posterior of a GP with hyperparameters ``theta`` on (U, y); without ``theta``
         (fewer than two observations at the last checkpoint) they are fitted from the defaults.
+        ``centre``: the targets' centring (:func:`~nanoauv.tuning.gp.normalise`), default
+        ``prior_mean``.
 
         ``scratch`` names a work buffer kept across proposals for the posterior's candidate-set
         matrices (:class:`~nanoauv.tuning.acquisition.Posterior`): allocating them afresh every
         time cost 3-8 ms of page faults per proposal.
         """
+        centre = self.prior_mean if centre is None else centre
         if theta is None:
-            theta = fit_hyperparameters(U, normalise(y, self.prior_mean)[0], [default_theta(self.dim)], _COLD_MAXITER,
+            theta = fit_hyperparameters(U, normalise(y, centre)[0], [default_theta(self.dim)], _COLD_MAXITER,
                                         self._ls_prior)[0]
         buf = None
         if scratch is not None:
@@ -357,7 +380,7 @@ class BayesianOptimizer(Optimizer):
             buf = self._scratch.get(scratch)
             if buf is None or buf.size < size:
                 buf = self._scratch[scratch] = np.empty(size + size // 4)
-        return Posterior(GaussianProcess(U, y, theta, self.prior_mean), buf)
+        return Posterior(GaussianProcess(U, y, theta, centre), buf)
 
     def _training(self, m: int) -> _Training | None:
         """Training data from the first m told evaluations (virtual data for crashes)."""
@@ -379,6 +402,12 @@ class BayesianOptimizer(Optimizer):
             data["yg"] = yg
             with np.errstate(invalid="ignore"):
                 data["feasible"] = ok & (g <= self.g_max)
+        if self.crash_model == "classifier":
+            data["Uc"], data["yc"] = data["U"], crashed.astype(float)
+            data["U"], data["yJ"], data["feasible"] = data["U"][ok], yJ[ok], data["feasible"][ok]
+            data["ok"] = ok[ok]
+            if "yg" in data:
+                data["yg"] = data["yg"][ok]
         return data
 
     def _checkpoints(self, m: int) -> list[int]:
@@ -398,7 +427,8 @@ class BayesianOptimizer(Optimizer):
             cps.append(nxt)
 
     def _theta(self, which: str, m: int) -> FloatArray | None:
-        """Hyperparameters for the model of `which` ("J" or "g") given m told points.
+        """Hyperparameters for the model of `which` ("J", "g" or "c", the crash classifier's)
+        given m told points.
 
         The chain of checkpoint fits restarts cold (from the defaults, to convergence) at every
         ``_ANCHOR_EVERY``-th checkpoint; the checkpoints between are warm-started from the one
@@ -406,7 +436,7 @@ class BayesianOptimizer(Optimizer):
         and the checkpoints after it only, and a resumed history recomputes at most
         ``_ANCHOR_EVERY`` fits.
         """
-        key_id = 0 if which == "J" else 1
+        key_id = {"J": 0, "g": 1, "c": 2}[which]
         checkpoints = self._checkpoints(m)
         first = (len(checkpoints) - 1) // _ANCHOR_EVERY * _ANCHOR_EVERY
         prev: FloatArray | None = None
@@ -418,7 +448,10 @@ class BayesianOptimizer(Optimizer):
                 if data is None or c < 2:
                     self._theta_cache[key] = prev
                 else:
-                    y = normalise(data["yJ"] if which == "J" else data["yg"], self.prior_mean)[0]
+                    y_raw = {"J": data["yJ"], "g": data.get("yg"), "c": data.get("yc")}[which]
+                    U_fit = data["Uc"] if which == "c" else data["U"]
+                    assert y_raw is not None
+                    y = normalise(y_raw, "mean" if which == "c" else self.prior_mean)[0]
                     if prev is not None:
                         starts, maxiter = [prev], self.hyper_maxiter
                     else:
@@ -428,7 +461,7 @@ class BayesianOptimizer(Optimizer):
                             b = theta_bounds(self.dim)
                             rng = child_rng(self.seed, c, key_id, 7)
                             starts += list(rng.uniform(b[:, 0], b[:, 1], size=(self.n_restarts, len(b))))
-                    self._theta_cache[key] = fit_hyperparameters(data["U"], y, starts, maxiter, self._ls_prior)[0]
+                    self._theta_cache[key] = fit_hyperparameters(U_fit, y, starts, maxiter, self._ls_prior)[0]
             prev = self._theta_cache[key]
         return prev
 
@@ -473,6 +506,15 @@ class BayesianOptimizer(Optimizer):
                 yg = np.concatenate([yg, lie_g])
             post_g = self._fit(np.vstack([U, P]), yg, thg, "g")
 
+        post_c = None
+        if self.crash_model == "classifier":
+            # the crash indicator's GP; pending points at its posterior mean (kriging believer)
+            Uc, yc = data["Uc"], data["yc"]
+            thc = self._theta("c", m)
+            if len(P):
+                yc = np.concatenate([yc, self._fit(Uc, yc, thc, centre="mean").predict(P)[0]])
+            post_c = self._fit(np.vstack([Uc, P]), yc, thc, "c", centre="mean")
+
         if len(P):
             finite = yJ[data["ok"]]
             liar_value: dict[str, Callable[[FloatArray], Any]] = {"min": np.min, "mean": np.mean, "max": np.max}
@@ -499,7 +541,7 @@ class BayesianOptimizer(Optimizer):
             cand.append(np.clip(centres + scale * rng.standard_normal((self.n_local, self.dim)), lo, hi))
         C = np.vstack(cand)
 
-        acq = self._make_acquisition(post_J, post_g, best, C, rng)
+        acq = self._make_acquisition(post_J, post_g, best, C, rng, post_c)
         vals = acq(C, False)[0]
         vals = np.where(np.isfinite(vals), vals, -np.inf)
         i_best = int(np.argmax(vals))
@@ -518,46 +560,15 @@ class BayesianOptimizer(Optimizer):
 
     def trust_region_state(self, m: int | None = None) -> tuple[float, bool]:
         """The trust region's edge length after the first ``m`` told evaluations (default all),
-        and whether the next proposal is global (the region has just collapsed and restarted).
-
-        TuRBO-1's rule, replayed over the told history after the initial design (so a function
-        of the history alone: a resumed study has the region of an uninterrupted one): an
-        evaluation that improves the best feasible J by more than ``1e-3`` of it is a success,
-        anything else (a crash or an infeasible point too) a failure; 3 successes in a row double
-        the length (at most 1.6), ``max(4, d)`` failures in a row halve it, and below ``0.5**7``
-        it restarts at 0.8 with one proposal in the whole box.
-        """
+        and whether the next proposal is global (:func:`~nanoauv.tuning.trust_region.replay`)."""
         m = self.n_told if m is None else m
-        feas = self.feasible_mask()[:m]
-        J = np.where(feas, np.asarray(self._J[:m], dtype=float), np.inf)
-        length, succ, fail, restart = _TR_L0, 0, 0, False
-        best = float(np.min(J[: self.n_initial])) if m else math.inf
-        n_fail = max(4, self.dim)
-        for k in range(self.n_initial, m):
-            # (before the first feasible point any feasible one is a success)
-            improved = bool(J[k] < best - _TR_MARGIN * abs(best)) if np.isfinite(best) else bool(np.isfinite(J[k]))
-            best = min(best, float(J[k]))
-            restart = False
-            if improved:
-                succ, fail = succ + 1, 0
-            else:
-                succ, fail = 0, fail + 1
-            if succ >= _TR_SUCCESS:
-                length, succ = min(2.0 * length, _TR_LMAX), 0
-            elif fail >= n_fail:
-                length, fail = length / 2.0, 0
-                if length < _TR_LMIN:
-                    length, restart = _TR_L0, True
-        return length, restart
+        J = np.where(self.feasible_mask()[:m], np.asarray(self._J[:m], dtype=float), np.inf)
+        return trust_region.replay(J, self.n_initial, self.dim)
 
     def trust_region_box(self, m: int | None = None) -> tuple[FloatArray, FloatArray] | None:
         """The trust region ``(lo, hi)`` in the unit cube after ``m`` told evaluations (default
-        all), or None where the proposal is global (no feasible point yet, or just restarted).
-
-        Centred on the best feasible point; edge ``i`` is ``L w_i`` with the length ``L`` of
-        :meth:`trust_region_state` and weights ``w`` proportional to the objective GP's length
-        scales, normalised to a geometric mean of 1 (TuRBO's), clipped to the unit cube.
-        """
+        all), or None where the proposal is global (no feasible point yet, or just restarted;
+        :func:`~nanoauv.tuning.trust_region.box`, with the objective GP's length scales)."""
         m = self.n_told if m is None else m
         length, restart = self.trust_region_state(m)
         feas = self.feasible_mask()[:m]
@@ -566,10 +577,8 @@ class BayesianOptimizer(Optimizer):
         J = np.where(feas, np.asarray(self._J[:m], dtype=float), np.inf)
         centre = self._to_unit(np.asarray(self._X[int(np.argmin(J))], dtype=float))
         theta = self._theta("J", m)
-        w = np.ones(self.dim) if theta is None else np.exp(np.asarray(theta[1 : 1 + self.dim], dtype=float))
-        w = w / np.exp(np.mean(np.log(w)))
-        half = 0.5 * length * w
-        return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
+        ls = np.ones(self.dim) if theta is None else np.exp(np.asarray(theta[1 : 1 + self.dim], dtype=float))
+        return trust_region.box(centre, length, ls)
 
     def _make_acquisition(
         self,
@@ -578,6 +587,48 @@ class BayesianOptimizer(Optimizer):
         best: float | None,
         C: FloatArray,
         rng: np.random.Generator,
+        post_c: Posterior | None = None,
+    ) -> Acquisition:
+        base = self._base_acquisition(post_J, post_g, best, C, rng, post_c)
+        if post_c is None:
+            return base
+        pc = post_c
+
+        def log_p_ok(U: FloatArray, grad: bool) -> tuple[FloatArray, FloatArray | None]:
+            """``log P(c(U) < 1/2)``, the crash classifier's probability of no crash."""
+            if not grad:
+                mc, sc = pc.predict(U)
+                return log_prob_feasible(mc, sc, _CRASH_THRESHOLD), None
+            mc, sc, dmc, dsc = pc.predict_grad(U)
+            v, a, b = log_prob_feasible_grad(mc, sc, _CRASH_THRESHOLD)
+            return v, a[:, None] * dmc + b[:, None] * dsc
+
+        if self.acquisition == "cei":
+            def acq_log(U: FloatArray, grad: bool) -> tuple[FloatArray, FloatArray | None]:
+                v, dv = base(U, grad)
+                lp, dlp = log_p_ok(U, grad)
+                return v + lp, (None if dv is None or dlp is None else dv + dlp)
+
+            return acq_log
+
+        def acq_weighted(U: FloatArray, grad: bool) -> tuple[FloatArray, FloatArray | None]:
+            v, dv = base(U, grad)
+            lp, dlp = log_p_ok(U, grad)
+            p = np.exp(lp)
+            if dv is None or dlp is None:
+                return v * p, None
+            return v * p, p[:, None] * (dv + v[:, None] * dlp)
+
+        return acq_weighted
+
+    def _base_acquisition(
+        self,
+        post_J: Posterior,
+        post_g: Posterior | None,
+        best: float | None,
+        C: FloatArray,
+        rng: np.random.Generator,
+        post_c: Posterior | None,
     ) -> Acquisition:
         g_max = self.g_max  # not None whenever post_g is given (the constraint GP)
 
@@ -617,6 +668,9 @@ class BayesianOptimizer(Optimizer):
         if post_g is not None and g_max is not None:
             g_s = post_g.sample(C, self.cmes_samples, rng, rows=pick)
             f_s = np.where(g_s <= g_max, f_s, np.inf)
+        if post_c is not None:
+            c_s = post_c.sample(C, self.cmes_samples, rng, rows=pick)
+            f_s = np.where(c_s < _CRASH_THRESHOLD, f_s, np.inf)
         y_star = f_s.min(axis=1)
         big = float(np.max(mu_all[pick]) + 3.0 * post_J.y_std)
         y_star = np.where(np.isfinite(y_star), y_star, big)

@@ -294,8 +294,9 @@ class MultiObjectiveBO(MultiObjectiveOptimizer, BayesianOptimizer):
         best: float | None,
         C: FloatArray,
         rng: np.random.Generator,
+        post_c: Posterior | None = None,
     ) -> Acquisition:
-        acq = super()._make_acquisition(post_J, post_g, best, C, rng)
+        acq = super()._make_acquisition(post_J, post_g, best, C, rng, post_c)
         if self.min_distance <= 0.0:
             return acq
         T = post_J.Xs * post_J.ls  # the GP's inputs (told and pending points) in the unit cube

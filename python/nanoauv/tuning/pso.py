@@ -174,9 +174,16 @@ def pso_defaults(profile: str = "paper") -> dict[str, Any]:
 #: 25986) except ``n_particles`` (toolbox: 40); see the module docstring.
 PAPER_PSO_DEFAULTS: dict[str, Any] = pso_defaults()
 
-BOUNDARY_MODES = ("penalize", "soft", "reflect", "absorb", "fold")
-INERTIA_SCHEDULES = ("toolbox", "linear")
-INITIAL_VELOCITIES = ("zero", "uniform")
+def _names(key: str) -> tuple[str, ...]:
+    from ..config import choices
+
+    return choices(f"tuner.pso.{key}")
+
+
+#: The names the core allows for the string-valued settings (its enums, via the config schema).
+BOUNDARY_MODES = _names("boundary")
+INERTIA_SCHEDULES = _names("inertia_schedule")
+INITIAL_VELOCITIES = _names("initial_velocity")
 
 _BIG = 1e10
 _MAX_EMPTY_ITERATIONS = 100
