@@ -21,7 +21,9 @@ Writes to ``--out``: ``optimizers_best_so_far.png`` (per case, the median best f
 evaluations, with interquartile bands; log scale), ``optimizers_table.md`` (at each budget of
 ``--budgets``: per optimiser the median [IQR] of the best feasible J, and for each of our BO
 variants the two-sided Mann-Whitney U test against every other optimiser, ``scipy.stats``) and
-``optimizers_curves.csv`` (every study's best-so-far curve).
+``optimizers_curves.csv`` (every study's best-so-far curve) and ``optimizers_summary.md`` (the
+README's compact tables: medians with the number of seeds, and at each budget our best BO
+against the best other optimiser).
 """
 
 from __future__ import annotations
@@ -239,7 +241,47 @@ def report(args: argparse.Namespace, labels: list[str]) -> None:
     lines.append("`<`: the BO's median is lower (better) than the other's; `>`: higher.")
     (out / "optimizers_table.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
+    (out / "optimizers_summary.md").write_text(summary(c, labels, args.cases, args.budgets))
     plot(c, labels, args.cases, args.budgets, out / "optimizers_best_so_far.png")
+
+
+def summary(c: pd.DataFrame, labels: list[str], cases: list[str], budgets: list[int]) -> str:
+    """Compact tables for the README: per case, the median best feasible J (number of seeds) of
+    each optimiser at each budget, the best in bold; then, per budget, the best of our BO
+    (``bo-cmes``/``bo-cei`` at today's defaults) against the best other optimiser (Mann-Whitney)."""
+    from scipy.stats import mannwhitneyu
+
+    ours = [lab for lab in ("bo-cmes", "bo-cei") if lab in labels]
+    others = [lab for lab in labels if not lab.startswith("bo-")]
+    lines: list[str] = []
+    for case in cases:
+        if c[c["case"] == case].empty:
+            continue
+        shown = [lab for lab in labels if len(at_budget(c, case, lab, budgets[0]))]
+        lines += [f"**{case.replace(':', ', ')} loop**", "", "| k | " + " | ".join(shown) + " |",
+                  "|---|" + "---|" * len(shown)]
+        for k in budgets:
+            vals = [at_budget(c, case, lab, k) for lab in shown]
+            meds = [float(np.median(v)) if len(v) else np.inf for v in vals]
+            best = int(np.argmin(meds))
+            cells = [f"{m:.3f} ({len(v)})" if len(v) else "-" for m, v in zip(meds, vals)]
+            cells[best] = f"**{cells[best]}**"
+            lines.append(f"| {k} | " + " | ".join(cells) + " |")
+        lines += [""]
+        rows = []
+        for k in budgets:
+            mo = {lab: np.median(at_budget(c, case, lab, k)) for lab in ours if len(at_budget(c, case, lab, k))}
+            mx = {lab: np.median(at_budget(c, case, lab, k)) for lab in others if len(at_budget(c, case, lab, k))}
+            if not mo or not mx:
+                continue
+            b, o = min(mo, key=mo.__getitem__), min(mx, key=mx.__getitem__)
+            a, v = at_budget(c, case, b, k), at_budget(c, case, o, k)
+            p = mannwhitneyu(a, v, alternative="two-sided").pvalue if min(len(a), len(v)) > 1 else float("nan")
+            verdict = "leads" if mo[b] < mx[o] else "behind"
+            rows.append(f"| {k} | {b} {mo[b]:.3f} | {o} {mx[o]:.3f} | {verdict} | {p:.2g} (n = {len(a)}, {len(v)}) |")
+        if rows:
+            lines += ["| k | our best BO | best other | | Mann-Whitney p |", "|---|---|---|---|---|", *rows, ""]
+    return "\n".join(lines) + "\n"
 
 
 def plot(c: pd.DataFrame, labels: list[str], cases: list[str], budgets: list[int], path: Path) -> None:
