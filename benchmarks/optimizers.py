@@ -6,7 +6,8 @@ the real objectives of the paper profile.
 Cases: the four filter/loop cases (``sins``/``hmm`` x ``open``/``closed``; ``--cases`` takes
 ``filter:loop`` pairs, ``mains`` too). Optimisers (``--optimizers``): our BO with each
 acquisition (``bo-cmes``, the paper's, and ``bo-cei``) at today's defaults, the same with the
-defaults before issue 16 pinned (``bo-cmes-v0``, ``bo-cei-v0``), the paper's PSO (``pso``), random
+defaults before issue 16 pinned (``bo-cmes-v0``, ``bo-cei-v0``) and with those of its first round
+(``-v1``: the GP on J itself instead of log J), the paper's PSO (``pso``), random
 search (``random``), optuna's TPE with its defaults (``tpe``) and multivariate (``tpe-mv``), and
 optuna's GP sampler (``optuna-gp``, listed only where PyTorch is installed). Every one runs as a
 :func:`nanoauv.run_study` on the same objective (``nanoauv.objective``, the paper profile's three
@@ -20,7 +21,7 @@ report from the database without running anything.
 Writes to ``--out``: ``optimizers_best_so_far.png`` (per case, the median best feasible J against
 evaluations, with interquartile bands; log scale), ``optimizers_table.md`` (at each budget of
 ``--budgets``: per optimiser the median [IQR] of the best feasible J, and for each of our BO
-variants the two-sided Mann-Whitney U test against every other optimiser, ``scipy.stats``) and
+variants the two-sided Mann-Whitney U test against every other optimiser, ``scipy.stats``),
 ``optimizers_curves.csv`` (every study's best-so-far curve) and ``optimizers_summary.md`` (the
 README's compact tables: medians with the number of seeds, and at each budget our best BO
 against the best other optimiser).
@@ -49,8 +50,10 @@ DEFAULT_CASES = ("sins:open", "sins:closed", "hmm:open", "hmm:closed")
 DEFAULT_BUDGETS = (25, 50, 100, 225)
 
 #: The BO defaults before issue 16, pinned so that the "before" studies stay reproducible.
-BO_V0: dict[str, Any] = {"y_transform": None, "prior_mean": "mean", "lengthscale_prior": "none",
+BO_V0: dict[str, Any] = {"y_transform": "none", "prior_mean": "mean", "lengthscale_prior": "none",
                          "initial_design": "sobol", "trust_region": False}
+#: The defaults of issue 16's first round (the GP on J itself), pinned likewise.
+BO_V1: dict[str, Any] = {"y_transform": "none"}
 #: Ablations (``--optimizers bo-cmes-m ...``; not run by default): ``m``, ``g``, ``mg`` add one
 #: part of issue 16's defaults, or both, to the defaults before it; ``c`` changes one setting of
 #: today's defaults.
@@ -58,10 +61,9 @@ ABLATIONS: dict[str, dict[str, Any]] = {
     "m": {**BO_V0, "prior_mean": "max"},  # the GPs centred on the worst observation
     "g": {**BO_V0, "lengthscale_prior": "gamma"},  # Gamma(3, 6) length-scale prior
     "mg": {**BO_V0, "prior_mean": "max", "lengthscale_prior": "gamma"},  # both (skopt's design)
-    # today's defaults with the crash classifier instead of virtual points (not the paper's)
-    "c": {"crash_model": "classifier"},
-    # today's defaults with the GPs on log J (the issue's first suggestion)
-    "l": {"y_transform": "log"},
+    # the first round's defaults with the crash classifier instead of virtual points (not the
+    # paper's): compare with bo-*-v1
+    "c": {**BO_V1, "crash_model": "classifier"},
 }
 
 Factory = Callable[[int, int, "float | None"], Optimizer]
@@ -75,6 +77,8 @@ def factories() -> dict[str, Factory]:
         "bo-cei": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cei"),
         "bo-cmes-v0": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cmes", **BO_V0),
         "bo-cei-v0": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cei", **BO_V0),
+        "bo-cmes-v1": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cmes", **BO_V1),
+        "bo-cei-v1": lambda b, s, g: BayesianOptimizer(budget=b, seed=s, g_max=g, acquisition="cei", **BO_V1),
         "pso": lambda b, s, g: ParticleSwarmOptimizer(budget=b, seed=s, g_max=g, **pso),
         "random": lambda b, s, g: RandomSearch(budget=b, seed=s, g_max=g),
         "tpe": lambda b, s, g: OptunaOptimizer(sampler="tpe", budget=b, seed=s, g_max=g),
@@ -303,7 +307,7 @@ def plot(c: pd.DataFrame, labels: list[str], cases: list[str], budgets: list[int
             g = sel.groupby("evaluations")["best_J_m"]
             q = g.quantile([0.25, 0.5, 0.75]).unstack()
             k = q.index.to_numpy()
-            style = "-" if lab.startswith("bo-") and not lab.endswith("-v0") else ("--" if lab.endswith("-v0") else ":")
+            style = ("--" if lab.endswith("-v0") else "-." if lab.endswith("-v1") else "-") if lab.startswith("bo-") else ":"
             ax.plot(k, q[0.5], style, color=colours(i), lw=1.6, label=f"{lab} (n={sel['seed'].nunique()})")
             ax.fill_between(k, q[0.25], q[0.75], color=colours(i), alpha=0.12, lw=0)
         for b in budgets:

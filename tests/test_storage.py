@@ -183,7 +183,7 @@ def test_migrates_a_legacy_database_and_reads_it_identically(tmp_path):
 
 
 #: The BO's model settings before issue 16 (a study stored then resumes with them given)
-BO_BEFORE_16 = {"prior_mean": "mean", "lengthscale_prior": "none", "initial_design": "sobol"}
+BO_BEFORE_16 = {"prior_mean": "mean", "lengthscale_prior": "none", "initial_design": "sobol", "y_transform": "none"}
 
 
 def test_a_legacy_study_resumes_after_migration(tmp_path):

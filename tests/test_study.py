@@ -467,7 +467,7 @@ def test_identity_survives_a_configuration_key_added_since():
     from nanoauv.study import study_identity
 
     now = nanoauv.Config()
-    bo_keys = ("bo_prior_mean", "bo_lengthscale_prior", "bo_initial_design")
+    bo_keys = ("bo_prior_mean", "bo_lengthscale_prior", "bo_initial_design", "bo_y_transform")
 
     def digest(d):
         return hashlib.sha256(json.dumps(d, sort_keys=True, allow_nan=True).encode()).hexdigest()
@@ -481,10 +481,13 @@ def test_identity_survives_a_configuration_key_added_since():
     v2 = now.to_dict()  # profile v2: the mains section, no BO model settings (read by the optimiser)
     for k in bo_keys:
         v2["tuner"].pop(k)
+    v3 = now.to_dict()  # profile v3: the BO model settings but bo_y_transform
+    v3["tuner"].pop("bo_y_transform")
     for flt in ("sins", "mains"):
         ident = {"filter": flt, "loop": "open", "profile": "paper"}
-        assert study_identity({**ident, "config_sha256": digest(v2)}) == study_identity(
-            {**ident, "config_sha256": now.digest(), "config": now.to_dict()})
+        for earlier in (v2, v3):
+            assert study_identity({**ident, "config_sha256": digest(earlier)}) == study_identity(
+                {**ident, "config_sha256": now.digest(), "config": now.to_dict()})
     base = {"filter": "sins", "loop": "open", "profile": "paper"}
     new = study_identity({**base, "config_sha256": now.digest(), "config": now.to_dict()})
     # stored with its full configuration: the missing keys take their defaults

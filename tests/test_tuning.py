@@ -368,15 +368,16 @@ def test_bo_model_defaults_come_from_the_profile_and_a_study_stored_before_does_
     from nanoauv.study_identity import identity_differences
 
     tuner = nanoauv.config.default_config()["tuner"]
-    assert (tuner["bo_prior_mean"], tuner["bo_lengthscale_prior"], tuner["bo_initial_design"]) == (
-        "max", "gamma", "scrambled-sobol")
+    assert (tuner["bo_prior_mean"], tuner["bo_lengthscale_prior"], tuner["bo_initial_design"],
+            tuner["bo_y_transform"]) == ("max", "gamma", "scrambled-sobol", "log")
     default = BayesianOptimizer(seed=2)
     explicit = BayesianOptimizer(seed=2, prior_mean="max", lengthscale_prior="gamma",
-                                 initial_design="scrambled-sobol")
+                                 initial_design="scrambled-sobol", y_transform="log")
     assert default.config() == explicit.config()
     np.testing.assert_array_equal(default._design, explicit._design)
     # a study's config overrides them (the study layer passes its tuner section)
-    cfg = {"tuner": {"bo_prior_mean": "mean", "bo_lengthscale_prior": "none", "bo_initial_design": "sobol"}}
+    cfg = {"tuner": {"bo_prior_mean": "mean", "bo_lengthscale_prior": "none", "bo_initial_design": "sobol",
+                     "bo_y_transform": "none"}}
     nanoauv.run_study(filter="sins", loop="open", optimizer="bo", budget=1, seed=2, config=cfg,
                       db=tmp_path / "s.db", study_name="old", progress=False)
     from nanoauv.studies import study_info
@@ -384,12 +385,18 @@ def test_bo_model_defaults_come_from_the_profile_and_a_study_stored_before_does_
     settings = study_info(tmp_path / "s.db", "old")["settings"]
     oc = settings["optimizer_config"]
     assert oc["initial_design"] == "sobol" and "prior_mean" not in oc and "lengthscale_prior" not in oc
+    assert oc["y_transform"] is None  # "none" is recorded as before the profile owned it
     # a BO study recorded before issue 16 (no prior_mean / lengthscale_prior in its optimiser's
     # config) differs from one with today's defaults in its optimiser
     new = {**settings, "optimizer_config": default.config()}
     diffs = identity_differences(settings, new)
     assert any("optimizer_config.prior_mean" in d for d in diffs), diffs
     assert any("optimizer_config.lengthscale_prior" in d for d in diffs), diffs
+    # one stored in issue 16's first round (y_transform null) differs from today's in y_transform
+    logged = {**settings, "optimizer_config": {**oc, "y_transform": "log"}}
+    assert identity_differences(settings, logged) == ["optimizer_config.y_transform=null, not 'log'"]
+    with pytest.raises(ValueError, match=r"y_transform must be one of \('log', 'none'\)"):
+        BayesianOptimizer(y_transform="sqrt")
 
 
 def test_scrambled_sobol_design_is_seeded_and_off_the_lattice():

@@ -567,7 +567,7 @@ def _make_optimizer(optimizer: str | Optimizer, cfg: Any, *, budget: int, seed: 
     opt_name = str(optimizer)
     options = dict(optimizer_options or {})
     if opt_name == "bo":
-        for key in ("acquisition", "prior_mean", "lengthscale_prior", "initial_design"):
+        for key in ("acquisition", "prior_mean", "lengthscale_prior", "initial_design", "y_transform"):
             options.setdefault(key, cfg["tuner"][f"bo_{key}"])
     elif opt_name == "pso" and "options" not in options:  # options= is the legacy constant-w form
         from .tuning.pso import pso_options

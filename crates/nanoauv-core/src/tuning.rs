@@ -150,6 +150,21 @@ pub enum BoLengthscalePrior {
     None,
 }
 
+/// The output transform of the BO's objective GP.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum BoYTransform {
+    /// The GP models log J (J > 0: an RMS error), so that differences between good vectors are
+    /// not drowned by the range of the bad ones (issue 16's default since the tuner benchmark's
+    /// second round).
+    #[default]
+    Log,
+    /// The GP models J itself (the default before).
+    None,
+}
+
 /// The BO's initial design of `2 d + 1` points.
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
@@ -300,7 +315,8 @@ impl PsoParams {
 
 /// Default optimiser settings of a study.
 ///
-/// The BO's model settings (`bo_prior_mean`, `bo_lengthscale_prior`, `bo_initial_design`) were
+/// The BO's model settings (`bo_prior_mean`, `bo_lengthscale_prior`, `bo_initial_design`,
+/// `bo_y_transform`) were
 /// chosen with the tuner benchmark (`benchmarks/optimizers.py`, issue 16); the paper specifies
 /// only the GP with an ARD squared-exponential kernel, CMES and virtual points for crashes,
 /// which they leave as they are.
@@ -315,6 +331,8 @@ pub struct TunerParams {
     pub bo_lengthscale_prior: BoLengthscalePrior,
     /// Initial design of the BO (default `"scrambled-sobol"`; the paper does not say).
     pub bo_initial_design: BoInitialDesign,
+    /// Output transform of the BO's objective GP (default `"log"`; the paper does not say).
+    pub bo_y_transform: BoYTransform,
     /// PSO settings (default: the paper's toolbox).
     pub pso: PsoParams,
 }

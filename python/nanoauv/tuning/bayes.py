@@ -9,13 +9,13 @@ evaluation nor a constraint, and it refits all GP hyperparameters from scratch o
 
 Model (inputs scaled to the unit cube):
 
-* Objective GP on J: ``ConstantKernel * RBF(length_scale per dimension) + WhiteKernel``
-  (squared-exponential ARD kernel as in the paper), the targets scaled to unit variance and
-  centred on the worst observation (``prior_mean="max"``), a Gamma(3, 6) prior on the length
-  scales (``lengthscale_prior="gamma"``). These two, and the scrambled Sobol initial design,
-  are the profile's defaults since issue 16 (``tuner.bo_*``; before: centred on the mean,
-  ``normalize_y=True``, maximum marginal likelihood, skopt's shifted Sobol lattice); the paper
-  does not give them.
+* Objective GP on log J (``y_transform="log"``): ``ConstantKernel * RBF(length_scale per
+  dimension) + WhiteKernel`` (squared-exponential ARD kernel as in the paper), the targets
+  scaled to unit variance and centred on the worst observation (``prior_mean="max"``), a
+  Gamma(3, 6) prior on the length scales (``lengthscale_prior="gamma"``). These three, and the
+  scrambled Sobol initial design, are the profile's defaults since issue 16 (``tuner.bo_*``;
+  before: J itself, centred on the mean, ``normalize_y=True``, maximum marginal likelihood,
+  skopt's shifted Sobol lattice); the paper does not give them.
 * Crash constraint by *virtual data points* (Stenger et al. 2022): a crashed
   evaluation enters the objective GP with the worst (largest) J observed
   among the non-crashed evaluations told so far, and the constraint GP with
@@ -98,7 +98,6 @@ from .base import (
 from .gp import GAMMA_LS_PRIOR, GaussianProcess, default_theta, fit_hyperparameters, normalise, theta_bounds
 
 _LIARS = ("min", "mean", "max")
-_Y_TRANSFORMS = (None, "log")
 _CRASH_MODELS = ("virtual", "classifier")
 #: The crash classifier's threshold on its GP of the crash indicator (1 crashed, 0 not).
 _CRASH_THRESHOLD = 0.5
@@ -181,8 +180,8 @@ class BayesianOptimizer(Optimizer):
         ``"gamma"`` (the hyperparameters maximise the posterior with a Gamma(3, 6) prior on every
         length scale, :mod:`nanoauv.tuning.gp`) or ``"none"`` (maximum marginal likelihood; the
         default before issue 16). Default None: the profile's ``tuner.bo_lengthscale_prior``,
-        ``"gamma"``. The three defaults were chosen with ``benchmarks/optimizers.py`` (README,
-        "Tuner benchmark").
+        ``"gamma"``. These defaults and ``y_transform``'s were chosen with
+        ``benchmarks/optimizers.py`` (README, "Tuner benchmark").
     crash_model
         ``"virtual"`` (virtual data points for crashes, the paper's) or ``"classifier"`` (a GP
         of the crash indicator weights the acquisition by the probability of no crash; module
@@ -195,7 +194,9 @@ class BayesianOptimizer(Optimizer):
     xi
         EI exploration margin on the (transformed, unnormalised) J scale.
     y_transform
-        ``None`` or ``"log"`` (model log J; J must be positive).
+        ``"log"`` (the objective GP models log J; J must be positive) or ``"none"`` (J itself,
+        the default before the tuner benchmark's second round; stored as ``None``). Default
+        None: the profile's ``tuner.bo_y_transform``, ``"log"``.
     cmes_samples, cmes_candidates
         Number of ``y*`` samples and size of the candidate set they are drawn on.
     blas_threads
@@ -234,7 +235,7 @@ class BayesianOptimizer(Optimizer):
         blas_threads: int = 1,
     ) -> None:
         super().__init__(bounds=bounds, budget=budget, seed=seed, g_max=g_max)
-        if None in (acquisition, initial_design, lengthscale_prior, prior_mean):
+        if None in (acquisition, initial_design, lengthscale_prior, prior_mean, y_transform):
             from ..config import default_config
 
             tuner = default_config()["tuner"]
@@ -243,6 +244,7 @@ class BayesianOptimizer(Optimizer):
             lengthscale_prior = (str(tuner["bo_lengthscale_prior"]) if lengthscale_prior is None
                                  else lengthscale_prior)
             prior_mean = str(tuner["bo_prior_mean"]) if prior_mean is None else prior_mean
+            y_transform = str(tuner["bo_y_transform"]) if y_transform is None else y_transform
         from ..config import choices
 
         # the names the core allows (its enums; "ei" is an alias of "cei")
@@ -250,14 +252,15 @@ class BayesianOptimizer(Optimizer):
         designs = choices("tuner.bo_initial_design")
         ls_priors = choices("tuner.bo_lengthscale_prior")
         prior_means = choices("tuner.bo_prior_mean")
+        y_transforms = choices("tuner.bo_y_transform")
         if acquisition not in acquisitions:
             raise ValueError(f"acquisition must be one of {acquisitions}, got {acquisition!r}")
         if initial_design not in designs:
             raise ValueError(f"initial_design must be one of {designs}, got {initial_design!r}")
         if liar not in _LIARS:
             raise ValueError(f"liar must be one of {_LIARS}, got {liar!r}")
-        if y_transform not in _Y_TRANSFORMS:
-            raise ValueError(f"y_transform must be one of {_Y_TRANSFORMS}, got {y_transform!r}")
+        if y_transform not in y_transforms:
+            raise ValueError(f"y_transform must be one of {y_transforms}, got {y_transform!r}")
         self.acquisition = "cei" if acquisition == "ei" else acquisition
         n_init = 2 * self.dim + 1 if n_initial is None else validate_positive_int("n_initial", n_initial)
         self.n_initial = min(int(n_init), self.budget)
@@ -292,7 +295,9 @@ class BayesianOptimizer(Optimizer):
         self.xi = float(xi)
         if not np.isfinite(self.xi):
             raise ValueError(f"xi must be finite, got {xi!r}")
-        self.y_transform = y_transform
+        # "none" is kept as None: a study stored before the profile owned this setting recorded
+        # None for the untransformed J
+        self.y_transform = None if y_transform == "none" else y_transform
         self.cmes_samples = validate_positive_int("cmes_samples", cmes_samples)
         self.cmes_candidates = validate_positive_int("cmes_candidates", cmes_candidates)
         self.blas_threads = validate_positive_int("blas_threads", blas_threads)

@@ -231,7 +231,7 @@ class MultiObjectiveBO(MultiObjectiveOptimizer, BayesianOptimizer):
             self, bounds=bounds, budget=budget, seed=seed, g_max=g_max, acquisition="cei",
             n_initial=n_initial, initial_design=initial_design, n_candidates=n_candidates,
             n_local=n_local, n_polish=n_polish, polish_maxiter=polish_maxiter,
-            hyper_every=hyper_every, n_restarts=n_restarts, liar=liar, xi=xi, y_transform=None,
+            hyper_every=hyper_every, n_restarts=n_restarts, liar=liar, xi=xi, y_transform="none",
             hyper_maxiter=hyper_maxiter, blas_threads=blas_threads, trust_region=False,
             lengthscale_prior="none", prior_mean="mean",
         )

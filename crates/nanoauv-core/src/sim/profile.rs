@@ -63,8 +63,9 @@ impl Profile {
             // Gauss-Markov current)
             // v3: the BO's model settings (`tuner.bo_prior_mean`, `bo_lengthscale_prior`,
             // `bo_initial_design`), with issue 16's defaults
-            Profile::Paper => 3,
-            Profile::Extended => 3,
+            // v4: `tuner.bo_y_transform` (the BO models log J)
+            Profile::Paper => 4,
+            Profile::Extended => 4,
         }
     }
 
@@ -74,7 +75,7 @@ impl Profile {
     /// change nothing it uses), so it may resume; the study layer checks this by removing these
     /// keys from today's profile and comparing the stored digest.
     ///
-    /// The BO's model settings (`tuner.bo_*`, version 3) are read by no filter: their reader is
+    /// The BO's model settings (`tuner.bo_*`, versions 3 and 4) are read by no filter: their reader is
     /// `"optimizer"`. A BO study records them in its optimiser's settings, which are compared
     /// on their own (a BO study stored before them does not resume under today's defaults); a
     /// PSO study does not read them.
@@ -84,6 +85,7 @@ impl Profile {
             ("tuner.bo_prior_mean", 3, "optimizer"),
             ("tuner.bo_lengthscale_prior", 3, "optimizer"),
             ("tuner.bo_initial_design", 3, "optimizer"),
+            ("tuner.bo_y_transform", 4, "optimizer"),
         ]
     }
 
@@ -273,8 +275,8 @@ mod tests {
         // If this fails, a profile's configuration changed: raise its `Profile::version()` and
         // pin the new checksum here (with the new version).
         let pinned = [
-            (Profile::Paper, 3, 0x43d3_1587_3be4_8423),
-            (Profile::Extended, 3, 0x434c_2f46_11cb_2637),
+            (Profile::Paper, 4, 0xb631_1787_ff16_f675),
+            (Profile::Extended, 4, 0x9aec_a7a3_2ee5_ed91),
         ];
         for (p, version, sum) in pinned {
             assert_eq!(p.version(), version, "{}", p.name());
