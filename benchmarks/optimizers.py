@@ -23,8 +23,8 @@ evaluations, with interquartile bands; log scale), ``optimizers_table.md`` (at e
 ``--budgets``: per optimiser the median [IQR] of the best feasible J, and for each of our BO
 variants the two-sided Mann-Whitney U test against every other optimiser, ``scipy.stats``),
 ``optimizers_curves.csv`` (every study's best-so-far curve) and ``optimizers_summary.md`` (the
-README's compact tables: medians with the number of seeds, and at each budget our best BO
-against the best other optimiser).
+README's compact tables: medians with the number of seeds, and at each budget our BO at its
+defaults against the best other optimiser).
 """
 
 from __future__ import annotations
@@ -251,11 +251,12 @@ def report(args: argparse.Namespace, labels: list[str]) -> None:
 
 def summary(c: pd.DataFrame, labels: list[str], cases: list[str], budgets: list[int]) -> str:
     """Compact tables for the README: per case, the median best feasible J (number of seeds) of
-    each optimiser at each budget, the best in bold; then, per budget, the best of our BO
-    (``bo-cmes``/``bo-cei`` at today's defaults) against the best other optimiser (Mann-Whitney)."""
+    each optimiser at each budget, the best in bold; then, per budget, our BO at the profile's
+    defaults (``bo-cmes``; not the better of two acquisitions, which would favour it) against the
+    best other optimiser (two-sided Mann-Whitney)."""
     from scipy.stats import mannwhitneyu
 
-    ours = [lab for lab in ("bo-cmes", "bo-cei") if lab in labels]
+    ours = [lab for lab in ("bo-cmes",) if lab in labels]
     others = [lab for lab in labels if not lab.startswith("bo-")]
     lines: list[str] = []
     for case in cases:
@@ -284,7 +285,7 @@ def summary(c: pd.DataFrame, labels: list[str], cases: list[str], budgets: list[
             verdict = "leads" if mo[b] < mx[o] else "behind"
             rows.append(f"| {k} | {b} {mo[b]:.3f} | {o} {mx[o]:.3f} | {verdict} | {p:.2g} (n = {len(a)}, {len(v)}) |")
         if rows:
-            lines += ["| k | our best BO | best other | | Mann-Whitney p |", "|---|---|---|---|---|", *rows, ""]
+            lines += ["| k | our BO | best other | | Mann-Whitney p |", "|---|---|---|---|---|", *rows, ""]
     return "\n".join(lines) + "\n"
 
 

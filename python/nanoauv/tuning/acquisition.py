@@ -7,6 +7,7 @@ All functions work on the *normalised* input space (unit cube) and on the
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -16,6 +17,24 @@ from scipy.special import erfcx, log_ndtr, ndtr
 
 from .base import FloatArray
 from .gp import GaussianProcess, rbf, rbf_factors
+
+#: An acquisition function: ``acq(U, grad)`` gives one value per row of a matrix of unit-cube
+#: points (larger is better) and, with ``grad``, their gradients (same shape as ``U``), else None.
+Acquisition = Callable[[FloatArray, bool], tuple[FloatArray, FloatArray | None]]
+
+
+def negated(acq: Acquisition) -> Callable[[FloatArray], tuple[float, FloatArray]]:
+    """``u -> (-acq(u), -grad acq(u))`` for L-BFGS-B; a non-finite value ends the line search
+    there (``+inf``, zero slope), a non-finite slope component counts as zero."""
+
+    def fun(u: FloatArray) -> tuple[float, FloatArray]:
+        v, g = acq(u[None, :], True)
+        f = float(v[0])
+        if not math.isfinite(f) or g is None:
+            return math.inf, np.zeros_like(u)
+        return -f, -np.where(np.isfinite(g[0]), g[0], 0.0)
+
+    return fun
 
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 _SQRT_HALF_PI = math.sqrt(0.5 * math.pi)

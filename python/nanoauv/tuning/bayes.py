@@ -68,7 +68,6 @@ point number ``k = n_told + n_pending`` is proposed while ``k < n_initial``.
 
 from __future__ import annotations
 
-import math
 import warnings
 from collections.abc import Callable
 from typing import Any, TypedDict
@@ -79,6 +78,7 @@ from scipy.stats import qmc
 
 from . import trust_region
 from .acquisition import (
+    Acquisition,
     Posterior,
     cmes,
     cmes_grad,
@@ -86,6 +86,7 @@ from .acquisition import (
     log_expected_improvement_grad,
     log_prob_feasible,
     log_prob_feasible_grad,
+    negated,
 )
 from .base import (
     DEFAULT_BUDGET,
@@ -110,9 +111,6 @@ _POLISH_FTOL = 1e-6
 #: take 10-70 iterations); the cap bounds what a pathological marginal likelihood can cost.
 _COLD_MAXITER = 200
 
-#: An acquisition function: ``acq(U, grad)`` gives one value per row of a matrix of unit-cube
-#: points (larger is better) and, with ``grad``, their gradients (same shape as ``U``), else None.
-Acquisition = Callable[[FloatArray, bool], tuple[FloatArray, FloatArray | None]]
 
 
 class _TrainingBase(TypedDict):
@@ -131,20 +129,6 @@ class _Training(_TrainingBase, total=False):
     yg: FloatArray
     Uc: FloatArray
     yc: FloatArray
-
-
-def _negated(acq: Acquisition) -> Callable[[FloatArray], tuple[float, FloatArray]]:
-    """``u -> (-acq(u), -grad acq(u))`` for L-BFGS-B; a non-finite value ends the line search
-    there (``+inf``, zero slope), a non-finite slope component counts as zero."""
-
-    def fun(u: FloatArray) -> tuple[float, FloatArray]:
-        v, g = acq(u[None, :], True)
-        f = float(v[0])
-        if not math.isfinite(f) or g is None:
-            return math.inf, np.zeros_like(u)
-        return -f, -np.where(np.isfinite(g[0]), g[0], 0.0)
-
-    return fun
 
 
 class BayesianOptimizer(Optimizer):
@@ -553,7 +537,7 @@ class BayesianOptimizer(Optimizer):
         u_best, v_best = C[i_best], vals[i_best]
         if self.n_polish > 0:
             starts = np.argsort(-vals, kind="stable")[: self.n_polish]
-            neg_acq = _negated(acq)
+            neg_acq = negated(acq)
             for s in starts:
                 res = minimize(
                     neg_acq, C[s], method="L-BFGS-B", jac=True, bounds=list(zip(lo, hi)),

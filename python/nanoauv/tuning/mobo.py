@@ -71,9 +71,9 @@ from typing import Any
 import numpy as np
 from scipy.spatial.distance import cdist
 
-from .acquisition import Posterior
+from .acquisition import Acquisition, Posterior
 from .base import DEFAULT_BUDGET, BoolArray, FloatArray, child_rng
-from .bayes import Acquisition, BayesianOptimizer, _Training
+from .bayes import BayesianOptimizer, _Training
 from .multi import MultiObjectiveOptimizer
 
 _Y_TRANSFORMS = (None, "log")
