@@ -283,7 +283,8 @@ def summary(c: pd.DataFrame, labels: list[str], cases: list[str], budgets: list[
             a, v = at_budget(c, case, b, k), at_budget(c, case, o, k)
             p = mannwhitneyu(a, v, alternative="two-sided").pvalue if min(len(a), len(v)) > 1 else float("nan")
             verdict = "leads" if mo[b] < mx[o] else "behind"
-            rows.append(f"| {k} | {b} {mo[b]:.3f} | {o} {mx[o]:.3f} | {verdict} | {p:.2g} (n = {len(a)}, {len(v)}) |")
+            ptxt = f"{p:.2g}" if np.isfinite(p) else "-"
+            rows.append(f"| {k} | {b} {mo[b]:.3f} | {o} {mx[o]:.3f} | {verdict} | {ptxt} (n = {len(a)}, {len(v)}) |")
         if rows:
             lines += ["| k | our BO | best other | | Mann-Whitney p |", "|---|---|---|---|---|", *rows, ""]
     return "\n".join(lines) + "\n"
@@ -346,7 +347,7 @@ def main() -> None:
     ap.add_argument("--budgets", type=int, nargs="+", default=list(DEFAULT_BUDGETS))
     ap.add_argument("--parallel", type=int, default=2)
     ap.add_argument("--db", default="runs/optimizers.db")
-    ap.add_argument("--out", default="docs/figures")
+    ap.add_argument("--out", default="runs/optimizers", help="report directory (the README's figures: docs/figures)")
     ap.add_argument("--report-only", action="store_true")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args()
