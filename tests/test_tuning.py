@@ -397,6 +397,10 @@ def test_bo_model_defaults_come_from_the_profile_and_a_study_stored_before_does_
     assert identity_differences(settings, logged) == ["optimizer_config.y_transform=null, not 'log'"]
     with pytest.raises(ValueError, match=r"y_transform must be one of \('log', 'none'\)"):
         BayesianOptimizer(y_transform="sqrt")
+    # log J needs J > 0: a zero or negative J is refused (not silently clipped), untransformed not
+    with pytest.raises(ValueError, match="J must be positive with y_transform='log'"):
+        BayesianOptimizer(seed=2).tell(np.zeros(5), -1.0)
+    BayesianOptimizer(seed=2, y_transform="none").tell(np.zeros(5), -1.0)
 
 
 def test_scrambled_sobol_design_is_seeded_and_off_the_lattice():

@@ -240,6 +240,7 @@ class Optimizer(abc.ABC):
         evaluations. Points need not have been asked (e.g. replay of a study).
         """
         X, Jv, gv, cv = self._normalise(x, J, g, crashed)
+        self._check_objective(Jv, cv)
         self._before_tell(X)
         self._record(X, Jv, gv, cv)
 
@@ -273,6 +274,9 @@ class Optimizer(abc.ABC):
             self._g.append(float(gv[i]))
             self._crashed.append(bool(cv[i]))
         self._after_tell(X, Jv, gv, cv)
+
+    def _check_objective(self, J: FloatArray, crashed: BoolArray) -> None:  # noqa: B027 (optional hook)
+        """Hook: validate the told (normalised) J before anything is recorded."""
 
     def _before_tell(self, X: FloatArray) -> None:  # noqa: B027 (optional hook)
         """Hook: validate told points before anything is recorded."""

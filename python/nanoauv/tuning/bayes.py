@@ -326,6 +326,11 @@ class BayesianOptimizer(Optimizer):
             cfg["prior_mean"] = self.prior_mean
         return cfg
 
+    def _check_objective(self, J: FloatArray, crashed: BoolArray) -> None:
+        if self.y_transform == "log" and np.any(J[~crashed] <= 0.0):
+            raise ValueError("J must be positive with y_transform='log' (tuner.bo_y_transform); "
+                             "use y_transform='none' for objectives that can be <= 0")
+
     # ------------------------------------------------------------------ design
     def _make_design(self) -> FloatArray:
         from skopt.sampler import Lhs, Sobol
