@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from nanoauv.storage import StorageNotFoundError, StudyStore, read_evaluations
+from nanoauv.storage import StorageError, StudyStore, read_evaluations
 from nanoauv.study import run_study
 from nanoauv.study_pool import check_parallel_studies, run_studies, study_threads
 from nanoauv.tuning import make_optimizer
@@ -134,14 +134,15 @@ def test_ctrl_c_stops_every_study_and_a_rerun_resumes(tmp_path):
                             stderr=subprocess.PIPE, text=True)
     assert proc.stdout.readline().strip() == "started"
     # interrupt once both running studies have stored an evaluation (a fixed wait raced the
-    # child's start-up on a loaded machine: no database yet)
+    # child's start-up on a loaded machine: no database yet, or one whose tables are not yet
+    # written, which the store names "not a nanoauv study database")
     deadline = time.monotonic() + 60.0
     while True:
         try:
             names, tables = _tables(db)
             if len(names) == 2 and all(len(t) > 0 for t in tables.values()):
                 break
-        except (StorageNotFoundError, sqlite3.OperationalError):
+        except (StorageError, sqlite3.OperationalError):  # (StorageNotFoundError is one)
             pass
         assert time.monotonic() < deadline and proc.poll() is None, "the studies never started"
         time.sleep(0.05)
