@@ -131,6 +131,21 @@ class _Training(_TrainingBase, total=False):
     yc: FloatArray
 
 
+def _log_prob_below(post: Posterior, threshold: float) -> Acquisition:
+    """``U -> log P(h(U) <= threshold)`` under the GP posterior of ``h`` (the constraint g, or the
+    crash indicator), with its gradient when asked."""
+
+    def f(U: FloatArray, grad: bool) -> tuple[FloatArray, FloatArray | None]:
+        if not grad:
+            m, s = post.predict(U)
+            return log_prob_feasible(m, s, threshold), None
+        m, s, dm, ds = post.predict_grad(U)
+        v, a, b = log_prob_feasible_grad(m, s, threshold)
+        return v, a[:, None] * dm + b[:, None] * ds
+
+    return f
+
+
 class BayesianOptimizer(Optimizer):
     """Constrained Bayesian optimisation with crash handling; see module docstring.
 
@@ -586,16 +601,7 @@ class BayesianOptimizer(Optimizer):
         base = self._base_acquisition(post_J, post_g, best, C, rng, post_c)
         if post_c is None:
             return base
-        pc = post_c
-
-        def log_p_ok(U: FloatArray, grad: bool) -> tuple[FloatArray, FloatArray | None]:
-            """``log P(c(U) < 1/2)``, the crash classifier's probability of no crash."""
-            if not grad:
-                mc, sc = pc.predict(U)
-                return log_prob_feasible(mc, sc, _CRASH_THRESHOLD), None
-            mc, sc, dmc, dsc = pc.predict_grad(U)
-            v, a, b = log_prob_feasible_grad(mc, sc, _CRASH_THRESHOLD)
-            return v, a[:, None] * dmc + b[:, None] * dsc
+        log_p_ok = _log_prob_below(post_c, _CRASH_THRESHOLD)  # the probability of no crash
 
         if self.acquisition == "cei":
             def acq_log(U: FloatArray, grad: bool) -> tuple[FloatArray, FloatArray | None]:
@@ -625,16 +631,13 @@ class BayesianOptimizer(Optimizer):
         post_c: Posterior | None,
     ) -> Acquisition:
         g_max = self.g_max  # not None whenever post_g is given (the constraint GP)
+        log_pof_g = None if post_g is None or g_max is None else _log_prob_below(post_g, g_max)
 
         def log_pof(U: FloatArray, grad: bool) -> tuple[FloatArray | float, FloatArray | float]:
-            if post_g is None or g_max is None:
+            if log_pof_g is None:
                 return 0.0, 0.0
-            if not grad:
-                mg, sg = post_g.predict(U)
-                return log_prob_feasible(mg, sg, g_max), 0.0
-            mg, sg, dmg, dsg = post_g.predict_grad(U)
-            v, a, b = log_prob_feasible_grad(mg, sg, g_max)
-            return v, a[:, None] * dmg + b[:, None] * dsg
+            v, d = log_pof_g(U, grad)
+            return v, (0.0 if d is None else d)
 
         if self.acquisition == "cei":
             def acq_cei(U: FloatArray, grad: bool) -> tuple[FloatArray, FloatArray | None]:
