@@ -112,3 +112,23 @@ print(json.dumps({'functions': [type(f).__name__ for f in (nanoauv.pareto, nanoa
     # `import nanoauv`, as when the package imported them all)
     assert out["submodules"] == ["module"] * 3
     assert out["missing"]
+
+
+def test_the_command_line_builds_its_parser_without_numpy_or_pandas():
+    """``nanoauv --help`` and a usage error answer without loading numpy, pandas or any optimiser (the
+    parser's choices come from :mod:`nanoauv.names`); a command that runs loads what it needs."""
+    out = fresh("""
+import contextlib, io
+from nanoauv import cli
+parser = cli.build_parser()
+text = parser.format_help()
+with contextlib.redirect_stderr(io.StringIO()) as err:
+    code = cli.main(["evaluate", "--filter", "nope"])
+print(json.dumps({'heavy': loaded(), 'numpy': 'numpy' in sys.modules, 'tuning': sorted(m for m in package()
+                  if m.startswith('nanoauv.tuning.')), 'help': 'identify' in text and 'pareto' in text,
+                  'code': code, 'err': err.getvalue()}))
+""")
+    assert out["heavy"] == [] and not out["numpy"]
+    assert out["tuning"] == []
+    assert out["help"]
+    assert out["code"] == 2 and out["err"].count("\n") == 1 and "--filter" in out["err"]

@@ -15,6 +15,7 @@ import pandas as pd
 from . import _core
 from ._objective import CRITERIA, aggregate_objective, nis_criterion
 from .config import ConfigLike, as_config_json
+from .names import DEFAULT_OUTAGES, FILTERS, LOOPS, NAVIGATIONS, NIS_SENSORS, TRAJECTORIES
 from .tables import summary_units, with_units
 
 __all__ = [
@@ -35,19 +36,6 @@ __all__ = [
     "CRITERIA",
     "nis_criterion",
 ]
-
-#: The built-in trajectories (owned by the core).
-TRAJECTORIES: tuple[str, ...] = tuple(_core.trajectory_names())
-#: The navigation modes of :func:`simulate`: ``"truth"`` and every filter (owned by the core).
-NAVIGATIONS: tuple[str, ...] = tuple(_core.navigation_names())
-#: The filters that can be tuned, evaluated and compared: ``"sins"``, ``"hmm"``, ``"mains"``
-#: (owned by the core; every filter list of the package and the CLI comes from here).
-FILTERS: tuple[str, ...] = tuple(_core.filter_names())
-LOOPS = ("closed", "open")
-#: The measurement updates whose NIS is recorded and their measurement dimensions (owned by the core).
-NIS_SENSORS: dict[str, int] = dict(_core.nis_sensors())
-#: The paper's optimisation setup: one 30 s USBL outage (we place it at t = 120 s; owned by the core).
-DEFAULT_OUTAGES: tuple[tuple[float, float], ...] = tuple((float(s), float(d)) for s, d in _core.default_outages())
 
 
 def _choice(name: str, value: Any, allowed: Sequence[str]) -> str:

@@ -37,11 +37,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-import pandas as pd
-
 from . import _core
-from ._api import FILTERS, NAVIGATIONS
 from ._cli_checks import (
     EXIT_BROKEN_PIPE,
     CliError,
@@ -53,6 +49,7 @@ from ._cli_checks import (
     parsers,
     quiet_stdout,
 )
+from .names import FILTERS, NAVIGATIONS
 from .settings import _OPTIMIZERS, _TRAJECTORIES, Settings, cli_tables_toml, load_settings
 
 __all__ = ["main", "build_parser", "load_settings", "Settings", "CliError"]
@@ -170,6 +167,8 @@ def cmd_simulate(args: argparse.Namespace, settings: Settings) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace, settings: Settings) -> int:
+    import numpy as np
+
     from ._api import DEFAULT_OUTAGES, aggregate_objective, evaluate
 
     params = np.array(args.params if args.params else [[0.0] * 5], dtype=float)
@@ -208,6 +207,8 @@ def _run_study(**kw):
 
 
 def _best_dict(study: Any) -> Any:
+    import pandas as pd
+
     best: Any = getattr(study, "best", None)
     if hasattr(best, "as_dict"):
         return best.as_dict()
@@ -261,6 +262,8 @@ def _parse_sets(sets: Sequence[Sequence[str]] | None) -> dict[str, dict[str, Any
 
 
 def cmd_montecarlo(args: argparse.Namespace, settings: Settings) -> int:
+    import pandas as pd
+
     from .montecarlo import MC_OUTAGES, config_name, monte_carlo, paper_configs, summarize_monte_carlo
 
     configs: dict[str, dict[str, Any]] = {}
@@ -639,13 +642,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main(argv: Sequence[str] | None) -> int:
-    from .executors import SchedulerError
-
     parser = one_line_errors(build_parser())
     try:
         args = parser.parse_args(argv)
     except SystemExit as e:  # argparse: --help / --version (0) or a usage error (2)
         return int(e.code) if isinstance(e.code, int) else 2
+    from .executors import SchedulerError  # numpy: after the parser, so --help does not load it
     try:
         check_args(args, parsers(parser)[args.command])
         settings = load_settings(args.config, args.profile)

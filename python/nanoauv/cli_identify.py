@@ -12,9 +12,10 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import pandas as pd
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["add_identify_parser", "cmd_identify"]
 
@@ -41,7 +42,7 @@ def _count(s: str) -> int:
 
 def add_identify_parser(sub: Any, formatter: Any) -> None:
     """Add the ``identify`` subcommand to the ``nanoauv`` subparsers ``sub``."""
-    from .identify_log import SENSORS
+    from .names import SENSORS
 
     text = ("fit the sensor error model (N, B, K, T_c per axis) to the Allan deviation of a static log; "
             "print the table, write a config fragment and the figure")
@@ -77,6 +78,8 @@ def _shown(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def cmd_identify(args: argparse.Namespace, settings: Any) -> int:
+    import pandas as pd
+
     from .cli import CliError
     from .identification import identify
     from .tables import write_table

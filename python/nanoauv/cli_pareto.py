@@ -18,7 +18,7 @@ __all__ = ["add_pareto_parser", "cmd_pareto"]
 def add_pareto_parser(add: Any, *, filters: Any, filter_help: str, scenario_opts: Any, positive_int: Any,
                       nonneg_int: Any) -> None:
     """Add the ``pareto`` subcommand (``add(name, help)`` makes a subparser with the common options)."""
-    from .pareto_study import DEFAULT_OBJECTIVES
+    from .names import DEFAULT_OBJECTIVES
     from .tuning import MULTI_OPTIMIZERS
 
     p = add("pareto", "multi-objective tuning: the Pareto front of open-loop estimation error against closed-loop "

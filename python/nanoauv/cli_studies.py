@@ -14,8 +14,6 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-import pandas as pd
-
 __all__ = ["add_studies_parser", "cmd_studies"]
 
 
@@ -46,6 +44,8 @@ def add_studies_parser(sub: Any) -> None:
 
 
 def cmd_studies(args: argparse.Namespace, settings: Any) -> int:
+    import pandas as pd
+
     from . import studies
     from .cli import CliError, _print_json
 

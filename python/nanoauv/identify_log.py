@@ -18,18 +18,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .names import INSTRUMENTS, SENSORS
 from .tables import TABLE_UNITS, read_table
 
 __all__ = ["SENSORS", "INSTRUMENTS", "SensorLog", "load_log", "check_log", "read_bag", "check_sensor",
            "duration_text"]
 
-#: The instruments of each sensor: name, columns (x, y, z) and the config table of their error model.
-INSTRUMENTS: dict[str, tuple[tuple[str, tuple[str, str, str], tuple[str, str]], ...]] = {
-    "imu": (("accel", ("fx", "fy", "fz"), ("imu", "accel")), ("gyro", ("wx", "wy", "wz"), ("imu", "gyro"))),
-    "mag": (("mag", ("mx", "my", "mz"), ("magnetometer", "error")),),
-}
-#: The sensors :func:`nanoauv.identify` knows.
-SENSORS = tuple(INSTRUMENTS)
 
 
 @dataclass(frozen=True)

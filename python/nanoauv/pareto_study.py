@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .names import DEFAULT_OBJECTIVES
 from .study import (
     Evaluator,
     Study,
@@ -43,8 +44,6 @@ __all__ = ["DEFAULT_OBJECTIVES", "LOOPS", "both_loops_evaluator", "parse_objecti
 
 #: The loops of a Pareto study's evaluation, in column order.
 LOOPS = ("open", "closed")
-#: The default objectives: open-loop RMS position error (m) against closed-loop tracking error (m).
-DEFAULT_OBJECTIVES = ("open:rms_position_error_m", "closed:max_tracking_error_m")
 
 
 def parse_objectives(objectives: Any) -> tuple[str, ...]:

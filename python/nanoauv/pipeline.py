@@ -44,10 +44,10 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-import pandas as pd
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["MAIN_CASE", "SCALES", "CompareResult", "Scale", "cases", "plan", "run_compare"]
 
@@ -380,6 +380,8 @@ def _tables(out: Path, db: Path, sim: dict[str, Any], scenario: dict[str, Any],
     """Nominal J per case of ``filters``; ``tuned_params.csv``, ``table4.csv/.md``,
     ``mann_whitney.json``, ``convergence_bo_pso.png`` (the last two: BO vs PSO of the main case,
     skipped with a reason when its filter is not among ``filters``)."""
+    import numpy as np
+
     from . import plots, report
     from ._api import objective
     from .storage import read_evaluations

@@ -22,11 +22,12 @@ import re
 from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
-
-import pandas as pd
+from typing import TYPE_CHECKING, Any
 
 from . import _core
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = [
     "TABLE_UNITS",
@@ -186,6 +187,8 @@ def write_table(df: pd.DataFrame, path: str | os.PathLike[str], *, format: str =
 def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
     """A file of :func:`write_table` (``.csv`` or ``.parquet``) with plain column names and
     ``attrs["units"]``."""
+    import pandas as pd
+
     p = Path(path)
     df = pd.read_parquet(p) if p.suffix == ".parquet" else pd.read_csv(p)
     pairs = [split_header(c) for c in df.columns]

@@ -23,21 +23,26 @@ import importlib
 from collections.abc import Iterator, Mapping
 from typing import TYPE_CHECKING, Any
 
-from .base import DEFAULT_BOUNDS, DEFAULT_BUDGET, Best, Optimizer
-from .multi import MultiObjectiveOptimizer
-
 if TYPE_CHECKING:
+    from .base import DEFAULT_BOUNDS, DEFAULT_BUDGET, Best, Optimizer
     from .bayes import BayesianOptimizer
     from .mobo import MultiObjectiveBO
+    from .multi import MultiObjectiveOptimizer
     from .nsga2 import NSGA2
     from .optuna_sampler import OptunaOptimizer
     from .pso import ParticleSwarmOptimizer
     from .random_search import RandomSearch
 
-#: The optimiser classes and their modules, imported when first used: the Bayesian optimisers
-#: pull in SciPy's optimisers and statistics (about 1 s), which ``nanoauv --help``, the storage
-#: layer and a PSO study do not need.
+#: The optimiser classes (and the protocol's names) and their modules, imported when first used:
+#: the Bayesian optimisers pull in SciPy's optimisers and statistics (about 1 s), the protocol
+#: numpy, which ``nanoauv --help`` (it needs only the registries' names), the storage layer and a
+#: PSO study do not need.
 _LAZY = {
+    "DEFAULT_BOUNDS": ".base",
+    "DEFAULT_BUDGET": ".base",
+    "Best": ".base",
+    "Optimizer": ".base",
+    "MultiObjectiveOptimizer": ".multi",
     "BayesianOptimizer": ".bayes",
     "MultiObjectiveBO": ".mobo",
     "NSGA2": ".nsga2",
