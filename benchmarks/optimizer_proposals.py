@@ -11,8 +11,8 @@ in the window (1-based, inclusive) with an incumbent (a feasible evaluation befo
 - ``dist``: the Euclidean distance of its parameter vector from the incumbent's, in the units
   the optimisers search in (log10 multipliers ``a1..a5``; the box is [-3, 3]^5, so its diagonal
   is 13.4);
-- ``J``: its J (m), uncensored where the objective stores it; a crashed evaluation counts with
-  the J the objective gives it (the censored value);
+- ``J``: its J (m) as stored (``J_m``: a crashed evaluation counts with the objective's censored
+  value);
 - an improvement: a feasible J below the incumbent's.
 
 Prints, per case and optimiser: the number of studies, the median ``dist`` over every proposal
